@@ -1,0 +1,32 @@
+"""lsoslam: landmark SLAM with particle filters, with a Rust core.
+
+FastSLAM 1.0 and 2.0, the paper's simulator (Bailey's vehicle on the example webmap), and
+the metrics of "LSO-FastSLAM" (Sensors 2022, 22(3), 1297).
+
+Quick start::
+
+    import lsoslam
+    log = lsoslam.Simulator(preset="paper", seed=1).run()
+    res = lsoslam.FastSlam2(n_particles=100, seed=1).run(log)
+    print(lsoslam.metrics.evaluate(log, res))
+"""
+
+from . import kernels, metrics, scenarios
+from ._core import WaypointUnreachableError, __version__
+from .filters import FastSlam1, FastSlam2
+from .log import Log
+from .result import RunResult
+from .simulator import Simulator
+
+__all__ = [
+    "FastSlam1",
+    "FastSlam2",
+    "Log",
+    "RunResult",
+    "Simulator",
+    "WaypointUnreachableError",
+    "__version__",
+    "kernels",
+    "metrics",
+    "scenarios",
+]

@@ -1,0 +1,71 @@
+"""The ``lsoslam`` command: ``lsoslam run`` and ``lsoslam bench``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from . import bench, metrics
+from .filters import FastSlam1, FastSlam2
+from .simulator import PRESETS, Simulator
+from .stats import mean_ci
+
+_FILTERS = {"fastslam2": FastSlam2, "fastslam1": FastSlam1}
+_SHOWN = (
+    "mean_localization_error",
+    "localization_error_variance",
+    "rmse_x",
+    "rmse_y",
+    "rmse_landmarks",
+    "neff_mean",
+    "nees_mean",
+    "elapsed",
+)
+
+
+def _run(args: argparse.Namespace) -> int:
+    overrides = {} if args.loops is None else {"loops": args.loops}
+    per_seed = []
+    for seed in range(args.seed, args.seed + args.seeds):
+        log = Simulator(preset=args.preset, seed=seed, **overrides).run()
+        res = _FILTERS[args.algorithm](n_particles=args.particles, seed=seed).run(log)
+        per_seed.append(metrics.evaluate(log, res))
+    print(f"{args.algorithm}, {args.particles} particles, preset {args.preset!r}, {len(log)} steps, seeds {args.seed}..{args.seed + args.seeds - 1}")
+    if args.seeds == 1:
+        for key in _SHOWN:
+            print(f"  {key:<28} {per_seed[0][key]:.4f}")
+    else:
+        print(f"  {'metric':<28} {'mean':>9} {'95% CI +-':>10}   per seed")
+        for key in _SHOWN:
+            values = np.array([m[key] for m in per_seed])
+            mean, half = mean_ci(values)
+            print(f"  {key:<28} {mean:>9.4f} {half:>10.4f}   " + " ".join(f"{v:.3f}" for v in values))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="lsoslam", description="Landmark SLAM with particle filters.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="simulate the paper's scenario and print a filter's errors")
+    run.add_argument("--algorithm", choices=sorted(_FILTERS), default="fastslam2")
+    run.add_argument("--particles", type=int, default=100)
+    run.add_argument("--preset", choices=PRESETS, default="paper")
+    run.add_argument("--loops", type=int, default=None, help="override the preset's number of loops")
+    run.add_argument("--seed", type=int, default=1, help="first seed (simulator and filter)")
+    run.add_argument("--seeds", type=int, default=1, help="number of seeds; > 1 prints mean and 95%% CI")
+    run.set_defaults(func=_run)
+    b = sub.add_parser("bench", help="time full runs and print a table")
+    bench.add_arguments(b)
+    b.set_defaults(func=bench.run)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ValueError as exc:
+        print(f"lsoslam: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,289 @@
+"""FastSLAM 1.0 and FastSLAM 2.0 with known data association."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from . import _core
+from ._validate import as_array, as_choice, as_float, as_int, as_noise, as_observations, as_seed
+from .log import Log
+from .result import RunResult
+
+RESAMPLING_SCHEMES = ("systematic", "stratified", "multinomial", "residual")
+
+# Models assumed when a filter is stepped without a log: the paper preset's.
+_DEFAULT_WHEELBASE = 4.0
+_DEFAULT_MOTION_NOISE = (0.3, np.deg2rad(1.5))
+_DEFAULT_OBSERVATION_NOISE = (0.1, np.deg2rad(1.0))
+
+
+class _ParticleFilter:
+    """Shared front of the FastSLAM filters (see :class:`FastSlam2`)."""
+
+    _algorithm = ""
+
+    def __init__(
+        self,
+        n_particles: int = 100,
+        *,
+        seed: int = 0,
+        resampling: str = "stratified",
+        neff_threshold: float = 0.75,
+        motion_noise: Any = None,
+        observation_noise: Any = None,
+        wheelbase: float | None = None,
+        start_pose: Any = None,
+        n_threads: int | None = None,
+        weighting: str = "sample",
+    ) -> None:
+        self.n_particles = as_int(n_particles, "n_particles", minimum=1, maximum=10_000_000)
+        self.seed = as_seed(seed)
+        self.resampling = as_choice(resampling, "resampling", RESAMPLING_SCHEMES)
+        self.neff_threshold = as_float(neff_threshold, "neff_threshold", low=0.0, high=1.0)
+        self.motion_noise = None if motion_noise is None else as_noise(motion_noise, "motion_noise", positive=False)
+        self.observation_noise = None if observation_noise is None else as_noise(observation_noise, "observation_noise", positive=True)
+        self.wheelbase = None if wheelbase is None else as_float(wheelbase, "wheelbase", low=0.0, low_open=True)
+        self.start_pose = None if start_pose is None else as_array(start_pose, "start_pose", (3,))
+        self.n_threads = None if n_threads is None else as_int(n_threads, "n_threads", minimum=1, maximum=1024)
+        self.weighting = as_choice(weighting, "weighting", ("sample", "marginal"))
+        self._core = self._build(None)
+
+    def _models(self, log: Log | None) -> dict:
+        """The models in force: explicit arguments, else the log's, else the paper preset's."""
+
+        def pick(explicit: Any, from_log: Any, default: Any) -> Any:
+            if explicit is not None:
+                return explicit
+            return from_log if log is not None else default
+
+        return {
+            "motion_noise": [float(v) for v in pick(self.motion_noise, log and log.motion_noise, _DEFAULT_MOTION_NOISE)],
+            "observation_noise": [float(v) for v in pick(self.observation_noise, log and log.observation_noise, _DEFAULT_OBSERVATION_NOISE)],
+            "wheelbase": float(pick(self.wheelbase, log and log.wheelbase, _DEFAULT_WHEELBASE)),
+            "start_pose": [float(v) for v in pick(self.start_pose, log and log.start_pose, np.zeros(3))],
+        }
+
+    def _build(self, log: Log | None) -> Any:
+        m = self._models(log)
+        if min(m["observation_noise"]) <= 0:
+            raise ValueError(f"observation_noise: the filter needs two standard deviations > 0, got {m['observation_noise']}")
+        return _core.ParticleFilter(
+            self._algorithm,
+            self.n_particles,
+            self.seed,
+            self.resampling,
+            self.neff_threshold,
+            m["motion_noise"],
+            m["observation_noise"],
+            m["wheelbase"],
+            m["start_pose"],
+            self.weighting,
+            self.n_threads,
+        )
+
+    # -- whole runs -------------------------------------------------------------------
+
+    def run(self, log: Log) -> RunResult:
+        """Run the filter over a whole log, from its start pose.
+
+        Models not given to the constructor (noise, wheelbase, start pose) are taken from
+        the log. The filter is reset first and holds the final state afterwards, so
+        :meth:`predict` and :meth:`update` can continue from it. Runs in Rust without the
+        GIL, parallel over particles for large particle counts.
+
+        Parameters
+        ----------
+        log : Log
+
+        Returns
+        -------
+        RunResult
+        """
+        if not isinstance(log, Log):
+            raise ValueError(f"log: expected an lsoslam.Log, got {type(log).__name__}")
+        core = self._build(log)
+        start = time.perf_counter()
+        out = core.run(log.controls, log.dts, log.observations)
+        elapsed = time.perf_counter() - start
+        self._core = core
+        stats = {k: out.pop(k) for k in ("resamples", "degenerate_resets", "skipped_ekf_steps")}
+        return RunResult(**out, algorithm=self._algorithm, n_particles=self.n_particles, seed=self.seed, elapsed=elapsed, stats=stats)
+
+    # -- step by step -----------------------------------------------------------------
+
+    def reset(self, log: Log | None = None) -> None:
+        """Back to the start: every particle at the start pose, empty maps, streams restarted.
+
+        With ``log``, adopt its models and start pose for the steps that follow (as
+        :meth:`run` does), so stepping through the log reproduces ``run(log)`` exactly.
+        """
+        if log is not None and not isinstance(log, Log):
+            raise ValueError(f"log: expected an lsoslam.Log or None, got {type(log).__name__}")
+        self._core = self._build(log)
+
+    def predict(self, control: Any, dt: float) -> None:
+        """Propagate every particle through one control step.
+
+        Parameters
+        ----------
+        control : array_like, shape (2,)
+            ``[speed (m/s), steer (rad)]``.
+        dt : float
+            Step duration (s), > 0.
+        """
+        u = as_array(control, "control", (2,))
+        dt = as_float(dt, "dt", low=0.0, low_open=True)
+        self._core.predict(u, dt)
+
+    def update(self, observations: Any) -> dict:
+        """Incorporate one set of observations.
+
+        Parameters
+        ----------
+        observations : array_like, shape (K, 3)
+            Rows ``[range (m), bearing (rad), landmark_id]``; ranges > 0, ids integers >= 0
+            and distinct. ``K = 0`` is allowed and changes nothing.
+
+        Returns
+        -------
+        dict
+            ``n_known``, ``n_new``, ``neff`` (None when weights did not change),
+            ``resampled``, ``degenerate``.
+        """
+        z = as_observations(observations)
+        return self._core.update(z)
+
+    # -- state ------------------------------------------------------------------------
+
+    @property
+    def estimate(self) -> np.ndarray:
+        """Pose estimate, shape (3,): weighted mean position, circular mean heading."""
+        return self._core.estimate
+
+    @property
+    def x(self) -> np.ndarray:
+        """Alias of :attr:`estimate` (filterpy's name)."""
+        return self.estimate
+
+    @property
+    def P(self) -> np.ndarray:
+        """Covariance of the estimate, shape (3, 3)."""
+        return self._core.covariance
+
+    @property
+    def particles(self) -> np.ndarray:
+        """Particle poses, shape (N, 3)."""
+        return self._core.particles
+
+    @property
+    def weights(self) -> np.ndarray:
+        """Normalised particle weights, shape (N,)."""
+        return self._core.weights
+
+    @property
+    def log_weights(self) -> np.ndarray:
+        """Log weights, shape (N,), up to a common constant."""
+        return self._core.log_weights
+
+    @property
+    def neff(self) -> float:
+        """Effective sample size ``1 / sum(w**2)``."""
+        return self._core.neff
+
+    @property
+    def landmark_ids(self) -> np.ndarray:
+        """Ids of the mapped landmarks, shape (L,), in the order first seen."""
+        return self._core.map()[0]
+
+    @property
+    def landmarks(self) -> np.ndarray:
+        """Map estimate, shape (L, 2): weighted mean over particles per landmark."""
+        return self._core.map()[1]
+
+    @property
+    def landmark_covariances(self) -> np.ndarray:
+        """Covariances of the map estimate, shape (L, 2, 2)."""
+        return self._core.map()[2]
+
+    @property
+    def stats(self) -> dict:
+        """Counters since the last reset."""
+        return self._core.stats()
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(n_particles={self.n_particles}, seed={self.seed}, resampling={self.resampling!r})"
+
+
+class FastSlam2(_ParticleFilter):
+    """FastSLAM 2.0 (Montemerlo et al. 2003) with known data association.
+
+    Between observations each particle predicts its pose mean and accumulates its pose
+    covariance. At an observation, per particle: sequential EKF updates of the pose by the
+    observed mapped landmarks (the proposal), one sample from it, the importance weight at
+    the sample, EKF updates of the observed landmarks, initialisation of new ones; then the
+    set is resampled when ``neff < neff_threshold * n_particles``. This is the baseline of
+    the paper (its Section 2), as in Bailey's implementation.
+
+    Parameters
+    ----------
+    n_particles : int
+        Number of particles (>= 1). Default 100.
+    seed : int
+        Seed of the filter's random streams; runs are bit-identical for the same seed
+        whatever ``n_threads``.
+    resampling : {"stratified", "systematic", "multinomial", "residual"}
+        Resampling scheme. Default stratified (Bailey's).
+    neff_threshold : float
+        Resample when Neff falls below this fraction of ``n_particles``, in [0, 1].
+        Default 0.75.
+    motion_noise : array_like, shape (2,), optional
+        Control noise the filter assumes, std. devs ``[speed (m/s), steer (rad)]`` (>= 0).
+        Default: the log's (inflate it here to make the filter more cautious).
+    observation_noise : array_like, shape (2,), optional
+        Sensor noise the filter assumes, std. devs ``[range (m), bearing (rad)]`` (> 0).
+        Default: the log's.
+    wheelbase : float, optional
+        Bicycle wheelbase (m). Default: the log's.
+    start_pose : array_like, shape (3,), optional
+        Initial pose of every particle. Default: the log's start pose.
+    n_threads : int, optional
+        Worker threads for this filter. Default: rayon's global pool (all cores).
+    weighting : {"sample", "marginal"}
+        ``"sample"`` (default): ``likelihood * prior / proposal`` at the sampled pose
+        (Bailey's code). ``"marginal"``: the marginal likelihood of Probabilistic Robotics
+        Table 13.3.
+
+    Without a log (stepping from the start with :meth:`predict` and :meth:`update`), the
+    models default to the paper preset's: wheelbase 4 m, noise (0.3 m/s, 1.5 deg) and
+    (0.1 m, 1 deg), start at the origin.
+
+    Examples
+    --------
+    >>> import lsoslam
+    >>> log = lsoslam.Simulator(seed=1).run()
+    >>> res = lsoslam.FastSlam2(n_particles=100, seed=1).run(log)
+    >>> res.estimates.shape
+    (8779, 3)
+    """
+
+    _algorithm = "fastslam2"
+
+
+class FastSlam1(_ParticleFilter):
+    """FastSLAM 1.0 (Montemerlo et al. 2002) with known data association.
+
+    Each particle samples its own noisy control from the motion model at every step; at an
+    observation its weight is the product of ``N(z - h(x, m); 0, Hf Pf Hf' + R)`` over the
+    mapped landmarks, which are then EKF-updated. Parameters as :class:`FastSlam2`
+    (``weighting`` does not apply).
+    """
+
+    _algorithm = "fastslam1"
+
+    def __init__(self, n_particles: int = 100, **kwargs: Any) -> None:
+        if "weighting" in kwargs:
+            raise ValueError("weighting: applies to FastSlam2 only")
+        super().__init__(n_particles, **kwargs)

@@ -1,0 +1,120 @@
+"""`Log`: what a run produced, as numpy arrays with documented shapes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._validate import as_array
+
+
+@dataclass(frozen=True, eq=False)
+class Log:
+    """A run of the vehicle: the filter's inputs, the ground truth, and the models behind them.
+
+    Step ``k`` applies ``controls[k]`` for ``dts[k]`` seconds and ends at ``true_poses[k]``
+    at time ``times[k]``; observation rows whose ``step`` is ``k`` were made there. Arrays are
+    read-only views; build a new ``Log`` to change one.
+
+    Attributes
+    ----------
+    times : ndarray, shape (T,)
+        Time at the end of each control step (s).
+    dts : ndarray, shape (T,)
+        Duration of each control step (s).
+    true_poses : ndarray, shape (T, 3)
+        True pose ``[x, y, heading]`` after each step (m, m, rad).
+    controls : ndarray, shape (T, 2)
+        Noisy controls ``[speed, steer]`` as the filter receives them (m/s, rad).
+    true_controls : ndarray, shape (T, 2)
+        The noise-free controls the true vehicle drove with.
+    observations : ndarray, shape (K, 4)
+        Rows ``[step, range, bearing, landmark_id]`` ordered by step (m, rad).
+    landmarks : ndarray, shape (M, 2)
+        True landmark positions; row ``k`` is landmark ``landmark_ids[k]``.
+    waypoints : ndarray, shape (W, 2)
+        The waypoints driven through.
+    start_pose : ndarray, shape (3,)
+        The pose before the first step.
+    wheelbase : float
+        Wheelbase of the bicycle model (m).
+    motion_noise : ndarray, shape (2,)
+        Standard deviations of the control noise ``[speed (m/s), steer (rad)]``.
+    observation_noise : ndarray, shape (2,)
+        Standard deviations of the sensor noise ``[range (m), bearing (rad)]``.
+    max_range : float
+        Sensor range (m).
+    landmark_ids : ndarray, shape (M,)
+        Id of each landmark row (default ``0..M-1``).
+    metadata : dict
+        Free-form description (preset, seed, source).
+    """
+
+    times: np.ndarray
+    dts: np.ndarray
+    true_poses: np.ndarray
+    controls: np.ndarray
+    true_controls: np.ndarray
+    observations: np.ndarray
+    landmarks: np.ndarray
+    waypoints: np.ndarray
+    start_pose: np.ndarray
+    wheelbase: float
+    motion_noise: np.ndarray
+    observation_noise: np.ndarray
+    max_range: float
+    landmark_ids: np.ndarray | None = None
+    metadata: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        put = object.__setattr__
+        t = np.asarray(self.dts).shape[0] if np.ndim(self.dts) == 1 else None
+        arrays = {
+            "times": (t,),
+            "dts": (t,),
+            "true_poses": (t, 3),
+            "controls": (t, 2),
+            "true_controls": (t, 2),
+            "observations": (None, 4),
+            "landmarks": (None, 2),
+            "waypoints": (None, 2),
+            "start_pose": (3,),
+            "motion_noise": (2,),
+            "observation_noise": (2,),
+        }
+        for name, shape in arrays.items():
+            arr = as_array(getattr(self, name), f"Log.{name}", shape)
+            arr.setflags(write=False)
+            put(self, name, arr)
+        m = self.landmarks.shape[0]
+        ids = np.arange(m, dtype=np.int64) if self.landmark_ids is None else np.asarray(self.landmark_ids)
+        if ids.shape != (m,) or ids.dtype.kind not in "iu":
+            raise ValueError(f"Log.landmark_ids: expected {m} integer ids, got shape {ids.shape} and dtype {ids.dtype}")
+        ids = ids.astype(np.int64)
+        ids.setflags(write=False)
+        put(self, "landmark_ids", ids)
+        steps = self.observations[:, 0]
+        if steps.size and ((np.diff(steps) < 0).any() or steps[-1] >= len(self.dts) or steps[0] < 0):
+            raise ValueError("Log.observations: expected rows ordered by step, with steps in [0, T)")
+        put(self, "wheelbase", float(self.wheelbase))
+        put(self, "max_range", float(self.max_range))
+        put(self, "metadata", dict(self.metadata))
+
+    def __len__(self) -> int:
+        return int(self.dts.shape[0])
+
+    @property
+    def n_steps(self) -> int:
+        """Number of control steps ``T``."""
+        return len(self)
+
+    def observations_at(self, step: int) -> np.ndarray:
+        """The observations made after ``step``, shape (K, 3) rows ``[range, bearing, id]``."""
+        steps = self.observations[:, 0]
+        lo, hi = np.searchsorted(steps, [step, step + 1])
+        return np.ascontiguousarray(self.observations[lo:hi, 1:])
+
+    @classmethod
+    def _from_core(cls, d: dict, metadata: dict) -> "Log":
+        return cls(**d, metadata=metadata)

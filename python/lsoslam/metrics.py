@@ -1,0 +1,91 @@
+"""Error metrics of a run against its ground truth (the paper's Tables 2-4)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._core import wrap_angles
+from .log import Log
+from .result import RunResult
+
+
+def position_errors(log: Log, result: RunResult) -> np.ndarray:
+    """Euclidean position error after each control step (paper eq. 16), shape (T,)."""
+    _check(log, result)
+    return np.hypot(*(result.estimates[:, :2] - log.true_poses[:, :2]).T)
+
+
+def landmark_errors(log: Log, result: RunResult) -> tuple[np.ndarray, np.ndarray]:
+    """Distance of each mapped landmark from the truth, matched by id.
+
+    Returns ``(ids (L,), errors (L,))`` for the mapped landmarks whose id is in the log.
+    """
+    row_of = {int(i): k for k, i in enumerate(log.landmark_ids)}
+    keep = [k for k, i in enumerate(result.landmark_ids) if int(i) in row_of]
+    ids = result.landmark_ids[keep]
+    truth = log.landmarks[[row_of[int(i)] for i in ids]] if len(ids) else np.zeros((0, 2))
+    return ids, np.hypot(*(result.landmarks[keep] - truth).T) if len(ids) else np.zeros(0)
+
+
+def pose_nees(log: Log, result: RunResult) -> np.ndarray:
+    """Normalised estimation error squared of the pose per step, shape (T,).
+
+    ``e' P^-1 e`` with ``e`` the pose error (heading wrapped) and ``P`` the estimate's
+    covariance; NaN where ``P`` is singular. For a consistent filter it follows a
+    chi-square distribution with 3 degrees of freedom (mean 3).
+    """
+    _check(log, result)
+    err = result.estimates - log.true_poses
+    err[:, 2] = wrap_angles(np.ascontiguousarray(err[:, 2]))
+    out = np.full(len(err), np.nan)
+    ok = np.linalg.det(result.covariances) > 0
+    if ok.any():
+        sol = np.linalg.solve(result.covariances[ok], err[ok][..., None])[..., 0]
+        out[ok] = np.einsum("ij,ij->i", err[ok], sol)
+    return out
+
+
+def evaluate(log: Log, result: RunResult) -> dict:
+    """The paper's metrics of one run, and a few more.
+
+    Returns
+    -------
+    dict
+        ``mean_localization_error``: mean over control steps of the position error (m,
+        Tables 2 and 3); ``localization_error_variance``: its variance (m^2, Table 3);
+        ``rmse_x``, ``rmse_y`` (m, Table 4); ``rmse_landmarks``: RMS distance of the final
+        map from the truth over mapped landmarks, matched by id (m, Tables 2 and 4);
+        ``neff_mean``: mean effective sample size over weighted updates (Figure 4);
+        ``rmse_position`` (m), ``rmse_heading`` (rad), ``max_localization_error`` (m),
+        ``final_localization_error`` (m), ``n_landmarks_mapped``, ``nees_mean`` (pose NEES,
+        3 for a consistent filter), ``elapsed`` (s).
+    """
+    err = position_errors(log, result)
+    dx, dy = (result.estimates[:, :2] - log.true_poses[:, :2]).T
+    dh = wrap_angles(np.ascontiguousarray(result.estimates[:, 2] - log.true_poses[:, 2]))
+    _, lm_err = landmark_errors(log, result)
+    nees = pose_nees(log, result)
+    return {
+        "mean_localization_error": float(err.mean()),
+        "localization_error_variance": float(err.var()),
+        "rmse_x": float(np.sqrt(np.mean(dx**2))),
+        "rmse_y": float(np.sqrt(np.mean(dy**2))),
+        "rmse_landmarks": float(np.sqrt(np.mean(lm_err**2))) if lm_err.size else math.nan,
+        "neff_mean": float(result.neff.mean()) if result.neff.size else math.nan,
+        "rmse_position": float(np.sqrt(np.mean(err**2))),
+        "rmse_heading": float(np.sqrt(np.mean(dh**2))),
+        "max_localization_error": float(err.max()),
+        "final_localization_error": float(err[-1]),
+        "n_landmarks_mapped": int(len(result.landmark_ids)),
+        "nees_mean": float(np.nanmean(nees)) if np.isfinite(nees).any() else math.nan,
+        "elapsed": float(result.elapsed),
+    }
+
+
+def _check(log: Log, result: RunResult) -> None:
+    if not isinstance(log, Log) or not isinstance(result, RunResult):
+        raise ValueError("expected (Log, RunResult)")
+    if len(result) != len(log):
+        raise ValueError(f"result has {len(result)} steps but the log has {len(log)}: expected a result of this log")

@@ -1,0 +1,61 @@
+"""`RunResult`: what a filter recorded over a whole log."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True, eq=False)
+class RunResult:
+    """The outputs of :meth:`FastSlam2.run` (and of every filter's ``run``).
+
+    Attributes
+    ----------
+    estimates : ndarray, shape (T, 3)
+        Pose estimate after each control step: weighted mean position, circular weighted
+        mean heading.
+    covariances : ndarray, shape (T, 3, 3)
+        Covariance of each estimate (weighted particle spread plus the particles' own
+        predicted pose covariances).
+    neff : ndarray, shape (U,)
+        Effective sample size ``1 / sum(w**2)`` at each update that changed the weights
+        (an observation of an already mapped landmark), before resampling.
+    neff_steps : ndarray, shape (U,)
+        Control step of each ``neff`` entry.
+    resampled : ndarray of bool, shape (U,)
+        Whether the set was resampled at that update.
+    landmarks : ndarray, shape (L, 2)
+        Final map: per landmark, the weighted mean of the particles' estimates.
+    landmark_covariances : ndarray, shape (L, 2, 2)
+        Covariance of each map estimate (moment-matched mixture).
+    landmark_ids : ndarray of int64, shape (L,)
+        Landmark id of each map row, in the order first seen.
+    algorithm : str
+        Which filter produced it.
+    n_particles : int
+    seed : int
+    elapsed : float
+        Wall time of the run (s).
+    stats : dict
+        Counters: ``resamples``, ``degenerate_resets`` (updates after which every weight
+        had underflowed and weights were reset to uniform), ``skipped_ekf_steps``.
+    """
+
+    estimates: np.ndarray
+    covariances: np.ndarray
+    neff: np.ndarray
+    neff_steps: np.ndarray
+    resampled: np.ndarray
+    landmarks: np.ndarray
+    landmark_covariances: np.ndarray
+    landmark_ids: np.ndarray
+    algorithm: str
+    n_particles: int
+    seed: int
+    elapsed: float
+    stats: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.estimates.shape[0])

@@ -1,0 +1,167 @@
+//! Validated configuration of the particle filters.
+
+use crate::error::{Error, Result};
+use crate::models::Noise2;
+use crate::resampling::ResamplingScheme;
+use crate::Pose;
+
+/// How a particle's pose is drawn at each step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Proposal {
+    /// FastSLAM 1.0 (Montemerlo et al. 2002): each particle samples its own noisy control
+    /// from the motion model; the weight is the observation likelihood.
+    Motion,
+    /// FastSLAM 2.0 (Montemerlo et al. 2003): the pose is predicted in mean and covariance,
+    /// and at each observation sampled from the EKF posterior given the mapped observations.
+    Optimal,
+}
+
+/// The FastSLAM 2.0 importance weight.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Weighting {
+    /// `likelihood * prior / proposal` evaluated at the sampled pose (Bailey's
+    /// `sample_proposal`, the code behind the paper's numbers). The default.
+    Sample,
+    /// The marginal likelihood `N(z; h(prior), Hv Pv Hv' + Hf Pf Hf' + R)`, chained over the
+    /// observations (Probabilistic Robotics Table 13.3; Montemerlo et al. 2003 eq. 20).
+    Marginal,
+}
+
+impl std::str::FromStr for Weighting {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "sample" => Ok(Self::Sample),
+            "marginal" => Ok(Self::Marginal),
+            other => Err(Error::param(
+                "weighting",
+                "\"sample\" or \"marginal\"",
+                format!("{other:?}"),
+            )),
+        }
+    }
+}
+
+/// Configuration of a [`crate::ParticleFilter`], built with [`FilterConfig::new`] and the
+/// validated `with_*` setters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FilterConfig {
+    /// FastSLAM 1.0 or 2.0.
+    pub proposal: Proposal,
+    /// Number of particles (>= 1). Default 100.
+    pub n_particles: usize,
+    /// Resampling scheme. Default stratified (Bailey's).
+    pub resampling: ResamplingScheme,
+    /// Resample when `Neff < neff_threshold * n_particles`; in `[0, 1]`, 0 never resamples,
+    /// 1 resamples at every update with unequal weights. Default 0.75 (Bailey's).
+    pub neff_threshold: f64,
+    /// Control noise the filter assumes `[speed (m/s), steer (rad)]`. Default: the paper's
+    /// Table 1 (0.3 m/s, 1.5 deg).
+    pub motion_noise: Noise2,
+    /// Sensor noise the filter assumes `[range (m), bearing (rad)]`, both > 0. Default 0.1 m,
+    /// 1 deg.
+    pub observation_noise: Noise2,
+    /// FastSLAM 2.0 weight. Default [`Weighting::Sample`].
+    pub weighting: Weighting,
+    /// Seed of the filter's random streams. Default 0.
+    pub seed: u64,
+    /// Pose of every particle at the start. Default the origin.
+    pub start_pose: Pose,
+    /// Worker threads for this filter (`None`: rayon's global pool). Results do not depend
+    /// on it.
+    pub threads: Option<usize>,
+}
+
+impl FilterConfig {
+    /// The defaults above for the given proposal.
+    pub fn new(proposal: Proposal) -> Self {
+        Self {
+            proposal,
+            n_particles: 100,
+            resampling: ResamplingScheme::Stratified,
+            neff_threshold: 0.75,
+            motion_noise: Noise2::from_sigma(0.3, 1.5f64.to_radians()),
+            observation_noise: Noise2::from_sigma(0.1, 1f64.to_radians()),
+            weighting: Weighting::Sample,
+            seed: 0,
+            start_pose: Pose::zeros(),
+            threads: None,
+        }
+    }
+
+    /// Sets the particle count (>= 1).
+    pub fn with_n_particles(mut self, n: usize) -> Result<Self> {
+        if n == 0 {
+            return Err(Error::param("n_particles", "an integer >= 1", n));
+        }
+        self.n_particles = n;
+        Ok(self)
+    }
+
+    /// Sets the resampling scheme.
+    pub fn with_resampling(mut self, scheme: ResamplingScheme) -> Self {
+        self.resampling = scheme;
+        self
+    }
+
+    /// Sets the resampling threshold (fraction of the particle count, in `[0, 1]`).
+    pub fn with_neff_threshold(mut self, fraction: f64) -> Result<Self> {
+        if !(0.0..=1.0).contains(&fraction) {
+            return Err(Error::param(
+                "neff_threshold",
+                "a fraction in [0, 1]",
+                fraction,
+            ));
+        }
+        self.neff_threshold = fraction;
+        Ok(self)
+    }
+
+    /// Sets the assumed control noise std. devs (each finite, >= 0).
+    pub fn with_motion_noise(mut self, speed: f64, steer: f64) -> Result<Self> {
+        self.motion_noise = Noise2::new("motion_noise", speed, steer)?;
+        Ok(self)
+    }
+
+    /// Sets the assumed sensor noise std. devs (each finite, > 0).
+    pub fn with_observation_noise(mut self, range: f64, bearing: f64) -> Result<Self> {
+        let noise = Noise2::new("observation_noise", range, bearing)?;
+        if !noise.is_positive() {
+            return Err(Error::param(
+                "observation_noise",
+                "two finite standard deviations > 0",
+                format!("[{range}, {bearing}]"),
+            ));
+        }
+        self.observation_noise = noise;
+        Ok(self)
+    }
+
+    /// Sets the FastSLAM 2.0 weighting.
+    pub fn with_weighting(mut self, weighting: Weighting) -> Self {
+        self.weighting = weighting;
+        self
+    }
+
+    /// Sets the seed.
+    pub fn with_seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    /// Sets the start pose (finite).
+    pub fn with_start_pose(mut self, pose: Pose) -> Result<Self> {
+        crate::error::finite("start_pose", pose.as_slice())?;
+        self.start_pose = Pose::new(pose[0], pose[1], crate::wrap_angle(pose[2]));
+        Ok(self)
+    }
+
+    /// Sets the number of worker threads (>= 1), or `None` for rayon's global pool.
+    pub fn with_threads(mut self, threads: Option<usize>) -> Result<Self> {
+        if threads == Some(0) {
+            return Err(Error::param("threads", "an integer >= 1 or None", 0));
+        }
+        self.threads = threads;
+        Ok(self)
+    }
+}

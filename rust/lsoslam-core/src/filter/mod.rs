@@ -1,0 +1,740 @@
+//! FastSLAM 1.0 and 2.0 with known data association (the paper's Section 2, steps 1-4), as
+//! one particle filter parameterised by its [`Proposal`].
+//!
+//! Per control step every particle is predicted with the control (FastSLAM 2.0 predicts the
+//! pose mean and accumulates its covariance; FastSLAM 1.0 samples a noisy control per
+//! particle). At an observation the particles are weighted, their landmark EKFs updated, new
+//! landmarks initialised, and the set resampled when the effective sample size falls below
+//! the threshold. Weights are kept as logarithms.
+//!
+//! Determinism: every random draw of particle `i` comes from a stream keyed by
+//! `(seed, draw number, i)`, and resampling uses one filter-wide stream, so results are
+//! bit-identical whatever the number of threads.
+
+mod association;
+mod config;
+pub mod ekf;
+mod gaussian;
+mod particle;
+
+use std::sync::Arc;
+
+use nalgebra::{Matrix2, Matrix3, Vector3};
+use rand::RngExt;
+use rand_distr::StandardNormal;
+use rand_pcg::Pcg64;
+use rayon::prelude::*;
+
+pub use association::{Associated, KnownAssociation};
+pub use config::{FilterConfig, Proposal, Weighting};
+pub use ekf::{Innovation, Landmark};
+pub use gaussian::{log_density2, log_density3, sqrt_psd3};
+pub use particle::Particle;
+
+use crate::angle::wrap_angle;
+use crate::error::{finite, Error, Result};
+use crate::log::Observation;
+use crate::models::{Bicycle, MotionModel, RangeBearing};
+use crate::rng::{keyed, stream, Domain};
+use crate::{Control, Measurement, Point, Pose};
+
+/// Below these particle counts a step runs on the calling thread: rayon's dispatch costs more
+/// than the work. Results are the same either way.
+const PARALLEL_MIN_PREDICT: usize = 4096;
+const PARALLEL_MIN_UPDATE: usize = 256;
+
+/// Largest accepted bearing magnitude (rad); bearings are wrapped on input.
+const MAX_BEARING: f64 = 2.0 * std::f64::consts::TAU;
+
+/// What one observation update did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UpdateReport {
+    /// Observations of already mapped landmarks.
+    pub n_known: usize,
+    /// New landmarks initialised.
+    pub n_new: usize,
+    /// Effective sample size after weighting, when weights changed (`n_known > 0`).
+    pub neff: Option<f64>,
+    /// Whether the set was resampled.
+    pub resampled: bool,
+    /// Whether every weight underflowed and the weights were reset to uniform.
+    pub degenerate: bool,
+}
+
+/// Counters over a filter's life since its last reset.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FilterStats {
+    /// Updates that changed the weights.
+    pub weighted_updates: u64,
+    /// Resampling events.
+    pub resamples: u64,
+    /// Updates after which every weight was zero (reset to uniform).
+    pub degenerate_resets: u64,
+    /// Per-particle EKF steps skipped because a covariance was not invertible.
+    pub skipped_ekf_steps: u64,
+}
+
+/// The map estimate: one entry per mapped landmark.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapEstimate {
+    /// Landmark ids, in the order they were first seen.
+    pub ids: Vec<u64>,
+    /// Means `[x, y]`.
+    pub means: Vec<Point>,
+    /// Covariances.
+    pub covariances: Vec<Matrix2<f64>>,
+}
+
+/// Everything [`ParticleFilter::run`] records.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOutput {
+    /// The pose estimate after each control step (weighted mean, circular heading).
+    pub estimates: Vec<Pose>,
+    /// The estimate's covariance after each step (weighted spread plus the particles' own
+    /// predicted covariances).
+    pub covariances: Vec<Matrix3<f64>>,
+    /// Effective sample size at each update that changed the weights, before resampling.
+    pub neff: Vec<f64>,
+    /// The control step of each entry of `neff`.
+    pub neff_steps: Vec<usize>,
+    /// Whether the set was resampled at each entry of `neff`.
+    pub resampled: Vec<bool>,
+    /// The final map.
+    pub map: MapEstimate,
+    /// Counters of the run.
+    pub stats: FilterStats,
+}
+
+/// FastSLAM 1.0 / 2.0 over a motion model `M` and the range-bearing sensor.
+#[derive(Debug, Clone)]
+pub struct ParticleFilter<M: MotionModel = Bicycle> {
+    config: FilterConfig,
+    motion: M,
+    sensor: RangeBearing,
+    motion_cov: Matrix2<f64>,
+    observation_cov: Matrix2<f64>,
+    particles: Vec<Particle>,
+    log_weights: Vec<f64>,
+    /// Normalised weights, kept in step with `log_weights`.
+    weights: Vec<f64>,
+    association: KnownAssociation,
+    resample_rng: Pcg64,
+    draws: u64,
+    stats: FilterStats,
+    pool: Option<Arc<rayon::ThreadPool>>,
+}
+
+impl<M: MotionModel + Clone> ParticleFilter<M> {
+    /// A filter with every particle at the configured start pose and an empty map.
+    pub fn new(config: FilterConfig, motion: M) -> Result<Self> {
+        if config.n_particles == 0 {
+            return Err(Error::param("n_particles", "an integer >= 1", 0));
+        }
+        if !config.observation_noise.is_positive() {
+            let s = config.observation_noise.sigma();
+            return Err(Error::param(
+                "observation_noise",
+                "two finite standard deviations > 0",
+                format!("[{}, {}]", s[0], s[1]),
+            ));
+        }
+        let pool = match config.threads {
+            None => None,
+            Some(n) => Some(Arc::new(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .build()
+                    .map_err(|e| {
+                        Error::param("threads", "a thread count the system can start", e)
+                    })?,
+            )),
+        };
+        let n = config.n_particles;
+        let mut filter = Self {
+            motion_cov: config.motion_noise.covariance(),
+            observation_cov: config.observation_noise.covariance(),
+            particles: Vec::new(),
+            log_weights: Vec::new(),
+            weights: Vec::new(),
+            association: KnownAssociation::default(),
+            resample_rng: stream(config.seed, Domain::Filter),
+            draws: 0,
+            stats: FilterStats::default(),
+            pool,
+            motion,
+            sensor: RangeBearing,
+            config,
+        };
+        filter.reset();
+        debug_assert_eq!(filter.particles.len(), n);
+        Ok(filter)
+    }
+
+    /// Back to the state right after construction: same start pose, empty maps, uniform
+    /// weights, random streams restarted from the seed.
+    pub fn reset(&mut self) {
+        let n = self.config.n_particles;
+        self.particles = vec![Particle::new(self.config.start_pose); n];
+        self.log_weights = vec![0.0; n];
+        self.weights = vec![1.0 / n as f64; n];
+        self.association = KnownAssociation::default();
+        self.resample_rng = stream(self.config.seed, Domain::Filter);
+        self.draws = 0;
+        self.stats = FilterStats::default();
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &FilterConfig {
+        &self.config
+    }
+
+    /// The motion model.
+    pub fn motion_model(&self) -> &M {
+        &self.motion
+    }
+
+    /// The particles.
+    pub fn particles(&self) -> &[Particle] {
+        &self.particles
+    }
+
+    /// Normalised weights (sum to one).
+    pub fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+
+    /// Log weights, up to a common constant (the largest is 0 after each update).
+    pub fn log_weights(&self) -> &[f64] {
+        &self.log_weights
+    }
+
+    /// Counters since the last reset.
+    pub fn stats(&self) -> FilterStats {
+        self.stats
+    }
+
+    /// Effective sample size `1 / sum(w^2)`.
+    pub fn neff(&self) -> f64 {
+        1.0 / self.weights.iter().map(|w| w * w).sum::<f64>()
+    }
+
+    /// The pose estimate: weighted mean position and circular weighted mean heading.
+    pub fn estimate(&self) -> Pose {
+        let (mut x, mut y, mut s, mut c) = (0.0, 0.0, 0.0, 0.0);
+        for (p, &w) in self.particles.iter().zip(&self.weights) {
+            x += w * p.pose[0];
+            y += w * p.pose[1];
+            let (sin, cos) = p.pose[2].sin_cos();
+            s += w * sin;
+            c += w * cos;
+        }
+        Pose::new(x, y, s.atan2(c))
+    }
+
+    /// The covariance of the estimate: `sum w_i (P_i + d_i d_i')` with `d_i` the particle's
+    /// offset from [`ParticleFilter::estimate`] (heading wrapped) and `P_i` its predicted
+    /// pose covariance (FastSLAM 2.0 between observations; zero otherwise).
+    pub fn covariance(&self) -> Matrix3<f64> {
+        let mean = self.estimate();
+        self.covariance_about(&mean)
+    }
+
+    fn covariance_about(&self, mean: &Pose) -> Matrix3<f64> {
+        let mut cov = Matrix3::zeros();
+        for (p, &w) in self.particles.iter().zip(&self.weights) {
+            let d = pose_difference(&p.pose, mean);
+            cov += (p.pose_cov + d * d.transpose()) * w;
+        }
+        gaussian::symmetrised(&cov)
+    }
+
+    /// The map estimate. With known association every particle maps the same landmarks, and
+    /// each landmark's estimate is the moment-matched mixture of the particles' EKFs.
+    pub fn map(&self) -> MapEstimate {
+        let ids = self.association.ids().to_vec();
+        let mut means = vec![Point::zeros(); ids.len()];
+        let mut covariances = vec![Matrix2::zeros(); ids.len()];
+        for (p, &w) in self.particles.iter().zip(&self.weights) {
+            for (k, lm) in p.map.iter().enumerate() {
+                means[k] += lm.mean * w;
+            }
+        }
+        for (p, &w) in self.particles.iter().zip(&self.weights) {
+            for (k, lm) in p.map.iter().enumerate() {
+                let d = lm.mean - means[k];
+                covariances[k] += (lm.cov + d * d.transpose()) * w;
+            }
+        }
+        MapEstimate {
+            ids,
+            means,
+            covariances,
+        }
+    }
+
+    /// Predicts every particle through one control step.
+    ///
+    /// Errors (state untouched): a non-finite control, or `dt` not finite and > 0.
+    pub fn predict(&mut self, control: &Control, dt: f64) -> Result<()> {
+        validate_control(control, dt)?;
+        self.predict_unchecked(control, dt);
+        Ok(())
+    }
+
+    fn predict_unchecked(&mut self, control: &Control, dt: f64) {
+        let draw = match self.config.proposal {
+            Proposal::Motion => self.next_draw(),
+            Proposal::Optimal => 0,
+        };
+        let motion = &self.motion;
+        let parallel = self.particles.len() >= PARALLEL_MIN_PREDICT;
+        match self.config.proposal {
+            Proposal::Optimal => {
+                let q = self.motion_cov;
+                for_each_particle(
+                    self.pool.as_deref(),
+                    parallel,
+                    &mut self.particles,
+                    &mut self.log_weights,
+                    |_, p, _| {
+                        // Bailey's predict: Pv = Gv Pv Gv' + Gu Q Gu', Jacobians at the prior pose.
+                        let jac = motion.jacobians(&p.pose, control, dt);
+                        p.pose_cov = gaussian::symmetrised(
+                            &(jac.pose * p.pose_cov * jac.pose.transpose()
+                                + jac.control * q * jac.control.transpose()),
+                        );
+                        p.pose = motion.predict(&p.pose, control, dt);
+                    },
+                );
+            }
+            Proposal::Motion => {
+                let sigma = self.config.motion_noise.sigma();
+                let seed = self.config.seed;
+                for_each_particle(
+                    self.pool.as_deref(),
+                    parallel,
+                    &mut self.particles,
+                    &mut self.log_weights,
+                    |i, p, _| {
+                        let mut rng = keyed(seed, Domain::Particle, draw, i as u64);
+                        let nv: f64 = rng.sample(StandardNormal);
+                        let ng: f64 = rng.sample(StandardNormal);
+                        let noisy =
+                            Control::new(control[0] + sigma[0] * nv, control[1] + sigma[1] * ng);
+                        p.pose = motion.predict(&p.pose, &noisy, dt);
+                    },
+                );
+            }
+        }
+    }
+
+    /// Incorporates one set of observations `(measurement [range, bearing], landmark id)`.
+    ///
+    /// Errors (state untouched): a non-finite value, a range <= 0, a bearing outside
+    /// `[-4 pi, 4 pi]`, or an id that appears twice.
+    pub fn update(&mut self, observations: &[(Measurement, u64)]) -> Result<UpdateReport> {
+        validate_observations("observations", observations)?;
+        let wrapped: Vec<(Measurement, u64)> = observations
+            .iter()
+            .map(|(z, id)| (Measurement::new(z[0], wrap_angle(z[1])), *id))
+            .collect();
+        Ok(self.update_unchecked(&wrapped))
+    }
+
+    fn update_unchecked(&mut self, observations: &[(Measurement, u64)]) -> UpdateReport {
+        let associated = self.association.associate(observations);
+        let mut report = UpdateReport {
+            n_known: associated.known.len(),
+            n_new: associated.new.len(),
+            neff: None,
+            resampled: false,
+            degenerate: false,
+        };
+        if observations.is_empty() {
+            return report;
+        }
+        let (seed, draw) = (self.config.seed, self.next_draw());
+        let parallel = self.particles.len() >= PARALLEL_MIN_UPDATE;
+        let step = ParticleUpdate {
+            sensor: &self.sensor,
+            observation_cov: &self.observation_cov,
+            proposal: self.config.proposal,
+            weighting: self.config.weighting,
+            associated: &associated,
+        };
+        let skipped = std::sync::atomic::AtomicU64::new(0);
+        for_each_particle(
+            self.pool.as_deref(),
+            parallel,
+            &mut self.particles,
+            &mut self.log_weights,
+            |i, p, log_w| {
+                let mut rng = keyed(seed, Domain::Particle, draw, i as u64);
+                let failures = step.apply(p, log_w, &mut rng);
+                if failures > 0 {
+                    skipped.fetch_add(failures, std::sync::atomic::Ordering::Relaxed);
+                }
+            },
+        );
+        self.stats.skipped_ekf_steps += skipped.into_inner();
+        if associated.known.is_empty() {
+            return report;
+        }
+        self.stats.weighted_updates += 1;
+        report.degenerate = self.normalise();
+        let neff = self.neff();
+        report.neff = Some(neff);
+        if neff < self.config.neff_threshold * self.particles.len() as f64 {
+            self.resample();
+            report.resampled = true;
+        }
+        report
+    }
+
+    /// Runs a whole log from the start pose: `controls[k]` for `dts[k]`, then the
+    /// observations whose `step` is `k`. Resets the filter first; on return the filter holds
+    /// the final state, so stepping can continue from it.
+    ///
+    /// Errors (state untouched): lengths that differ, a non-finite control, a `dt` <= 0,
+    /// observations not ordered by step or past the last step, or an invalid observation.
+    pub fn run(
+        &mut self,
+        controls: &[Control],
+        dts: &[f64],
+        observations: &[Observation],
+    ) -> Result<RunOutput> {
+        validate_run(controls, dts, observations)?;
+        self.reset();
+        let steps = controls.len();
+        let mut out = RunOutput {
+            estimates: Vec::with_capacity(steps),
+            covariances: Vec::with_capacity(steps),
+            neff: Vec::new(),
+            neff_steps: Vec::new(),
+            resampled: Vec::new(),
+            map: MapEstimate {
+                ids: Vec::new(),
+                means: Vec::new(),
+                covariances: Vec::new(),
+            },
+            stats: FilterStats::default(),
+        };
+        let mut cursor = 0;
+        let mut batch: Vec<(Measurement, u64)> = Vec::new();
+        for (k, (control, &dt)) in controls.iter().zip(dts).enumerate() {
+            self.predict_unchecked(control, dt);
+            batch.clear();
+            while cursor < observations.len() && observations[cursor].step == k {
+                let o = &observations[cursor];
+                batch.push((
+                    Measurement::new(o.measurement[0], wrap_angle(o.measurement[1])),
+                    o.id,
+                ));
+                cursor += 1;
+            }
+            if !batch.is_empty() {
+                let report = self.update_unchecked(&batch);
+                if let Some(neff) = report.neff {
+                    out.neff.push(neff);
+                    out.neff_steps.push(k);
+                    out.resampled.push(report.resampled);
+                }
+            }
+            let estimate = self.estimate();
+            out.covariances.push(self.covariance_about(&estimate));
+            out.estimates.push(estimate);
+        }
+        out.map = self.map();
+        out.stats = self.stats;
+        Ok(out)
+    }
+
+    fn next_draw(&mut self) -> u64 {
+        self.draws += 1;
+        self.draws
+    }
+
+    /// Normalises the weights (largest log weight becomes 0). Returns true when every
+    /// weight had underflowed (or was NaN) and the weights were reset to uniform.
+    fn normalise(&mut self) -> bool {
+        let max = self
+            .log_weights
+            .iter()
+            .copied()
+            .filter(|w| !w.is_nan())
+            .fold(f64::NEG_INFINITY, f64::max);
+        let n = self.log_weights.len() as f64;
+        if !max.is_finite() {
+            self.log_weights.iter_mut().for_each(|w| *w = 0.0);
+            self.weights.iter_mut().for_each(|w| *w = 1.0 / n);
+            self.stats.degenerate_resets += 1;
+            return true;
+        }
+        let mut total = 0.0;
+        for (lw, w) in self.log_weights.iter_mut().zip(self.weights.iter_mut()) {
+            *lw = if lw.is_nan() {
+                f64::NEG_INFINITY
+            } else {
+                *lw - max
+            };
+            *w = lw.exp();
+            total += *w;
+        }
+        self.weights.iter_mut().for_each(|w| *w /= total);
+        false
+    }
+
+    fn resample(&mut self) {
+        let rng = &mut self.resample_rng;
+        let indices = self
+            .config
+            .resampling
+            .resample(&self.weights, || rng.random::<f64>());
+        self.particles = indices.iter().map(|&i| self.particles[i].clone()).collect();
+        let n = self.particles.len() as f64;
+        self.log_weights.iter_mut().for_each(|w| *w = 0.0);
+        self.weights.iter_mut().for_each(|w| *w = 1.0 / n);
+        self.stats.resamples += 1;
+    }
+}
+
+/// The per-particle part of an observation update, shared read-only by all workers.
+struct ParticleUpdate<'a> {
+    sensor: &'a RangeBearing,
+    observation_cov: &'a Matrix2<f64>,
+    proposal: Proposal,
+    weighting: Weighting,
+    associated: &'a Associated,
+}
+
+impl ParticleUpdate<'_> {
+    /// Updates one particle and its log weight; returns the number of EKF steps skipped.
+    fn apply(&self, p: &mut Particle, log_w: &mut f64, rng: &mut impl rand::Rng) -> u64 {
+        let known = &self.associated.known;
+        let new = &self.associated.new;
+        let r = self.observation_cov;
+        let mut failures = 0;
+        match self.proposal {
+            Proposal::Optimal => {
+                if !known.is_empty() {
+                    // Bailey's sample_proposal: sequential EKF updates of the pose by the mapped
+                    // observations, then one sample from the resulting Gaussian.
+                    let (prior_pose, prior_cov) = (p.pose, p.pose_cov);
+                    let (mut pose, mut cov) = (prior_pose, prior_cov);
+                    let mut marginal = 0.0;
+                    for (z, slot) in known {
+                        match ekf::update_pose_proposal(
+                            self.sensor,
+                            &mut pose,
+                            &mut cov,
+                            &p.map[*slot],
+                            z,
+                            r,
+                        ) {
+                            Some(innovation) => marginal += innovation.log_likelihood(),
+                            None => failures += 1,
+                        }
+                    }
+                    let sample = sample_pose(&pose, &cov, rng);
+                    *log_w += match self.weighting {
+                        Weighting::Marginal => marginal,
+                        Weighting::Sample => {
+                            let like: f64 = known
+                                .iter()
+                                .map(|(z, slot)| {
+                                    ekf::landmark_innovation(
+                                        self.sensor,
+                                        &p.map[*slot],
+                                        &sample,
+                                        z,
+                                        r,
+                                    )
+                                    .log_likelihood()
+                                })
+                                .sum();
+                            let prior =
+                                log_density3(&pose_difference(&sample, &prior_pose), &prior_cov);
+                            let proposal = log_density3(&pose_difference(&sample, &pose), &cov);
+                            like + prior - proposal
+                        }
+                    };
+                    p.pose = sample;
+                    p.pose_cov = Matrix3::zeros();
+                    let map = Arc::make_mut(&mut p.map);
+                    for (z, slot) in known {
+                        if ekf::update_landmark(self.sensor, &mut map[*slot], &sample, z, r)
+                            .is_none()
+                        {
+                            failures += 1;
+                        }
+                    }
+                } else if !new.is_empty() {
+                    // Only new landmarks: sample the pose from its prediction before mapping.
+                    p.pose = sample_pose(&p.pose, &p.pose_cov, rng);
+                    p.pose_cov = Matrix3::zeros();
+                }
+            }
+            Proposal::Motion => {
+                if !known.is_empty() {
+                    let map = Arc::make_mut(&mut p.map);
+                    for (z, slot) in known {
+                        match ekf::update_landmark(self.sensor, &mut map[*slot], &p.pose, z, r) {
+                            Some(innovation) => *log_w += innovation.log_likelihood(),
+                            None => failures += 1,
+                        }
+                    }
+                }
+            }
+        }
+        if !new.is_empty() {
+            let map = Arc::make_mut(&mut p.map);
+            map.extend(
+                new.iter()
+                    .map(|z| ekf::init_landmark(self.sensor, &p.pose, z, r)),
+            );
+        }
+        failures
+    }
+}
+
+/// A draw from `N(mean, cov)`, heading wrapped.
+fn sample_pose(mean: &Pose, cov: &Matrix3<f64>, rng: &mut impl rand::Rng) -> Pose {
+    let n = Vector3::new(
+        rng.sample(StandardNormal),
+        rng.sample(StandardNormal),
+        rng.sample(StandardNormal),
+    );
+    let x = mean + sqrt_psd3(cov) * n;
+    Pose::new(x[0], x[1], wrap_angle(x[2]))
+}
+
+/// `a - b` with the heading difference wrapped.
+#[inline]
+pub fn pose_difference(a: &Pose, b: &Pose) -> Vector3<f64> {
+    Vector3::new(a[0] - b[0], a[1] - b[1], wrap_angle(a[2] - b[2]))
+}
+
+fn for_each_particle<F>(
+    pool: Option<&rayon::ThreadPool>,
+    parallel: bool,
+    particles: &mut [Particle],
+    log_weights: &mut [f64],
+    f: F,
+) where
+    F: Fn(usize, &mut Particle, &mut f64) + Send + Sync,
+{
+    if !parallel {
+        for (i, (p, w)) in particles.iter_mut().zip(log_weights.iter_mut()).enumerate() {
+            f(i, p, w);
+        }
+        return;
+    }
+    let mut work = move || {
+        particles
+            .par_iter_mut()
+            .zip(log_weights.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (p, w))| f(i, p, w))
+    };
+    match pool {
+        Some(pool) => pool.install(work),
+        None => work(),
+    }
+}
+
+fn validate_control(control: &Control, dt: f64) -> Result<()> {
+    finite("control", control.as_slice())?;
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(Error::input(
+            "dt",
+            format!("expected a finite time step > 0 s, got {dt}"),
+        ));
+    }
+    Ok(())
+}
+
+fn validate_observations(name: &str, observations: &[(Measurement, u64)]) -> Result<()> {
+    for (k, (z, id)) in observations.iter().enumerate() {
+        if !(z[0].is_finite() && z[0] > 0.0) {
+            return Err(Error::input(
+                name,
+                format!("row {k}: expected a finite range > 0 m, got {}", z[0]),
+            ));
+        }
+        if !(z[1].is_finite() && z[1].abs() <= MAX_BEARING) {
+            return Err(Error::input(
+                name,
+                format!(
+                    "row {k}: expected a finite bearing within [-4 pi, 4 pi] rad, got {}",
+                    z[1]
+                ),
+            ));
+        }
+        if observations[..k].iter().any(|(_, other)| other == id) {
+            return Err(Error::input(
+                name,
+                format!("row {k}: landmark id {id} appears twice in one update"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn validate_run(controls: &[Control], dts: &[f64], observations: &[Observation]) -> Result<()> {
+    if controls.len() != dts.len() {
+        return Err(Error::input(
+            "dts",
+            format!(
+                "expected one time step per control ({}), got {}",
+                controls.len(),
+                dts.len()
+            ),
+        ));
+    }
+    for (k, (c, &dt)) in controls.iter().zip(dts).enumerate() {
+        validate_control(c, dt).map_err(|e| match e {
+            Error::InvalidInput { name, reason } => {
+                Error::input(format!("{name} at step {k}"), reason)
+            }
+            other => other,
+        })?;
+    }
+    let mut start = 0;
+    while start < observations.len() {
+        let step = observations[start].step;
+        if step >= controls.len() {
+            return Err(Error::input(
+                "observations",
+                format!(
+                    "row {start}: step {step} is past the last control step {}",
+                    controls.len().saturating_sub(1)
+                ),
+            ));
+        }
+        let mut end = start;
+        while end < observations.len() && observations[end].step == step {
+            end += 1;
+        }
+        if end < observations.len() && observations[end].step < step {
+            return Err(Error::input(
+                "observations",
+                format!(
+                    "row {end}: expected rows ordered by step, got step {} after {step}",
+                    observations[end].step
+                ),
+            ));
+        }
+        let batch: Vec<(Measurement, u64)> = observations[start..end]
+            .iter()
+            .map(|o| (o.measurement, o.id))
+            .collect();
+        validate_observations("observations", &batch).map_err(|e| match e {
+            Error::InvalidInput { reason, .. } => {
+                Error::input("observations", format!("at step {step}, {reason}"))
+            }
+            other => other,
+        })?;
+        start = end;
+    }
+    Ok(())
+}

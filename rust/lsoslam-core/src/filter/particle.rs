@@ -1,0 +1,36 @@
+//! A FastSLAM particle: one pose hypothesis and its own map of independent landmark EKFs
+//! (the paper's eq. 3).
+
+use std::sync::Arc;
+
+use nalgebra::Matrix3;
+
+use super::ekf::Landmark;
+use crate::Pose;
+
+/// One particle.
+///
+/// The map is shared copy-on-write: resampling copies the `Arc`, and the first update that
+/// changes a shared map copies it (`Arc::make_mut`), so duplicated particles never alias a
+/// landmark that one of them then changes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Particle {
+    /// The pose (mean of the predicted pose between observation updates in FastSLAM 2.0).
+    pub pose: Pose,
+    /// FastSLAM 2.0: the covariance accumulated by prediction since the pose was last
+    /// sampled (zero right after sampling). Always zero in FastSLAM 1.0.
+    pub pose_cov: Matrix3<f64>,
+    /// Landmark EKFs, indexed by the filter's landmark slot.
+    pub map: Arc<Vec<Landmark>>,
+}
+
+impl Particle {
+    /// A particle at `pose` with an empty map.
+    pub fn new(pose: Pose) -> Self {
+        Self {
+            pose,
+            pose_cov: Matrix3::zeros(),
+            map: Arc::new(Vec::new()),
+        }
+    }
+}

@@ -1,0 +1,41 @@
+//! # lsoslam-core
+//!
+//! Landmark SLAM with particle filters, in pure Rust: the simulator of the paper's Section 5
+//! (Bailey's bicycle vehicle driving the `example_webmap` waypoints), FastSLAM 1.0 and
+//! FastSLAM 2.0 (Montemerlo et al. 2002, 2003), with known data association.
+//!
+//! The crate has no Python dependency; `lsoslam-py` wraps it as `lsoslam._core`.
+//!
+//! Conventions used everywhere:
+//! - a pose is `[x, y, heading]` in metres and radians, heading wrapped by [`wrap_angle`];
+//! - a bicycle control is `[speed, steer]` in m/s and radians (steer relative to the body);
+//! - an observation is `[range, bearing]` in metres and radians;
+//! - noise is given as standard deviations of independent components ([`Noise2`]).
+
+pub mod angle;
+pub mod error;
+pub mod filter;
+pub mod log;
+pub mod models;
+pub mod resampling;
+pub mod rng;
+pub mod scenario;
+pub mod simulator;
+
+pub use angle::wrap_angle;
+pub use error::{Error, Result};
+pub use filter::{FilterConfig, ParticleFilter, Proposal, RunOutput};
+pub use log::{Log, Observation};
+pub use models::{Bicycle, MotionModel, Noise2, ObservationModel, RangeBearing};
+pub use resampling::ResamplingScheme;
+pub use scenario::Scenario;
+pub use simulator::{ObservationTiming, SimConfig, Simulator};
+
+/// A robot pose `[x, y, heading]`.
+pub type Pose = nalgebra::Vector3<f64>;
+/// A control `[speed, steer]` (bicycle) or `[speed, turn rate]` (unicycle).
+pub type Control = nalgebra::Vector2<f64>;
+/// A range-bearing measurement `[range, bearing]`.
+pub type Measurement = nalgebra::Vector2<f64>;
+/// A point landmark `[x, y]`.
+pub type Point = nalgebra::Vector2<f64>;

@@ -1,0 +1,459 @@
+//! The paper's simulator (Section 5), which is Tim Bailey's FastSLAM simulation: a bicycle
+//! vehicle (eq. 14) steers toward each waypoint in turn with limited steer angle and steer
+//! rate, and a range-bearing sensor (eq. 15) sees landmarks in a forward half disc.
+//!
+//! The true vehicle drives with the noise-free controls; the filter receives one noisy copy
+//! of each control, and noisy measurements. Control noise and sensor noise come from two
+//! separate streams of the simulator's seed, and a filter's seed drives unrelated streams.
+
+use rand::RngExt;
+use rand_distr::StandardNormal;
+
+use crate::angle::wrap_angle;
+use crate::error::{non_negative, positive, Error, Result};
+use crate::log::{Log, Observation};
+use crate::models::{Bicycle, MotionModel, Noise2, ObservationModel, RangeBearing};
+use crate::rng::{stream, Domain};
+use crate::scenario::Scenario;
+use crate::{Control, Measurement};
+
+/// When observations are made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObservationTiming {
+    /// Bailey's accumulator: add `dt` to a running sum each step and observe when the sum
+    /// reaches `observe_every * dt`, then reset it. In floating point eight additions of
+    /// 0.025 give 0.19999999999999998 < 0.2, so with the defaults this observes every
+    /// **9** steps, as the code behind the paper's numbers did.
+    Accumulated,
+    /// Exactly every `observe_every` steps.
+    Exact,
+}
+
+impl std::str::FromStr for ObservationTiming {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "accumulated" => Ok(Self::Accumulated),
+            "exact" => Ok(Self::Exact),
+            other => Err(Error::param(
+                "observation_timing",
+                "\"accumulated\" or \"exact\"",
+                format!("{other:?}"),
+            )),
+        }
+    }
+}
+
+/// The simulator's parameters, SI units throughout. Build with [`SimConfig::paper`],
+/// [`SimConfig::bailey`] or [`SimConfig::preset`] and adjust with the validated `with_*`
+/// setters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimConfig {
+    /// Vehicle speed (m/s). Default 3.
+    pub speed: f64,
+    /// Largest steer angle magnitude (rad). Default 30 deg (Bailey's; Table 1's 10 deg cannot
+    /// drive the webmap).
+    pub max_steer: f64,
+    /// Largest steer rate (rad/s). Default 20 deg/s.
+    pub max_steer_rate: f64,
+    /// Wheelbase (m). Default 4.
+    pub wheelbase: f64,
+    /// Control period (s). Default 0.025.
+    pub dt: f64,
+    /// Control noise `[speed, steer]` std. dev. Paper: 0.3 m/s, 1.5 deg; Bailey: 0.3 m/s, 3 deg.
+    pub motion_noise: Noise2,
+    /// Sensor noise `[range, bearing]` std. dev. Default 0.1 m, 1 deg.
+    pub observation_noise: Noise2,
+    /// Sensor range (m). Default 30.
+    pub max_range: f64,
+    /// Observation period in control steps. Default 8 (see [`ObservationTiming`]).
+    pub observe_every: usize,
+    /// How the observation period is counted. Default [`ObservationTiming::Accumulated`].
+    pub observation_timing: ObservationTiming,
+    /// Distance at which a waypoint counts as reached (m). Default 1.
+    pub waypoint_tolerance: f64,
+    /// Passes through the waypoint list. Paper preset 1, Bailey preset 2.
+    pub loops: usize,
+    /// Steps allowed between reaching two waypoints before the run fails. Default 20,000
+    /// (500 s at the default dt; the webmap's longest leg takes about 800 steps).
+    pub max_steps_per_waypoint: usize,
+}
+
+macro_rules! setter {
+    ($(#[$doc:meta])* $name:ident, $field:ident, $check:expr) => {
+        $(#[$doc])*
+        pub fn $name(mut self, value: f64) -> Result<Self> {
+            self.$field = $check(stringify!($field), value)?;
+            Ok(self)
+        }
+    };
+}
+
+impl SimConfig {
+    /// The paper's Table 1 noise with Bailey's steering limits and one loop.
+    pub fn paper() -> Self {
+        Self {
+            speed: 3.0,
+            max_steer: 30f64.to_radians(),
+            max_steer_rate: 20f64.to_radians(),
+            wheelbase: 4.0,
+            dt: 0.025,
+            motion_noise: noise(0.3, 1.5f64.to_radians()),
+            observation_noise: noise(0.1, 1f64.to_radians()),
+            max_range: 30.0,
+            observe_every: 8,
+            observation_timing: ObservationTiming::Accumulated,
+            waypoint_tolerance: 1.0,
+            loops: 1,
+            max_steps_per_waypoint: 20_000,
+        }
+    }
+
+    /// Bailey's `configfile.m`: steer noise 3 deg and two loops.
+    pub fn bailey() -> Self {
+        Self {
+            motion_noise: noise(0.3, 3f64.to_radians()),
+            loops: 2,
+            ..Self::paper()
+        }
+    }
+
+    /// A preset by name: `"paper"` or `"bailey"`.
+    pub fn preset(name: &str) -> Result<Self> {
+        match name {
+            "paper" => Ok(Self::paper()),
+            "bailey" => Ok(Self::bailey()),
+            other => Err(Error::param(
+                "preset",
+                "\"paper\" or \"bailey\"",
+                format!("{other:?}"),
+            )),
+        }
+    }
+
+    setter!(/// Sets the speed (m/s, > 0).
+        with_speed, speed, positive);
+    setter!(/// Sets the largest steer angle (rad, > 0).
+        with_max_steer, max_steer, positive);
+    setter!(/// Sets the largest steer rate (rad/s, > 0).
+        with_max_steer_rate, max_steer_rate, positive);
+    setter!(/// Sets the wheelbase (m, > 0).
+        with_wheelbase, wheelbase, positive);
+    setter!(/// Sets the control period (s, > 0).
+        with_dt, dt, positive);
+    setter!(/// Sets the sensor range (m, > 0).
+        with_max_range, max_range, positive);
+    setter!(/// Sets the waypoint tolerance (m, > 0).
+        with_waypoint_tolerance, waypoint_tolerance, positive);
+
+    /// Sets the control noise std. devs `[speed (m/s), steer (rad)]`, each >= 0.
+    pub fn with_motion_noise(mut self, speed: f64, steer: f64) -> Result<Self> {
+        self.motion_noise = Noise2::new("motion_noise", speed, steer)?;
+        Ok(self)
+    }
+
+    /// Sets the sensor noise std. devs `[range (m), bearing (rad)]`, each >= 0.
+    pub fn with_observation_noise(mut self, range: f64, bearing: f64) -> Result<Self> {
+        self.observation_noise = Noise2::new("observation_noise", range, bearing)?;
+        Ok(self)
+    }
+
+    /// Sets the observation period in control steps (>= 1).
+    pub fn with_observe_every(mut self, steps: usize) -> Result<Self> {
+        self.observe_every = at_least_one("observe_every", steps)?;
+        Ok(self)
+    }
+
+    /// Sets the observation timing.
+    pub fn with_observation_timing(mut self, timing: ObservationTiming) -> Self {
+        self.observation_timing = timing;
+        self
+    }
+
+    /// Sets the number of loops (>= 1).
+    pub fn with_loops(mut self, loops: usize) -> Result<Self> {
+        self.loops = at_least_one("loops", loops)?;
+        Ok(self)
+    }
+
+    /// Sets the step budget per waypoint (>= 1).
+    pub fn with_max_steps_per_waypoint(mut self, steps: usize) -> Result<Self> {
+        self.max_steps_per_waypoint = at_least_one("max_steps_per_waypoint", steps)?;
+        Ok(self)
+    }
+
+    /// Checks every field (for configurations built by struct literal).
+    pub fn validate(&self) -> Result<()> {
+        for (name, v) in [
+            ("speed", self.speed),
+            ("max_steer", self.max_steer),
+            ("max_steer_rate", self.max_steer_rate),
+            ("wheelbase", self.wheelbase),
+            ("dt", self.dt),
+            ("max_range", self.max_range),
+            ("waypoint_tolerance", self.waypoint_tolerance),
+        ] {
+            positive(name, v)?;
+        }
+        for (name, n) in [
+            ("observe_every", self.observe_every),
+            ("loops", self.loops),
+            ("max_steps_per_waypoint", self.max_steps_per_waypoint),
+        ] {
+            at_least_one(name, n)?;
+        }
+        let m = self.motion_noise.sigma();
+        let o = self.observation_noise.sigma();
+        Noise2::new("motion_noise", m[0], m[1])?;
+        Noise2::new("observation_noise", o[0], o[1])?;
+        non_negative("max_steer", self.max_steer)?;
+        Ok(())
+    }
+}
+
+fn noise(a: f64, b: f64) -> Noise2 {
+    Noise2::from_sigma(a, b)
+}
+
+fn at_least_one(name: &'static str, n: usize) -> Result<usize> {
+    if n >= 1 {
+        Ok(n)
+    } else {
+        Err(Error::param(name, "an integer >= 1", n))
+    }
+}
+
+/// Drives a [`Scenario`] with a [`SimConfig`] and records a [`Log`].
+#[derive(Debug, Clone)]
+pub struct Simulator {
+    config: SimConfig,
+    scenario: Scenario,
+    seed: u64,
+}
+
+impl Simulator {
+    /// A simulator; the configuration is validated.
+    pub fn new(config: SimConfig, scenario: Scenario, seed: u64) -> Result<Self> {
+        config.validate()?;
+        Ok(Self {
+            config,
+            scenario,
+            seed,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SimConfig {
+        &self.config
+    }
+
+    /// The scenario.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// Runs the scenario to the last waypoint of the last loop.
+    ///
+    /// Fails with [`Error::WaypointUnreachable`] when a waypoint is not reached within
+    /// `max_steps_per_waypoint` steps.
+    pub fn run(&self) -> Result<Log> {
+        let cfg = &self.config;
+        let vehicle = Bicycle::new(cfg.wheelbase)?;
+        let sensor = RangeBearing;
+        let waypoints = self.scenario.waypoints();
+        let landmarks = self.scenario.landmarks();
+        let mut control_rng = stream(self.seed, Domain::ControlNoise);
+        let mut sensor_rng = stream(self.seed, Domain::SensorNoise);
+        let control_sigma = cfg.motion_noise.sigma();
+        let sensor_sigma = cfg.observation_noise.sigma();
+        let tolerance2 = cfg.waypoint_tolerance * cfg.waypoint_tolerance;
+        let max_steer_step = cfg.max_steer_rate * cfg.dt;
+        let observe_threshold = cfg.observe_every as f64 * cfg.dt;
+        let range2 = cfg.max_range * cfg.max_range;
+
+        let mut log = Log {
+            dts: Vec::new(),
+            times: Vec::new(),
+            controls: Vec::new(),
+            true_controls: Vec::new(),
+            true_poses: Vec::new(),
+            observations: Vec::new(),
+            landmarks: landmarks.to_vec(),
+            waypoints: waypoints.to_vec(),
+            start_pose: self.scenario.start_pose(),
+            wheelbase: cfg.wheelbase,
+            motion_noise: cfg.motion_noise,
+            observation_noise: cfg.observation_noise,
+            max_range: cfg.max_range,
+        };
+        let mut pose = self.scenario.start_pose();
+        let mut steer = 0.0;
+        let mut target = 0usize;
+        let mut loops_left = cfg.loops;
+        let mut dt_sum = 0.0;
+        let mut steps_on_leg = 0usize;
+        let mut step = 0usize;
+        loop {
+            // Steering (Bailey's compute_steering): advance the waypoint when within
+            // tolerance, then turn toward it by at most the rate limit, clamped to max steer.
+            let mut finished = false;
+            let d = waypoints[target] - pose.xy();
+            if d.norm_squared() < tolerance2 {
+                target += 1;
+                steps_on_leg = 0;
+                finished = target == waypoints.len();
+            }
+            if !finished {
+                let d = waypoints[target] - pose.xy();
+                let turn = wrap_angle(d.y.atan2(d.x) - pose[2] - steer)
+                    .clamp(-max_steer_step, max_steer_step);
+                steer = (steer + turn).clamp(-cfg.max_steer, cfg.max_steer);
+            } else if loops_left > 1 {
+                loops_left -= 1;
+                target = 0;
+                finished = false;
+            }
+
+            let true_control = Control::new(cfg.speed, steer);
+            pose = vehicle.predict(&pose, &true_control, cfg.dt);
+            let noise_v: f64 = control_rng.sample(StandardNormal);
+            let noise_g: f64 = control_rng.sample(StandardNormal);
+            let control = Control::new(
+                cfg.speed + control_sigma[0] * noise_v,
+                steer + control_sigma[1] * noise_g,
+            );
+
+            log.dts.push(cfg.dt);
+            log.times.push((step + 1) as f64 * cfg.dt);
+            log.controls.push(control);
+            log.true_controls.push(true_control);
+            log.true_poses.push(pose);
+
+            let observe = match cfg.observation_timing {
+                ObservationTiming::Accumulated => {
+                    dt_sum += cfg.dt;
+                    dt_sum >= observe_threshold
+                }
+                ObservationTiming::Exact => (step + 1) % cfg.observe_every == 0,
+            };
+            if observe {
+                dt_sum = 0.0;
+                let (sin_h, cos_h) = pose[2].sin_cos();
+                for (id, lm) in landmarks.iter().enumerate() {
+                    let rel = lm - pose.xy();
+                    // Bailey's visibility: within range, in front of the vehicle.
+                    let visible = rel.x.abs() < cfg.max_range
+                        && rel.y.abs() < cfg.max_range
+                        && rel.x * cos_h + rel.y * sin_h > 0.0
+                        && rel.norm_squared() < range2;
+                    if visible {
+                        let z = sensor.predict(&pose, lm);
+                        let noise_r: f64 = sensor_rng.sample(StandardNormal);
+                        let noise_b: f64 = sensor_rng.sample(StandardNormal);
+                        log.observations.push(Observation {
+                            step,
+                            measurement: Measurement::new(
+                                z[0] + sensor_sigma[0] * noise_r,
+                                wrap_angle(z[1] + sensor_sigma[1] * noise_b),
+                            ),
+                            id: id as u64,
+                        });
+                    }
+                }
+            }
+
+            step += 1;
+            if finished {
+                return Ok(log);
+            }
+            steps_on_leg += 1;
+            if steps_on_leg > cfg.max_steps_per_waypoint {
+                let wp = waypoints[target];
+                return Err(Error::WaypointUnreachable {
+                    index: target,
+                    x: wp.x,
+                    y: wp.y,
+                    steps: cfg.max_steps_per_waypoint,
+                });
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(config: SimConfig) -> Log {
+        Simulator::new(config, Scenario::webmap(), 1)
+            .and_then(|s| s.run())
+            .expect("the webmap is drivable")
+    }
+
+    #[test]
+    fn one_loop_matches_bailey_counts() {
+        let log = run(SimConfig::paper());
+        assert_eq!(log.len(), 8779);
+        // Observation instants every 9 steps (Bailey's accumulator), 975 in one loop.
+        assert!(log.observations.iter().all(|o| (o.step + 1) % 9 == 0));
+        assert_eq!(log.len() / 9, 975);
+        // 729 instants see an already mapped landmark, 1,009 such detections, 30 landmarks.
+        let mut seen = std::collections::BTreeSet::new();
+        let mut instants = std::collections::BTreeSet::new();
+        let mut remapped = 0;
+        let mut k = 0;
+        while k < log.observations.len() {
+            let step = log.observations[k].step;
+            let batch: Vec<u64> = log.observations[k..]
+                .iter()
+                .take_while(|o| o.step == step)
+                .map(|o| o.id)
+                .collect();
+            k += batch.len();
+            let known = batch.iter().filter(|id| seen.contains(*id)).count();
+            if known > 0 {
+                instants.insert(step);
+                remapped += known;
+            }
+            seen.extend(batch);
+        }
+        assert_eq!(instants.len(), 729);
+        assert_eq!(remapped, 1009);
+        assert_eq!(seen.len(), 30);
+    }
+
+    #[test]
+    fn two_loops_and_exact_timing() {
+        assert_eq!(run(SimConfig::bailey()).len(), 17_382);
+        let exact = run(SimConfig::paper().with_observation_timing(ObservationTiming::Exact));
+        assert!(exact.observations.iter().all(|o| (o.step + 1) % 8 == 0));
+    }
+
+    #[test]
+    fn table1_steering_fails_with_the_waypoint() {
+        let cfg = SimConfig::paper()
+            .with_max_steer(10f64.to_radians())
+            .and_then(|c| c.with_max_steer_rate(15f64.to_radians()))
+            .and_then(|c| c.with_max_steps_per_waypoint(20_000))
+            .expect("valid");
+        let err = Simulator::new(cfg, Scenario::webmap(), 1)
+            .and_then(|s| s.run())
+            .expect_err("cannot turn");
+        assert!(
+            matches!(err, Error::WaypointUnreachable { index: 1, .. }),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn truth_is_seed_independent_and_noise_is_not() {
+        let a = Simulator::new(SimConfig::paper(), Scenario::webmap(), 1)
+            .and_then(|s| s.run())
+            .expect("runs");
+        let b = Simulator::new(SimConfig::paper(), Scenario::webmap(), 2)
+            .and_then(|s| s.run())
+            .expect("runs");
+        assert_eq!(a.true_poses, b.true_poses);
+        assert_ne!(a.controls, b.controls);
+    }
+}

@@ -1,0 +1,203 @@
+//! `ParticleFilter`: FastSLAM 1.0 / 2.0 over the bicycle model.
+
+use lsoslam_core::filter::{UpdateReport, Weighting};
+use lsoslam_core::{
+    Bicycle, Control, FilterConfig, ParticleFilter, Pose, Proposal, ResamplingScheme,
+};
+use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{
+    array1, controls, cov2_array, cov3_array, matrix, observation_log, observation_set,
+    point_array, pose_array, vector,
+};
+use crate::errors::{value_error, IntoPyResult};
+
+fn proposal(name: &str) -> PyResult<Proposal> {
+    match name {
+        "fastslam1" => Ok(Proposal::Motion),
+        "fastslam2" => Ok(Proposal::Optimal),
+        other => Err(value_error(format!(
+            "algorithm: expected \"fastslam1\" or \"fastslam2\", got {other:?}"
+        ))),
+    }
+}
+
+/// A particle filter. Every method validates all its input before changing any state.
+#[pyclass(name = "ParticleFilter", module = "lsoslam._core")]
+pub struct PyParticleFilter {
+    inner: ParticleFilter<Bicycle>,
+}
+
+fn report_dict<'py>(py: Python<'py>, report: &UpdateReport) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("n_known", report.n_known)?;
+    d.set_item("n_new", report.n_new)?;
+    d.set_item("neff", report.neff)?;
+    d.set_item("resampled", report.resampled)?;
+    d.set_item("degenerate", report.degenerate)?;
+    Ok(d)
+}
+
+#[pymethods]
+impl PyParticleFilter {
+    #[new]
+    #[pyo3(signature = (algorithm, n_particles, seed, resampling, neff_threshold, motion_noise, observation_noise, wheelbase, start_pose, weighting, threads=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        algorithm: &str,
+        n_particles: usize,
+        seed: u64,
+        resampling: &str,
+        neff_threshold: f64,
+        motion_noise: [f64; 2],
+        observation_noise: [f64; 2],
+        wheelbase: f64,
+        start_pose: [f64; 3],
+        weighting: &str,
+        threads: Option<usize>,
+    ) -> PyResult<Self> {
+        let config = FilterConfig::new(proposal(algorithm)?)
+            .with_n_particles(n_particles)
+            .and_then(|c| c.with_neff_threshold(neff_threshold))
+            .and_then(|c| c.with_motion_noise(motion_noise[0], motion_noise[1]))
+            .and_then(|c| c.with_observation_noise(observation_noise[0], observation_noise[1]))
+            .and_then(|c| c.with_start_pose(Pose::new(start_pose[0], start_pose[1], start_pose[2])))
+            .and_then(|c| c.with_threads(threads))
+            .py_err()?
+            .with_seed(seed)
+            .with_resampling(resampling.parse::<ResamplingScheme>().py_err()?)
+            .with_weighting(weighting.parse::<Weighting>().py_err()?);
+        let inner = ParticleFilter::new(config, Bicycle::new(wheelbase).py_err()?).py_err()?;
+        Ok(Self { inner })
+    }
+
+    /// Predicts through one control step `[speed, steer]` of `dt` seconds.
+    fn predict(&mut self, control: PyReadonlyArray1<'_, f64>, dt: f64) -> PyResult<()> {
+        let [v, g] = vector::<2>(&control, "control")?;
+        self.inner.predict(&Control::new(v, g), dt).py_err()
+    }
+
+    /// Incorporates observations `(K, 3)` rows `[range, bearing, id]`; returns a report.
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        observations: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let set = observation_set(&observations, "observations")?;
+        let report = self.inner.update(&set).py_err()?;
+        report_dict(py, &report)
+    }
+
+    /// Runs a whole log (resets first); returns the per-step outputs as a dict. Runs without
+    /// the GIL.
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        controls_: PyReadonlyArray2<'py, f64>,
+        dts: PyReadonlyArray1<'py, f64>,
+        observations: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let controls = controls(&controls_, "controls")?;
+        let dts: Vec<f64> = dts.as_array().to_vec();
+        let observations = observation_log(&observations, "observations")?;
+        let inner = &mut self.inner;
+        let out = py
+            .detach(|| inner.run(&controls, &dts, &observations))
+            .py_err()?;
+        let d = PyDict::new(py);
+        d.set_item("estimates", pose_array(py, &out.estimates)?)?;
+        d.set_item("covariances", cov3_array(py, &out.covariances)?)?;
+        d.set_item("neff", array1(py, out.neff))?;
+        d.set_item(
+            "neff_steps",
+            PyArray1::from_vec(py, out.neff_steps.iter().map(|&s| s as i64).collect()),
+        )?;
+        d.set_item("resampled", PyArray1::from_vec(py, out.resampled))?;
+        d.set_item(
+            "landmark_ids",
+            PyArray1::from_vec(py, out.map.ids.iter().map(|&i| i as i64).collect()),
+        )?;
+        d.set_item("landmarks", point_array(py, &out.map.means)?)?;
+        d.set_item(
+            "landmark_covariances",
+            cov2_array(py, &out.map.covariances)?,
+        )?;
+        d.set_item("resamples", out.stats.resamples)?;
+        d.set_item("degenerate_resets", out.stats.degenerate_resets)?;
+        d.set_item("skipped_ekf_steps", out.stats.skipped_ekf_steps)?;
+        Ok(d)
+    }
+
+    /// Back to the start pose with empty maps and restarted random streams.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// The pose estimate (3,).
+    #[getter]
+    fn estimate<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        array1(py, self.inner.estimate().as_slice().to_vec())
+    }
+
+    /// The estimate's covariance (3, 3).
+    #[getter]
+    fn covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        matrix(py, &self.inner.covariance())
+    }
+
+    /// Particle poses (N, 3).
+    #[getter]
+    fn particles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let poses: Vec<Pose> = self.inner.particles().iter().map(|p| p.pose).collect();
+        pose_array(py, &poses)
+    }
+
+    /// Normalised weights (N,).
+    #[getter]
+    fn weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        array1(py, self.inner.weights().to_vec())
+    }
+
+    /// Log weights (N,), up to a constant.
+    #[getter]
+    fn log_weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        array1(py, self.inner.log_weights().to_vec())
+    }
+
+    /// Effective sample size.
+    #[getter]
+    fn neff(&self) -> f64 {
+        self.inner.neff()
+    }
+
+    /// The map estimate as `(ids (L,), means (L, 2), covariances (L, 2, 2))`.
+    #[allow(clippy::type_complexity)]
+    fn map<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(
+        Bound<'py, PyArray1<i64>>,
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray3<f64>>,
+    )> {
+        let m = self.inner.map();
+        Ok((
+            PyArray1::from_vec(py, m.ids.iter().map(|&i| i as i64).collect()),
+            point_array(py, &m.means)?,
+            cov2_array(py, &m.covariances)?,
+        ))
+    }
+
+    /// Counters since the last reset.
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.inner.stats();
+        let d = PyDict::new(py);
+        d.set_item("weighted_updates", s.weighted_updates)?;
+        d.set_item("resamples", s.resamples)?;
+        d.set_item("degenerate_resets", s.degenerate_resets)?;
+        d.set_item("skipped_ekf_steps", s.skipped_ekf_steps)?;
+        Ok(d)
+    }
+}

@@ -1,0 +1,243 @@
+//! The single steps of the filters and models, exposed for checking and for users who
+//! assemble their own filters. Each mirrors one core function.
+
+use lsoslam_core::filter::{ekf, Landmark};
+use lsoslam_core::{
+    wrap_angle, Bicycle, Control, Measurement, MotionModel, ObservationModel, Point, Pose,
+    RangeBearing, ResamplingScheme,
+};
+use nalgebra::{Matrix2, Matrix3};
+use numpy::{
+    PyArray1, PyArray2, PyArrayDyn, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArrayDyn,
+    ToPyArray,
+};
+use pyo3::prelude::*;
+
+use crate::convert::{array1, matrix, rows, vector};
+use crate::errors::{value_error, IntoPyResult};
+
+type Arr1<'py> = Bound<'py, PyArray1<f64>>;
+type Arr2<'py> = Bound<'py, PyArray2<f64>>;
+
+fn pose(a: &PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<Pose> {
+    let [x, y, h] = vector::<3>(a, name)?;
+    Ok(Pose::new(x, y, h))
+}
+
+fn vec2(a: &PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<nalgebra::Vector2<f64>> {
+    let [a0, a1] = vector::<2>(a, name)?;
+    Ok(nalgebra::Vector2::new(a0, a1))
+}
+
+fn mat2(a: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Matrix2<f64>> {
+    let r = rows::<2>(a, name)?;
+    if r.len() != 2 {
+        return Err(value_error(format!(
+            "{name}: expected shape (2, 2), got ({}, 2)",
+            r.len()
+        )));
+    }
+    Ok(Matrix2::new(r[0][0], r[0][1], r[1][0], r[1][1]))
+}
+
+fn mat3(a: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Matrix3<f64>> {
+    let r = rows::<3>(a, name)?;
+    if r.len() != 3 {
+        return Err(value_error(format!(
+            "{name}: expected shape (3, 3), got ({}, 3)",
+            r.len()
+        )));
+    }
+    Ok(Matrix3::from_fn(|i, j| r[i][j]))
+}
+
+fn noise_cov(a: &PyReadonlyArray1<'_, f64>, name: &'static str) -> PyResult<Matrix2<f64>> {
+    let [s0, s1] = vector::<2>(a, name)?;
+    Ok(lsoslam_core::Noise2::new(name, s0, s1)
+        .py_err()?
+        .covariance())
+}
+
+/// Wraps angles (any shape) into [-pi, pi).
+#[pyfunction]
+pub fn wrap_angles<'py>(
+    py: Python<'py>,
+    angles: PyReadonlyArrayDyn<'py, f64>,
+) -> Bound<'py, PyArrayDyn<f64>> {
+    angles.as_array().mapv(wrap_angle).to_pyarray(py)
+}
+
+/// The bicycle model's next pose.
+#[pyfunction]
+pub fn bicycle_predict<'py>(
+    py: Python<'py>,
+    pose_: PyReadonlyArray1<'py, f64>,
+    control: PyReadonlyArray1<'py, f64>,
+    dt: f64,
+    wheelbase: f64,
+) -> PyResult<Arr1<'py>> {
+    let [v, g] = vector::<2>(&control, "control")?;
+    let next =
+        Bicycle::new(wheelbase)
+            .py_err()?
+            .predict(&pose(&pose_, "pose")?, &Control::new(v, g), dt);
+    Ok(array1(py, next.as_slice().to_vec()))
+}
+
+/// The bicycle model's Jacobians `(d pose' / d pose (3, 3), d pose' / d control (3, 2))`.
+#[pyfunction]
+pub fn bicycle_jacobians<'py>(
+    py: Python<'py>,
+    pose_: PyReadonlyArray1<'py, f64>,
+    control: PyReadonlyArray1<'py, f64>,
+    dt: f64,
+    wheelbase: f64,
+) -> PyResult<(Arr2<'py>, Arr2<'py>)> {
+    let [v, g] = vector::<2>(&control, "control")?;
+    let jac = Bicycle::new(wheelbase).py_err()?.jacobians(
+        &pose(&pose_, "pose")?,
+        &Control::new(v, g),
+        dt,
+    );
+    Ok((matrix(py, &jac.pose)?, matrix(py, &jac.control)?))
+}
+
+/// Range-bearing prediction and Jacobians `(z (2,), d z / d pose (2, 3), d z / d landmark (2, 2))`.
+#[pyfunction]
+pub fn range_bearing_jacobians<'py>(
+    py: Python<'py>,
+    pose_: PyReadonlyArray1<'py, f64>,
+    landmark: PyReadonlyArray1<'py, f64>,
+) -> PyResult<(Arr1<'py>, Arr2<'py>, Arr2<'py>)> {
+    let jac = RangeBearing.jacobians(&pose(&pose_, "pose")?, &vec2(&landmark, "landmark")?);
+    Ok((
+        array1(py, jac.predicted.as_slice().to_vec()),
+        matrix(py, &jac.pose)?,
+        matrix(py, &jac.landmark)?,
+    ))
+}
+
+/// The landmark EKF update: returns `(mean (2,), cov (2, 2), residual (2,), innovation_cov (2, 2))`.
+#[pyfunction]
+pub fn landmark_update<'py>(
+    py: Python<'py>,
+    mean: PyReadonlyArray1<'py, f64>,
+    cov: PyReadonlyArray2<'py, f64>,
+    pose_: PyReadonlyArray1<'py, f64>,
+    z: PyReadonlyArray1<'py, f64>,
+    observation_noise: PyReadonlyArray1<'py, f64>,
+) -> PyResult<(Arr1<'py>, Arr2<'py>, Arr1<'py>, Arr2<'py>)> {
+    let mut lm = Landmark {
+        mean: vec2(&mean, "mean")?,
+        cov: mat2(&cov, "cov")?,
+    };
+    let r = noise_cov(&observation_noise, "observation_noise")?;
+    let innovation = ekf::update_landmark(
+        &RangeBearing,
+        &mut lm,
+        &pose(&pose_, "pose")?,
+        &vec2(&z, "z")?,
+        &r,
+    )
+    .ok_or_else(|| value_error("the innovation covariance is not invertible"))?;
+    Ok((
+        array1(py, lm.mean.as_slice().to_vec()),
+        matrix(py, &lm.cov)?,
+        array1(py, innovation.residual.as_slice().to_vec()),
+        matrix(py, &innovation.cov)?,
+    ))
+}
+
+/// One FastSLAM 2.0 proposal step: returns `(pose (3,), pose_cov (3, 3))`.
+#[pyfunction]
+pub fn pose_proposal_update<'py>(
+    py: Python<'py>,
+    pose_: PyReadonlyArray1<'py, f64>,
+    pose_cov: PyReadonlyArray2<'py, f64>,
+    landmark_mean: PyReadonlyArray1<'py, f64>,
+    landmark_cov: PyReadonlyArray2<'py, f64>,
+    z: PyReadonlyArray1<'py, f64>,
+    observation_noise: PyReadonlyArray1<'py, f64>,
+) -> PyResult<(Arr1<'py>, Arr2<'py>)> {
+    let mut x = pose(&pose_, "pose")?;
+    let mut p = mat3(&pose_cov, "pose_cov")?;
+    let lm = Landmark {
+        mean: vec2(&landmark_mean, "landmark_mean")?,
+        cov: mat2(&landmark_cov, "landmark_cov")?,
+    };
+    let r = noise_cov(&observation_noise, "observation_noise")?;
+    ekf::update_pose_proposal(&RangeBearing, &mut x, &mut p, &lm, &vec2(&z, "z")?, &r)
+        .ok_or_else(|| value_error("the innovation covariance is not invertible"))?;
+    Ok((array1(py, x.as_slice().to_vec()), matrix(py, &p)?))
+}
+
+/// A new landmark from a measurement: returns `(mean (2,), cov (2, 2))`.
+#[pyfunction]
+pub fn new_landmark<'py>(
+    py: Python<'py>,
+    pose_: PyReadonlyArray1<'py, f64>,
+    z: PyReadonlyArray1<'py, f64>,
+    observation_noise: PyReadonlyArray1<'py, f64>,
+) -> PyResult<(Arr1<'py>, Arr2<'py>)> {
+    let r = noise_cov(&observation_noise, "observation_noise")?;
+    let z: Measurement = vec2(&z, "z")?;
+    let lm = ekf::init_landmark(&RangeBearing, &pose(&pose_, "pose")?, &z, &r);
+    Ok((
+        array1(py, lm.mean.as_slice().to_vec()),
+        matrix(py, &lm.cov)?,
+    ))
+}
+
+/// Resampled indices for normalised `weights`, consuming `uniforms` in order.
+#[pyfunction]
+pub fn resample<'py>(
+    py: Python<'py>,
+    weights: PyReadonlyArray1<'py, f64>,
+    scheme: &str,
+    uniforms: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<i64>>> {
+    let scheme: ResamplingScheme = scheme.parse().py_err()?;
+    let w: Vec<f64> = weights.as_array().to_vec();
+    if w.iter().any(|x| !x.is_finite() || *x < 0.0) {
+        return Err(value_error("weights: expected finite values >= 0"));
+    }
+    let u: Vec<f64> = uniforms.as_array().to_vec();
+    let mut k = 0;
+    let mut short = false;
+    let idx = scheme.resample(&w, || {
+        let v = u.get(k).copied().unwrap_or_else(|| {
+            short = true;
+            0.0
+        });
+        k += 1;
+        v
+    });
+    if short {
+        return Err(value_error(format!(
+            "uniforms: the {} scheme needs {k} uniforms, got {}",
+            scheme.name(),
+            u.len()
+        )));
+    }
+    Ok(PyArray1::from_vec(
+        py,
+        idx.into_iter().map(|i| i as i64).collect(),
+    ))
+}
+
+/// The range-bearing measurement of `landmark` from `pose`.
+#[pyfunction]
+pub fn range_bearing<'py>(
+    py: Python<'py>,
+    pose_: PyReadonlyArray1<'py, f64>,
+    landmark: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Arr1<'py>> {
+    let l: Point = vec2(&landmark, "landmark")?;
+    Ok(array1(
+        py,
+        RangeBearing
+            .predict(&pose(&pose_, "pose")?, &l)
+            .as_slice()
+            .to_vec(),
+    ))
+}

@@ -1,0 +1,33 @@
+//! Python bindings of `lsoslam-core`, compiled as the private module `lsoslam._core`.
+//! This crate only converts arrays and maps errors; every algorithm lives in the core.
+
+mod convert;
+mod errors;
+mod filter;
+mod kernels;
+mod simulator;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add(
+        "WaypointUnreachableError",
+        m.py().get_type::<errors::WaypointUnreachableError>(),
+    )?;
+    m.add_class::<filter::PyParticleFilter>()?;
+    m.add_function(wrap_pyfunction!(simulator::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(simulator::sim_config, m)?)?;
+    m.add_function(wrap_pyfunction!(simulator::webmap, m)?)?;
+    m.add_function(wrap_pyfunction!(kernels::wrap_angles, m)?)?;
+    m.add_function(wrap_pyfunction!(kernels::bicycle_predict, m)?)?;
+    m.add_function(wrap_pyfunction!(kernels::bicycle_jacobians, m)?)?;
+    m.add_function(wrap_pyfunction!(kernels::range_bearing, m)?)?;
+    m.add_function(wrap_pyfunction!(kernels::range_bearing_jacobians, m)?)?;
+    m.add_function(wrap_pyfunction!(kernels::landmark_update, m)?)?;
+    m.add_function(wrap_pyfunction!(kernels::pose_proposal_update, m)?)?;
+    m.add_function(wrap_pyfunction!(kernels::new_landmark, m)?)?;
+    m.add_function(wrap_pyfunction!(kernels::resample, m)?)?;
+    Ok(())
+}
