@@ -65,6 +65,10 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"lsoslam: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader (e.g. `head`) closed the pipe; nothing left to say.
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":

@@ -116,14 +116,11 @@ pub fn simulate<'py>(
     log_dict(py, &log)
 }
 
+type Points<'py> = Bound<'py, numpy::PyArray2<f64>>;
+
 /// Bailey's example webmap as `(landmarks (35, 2), waypoints (17, 2))`.
 #[pyfunction]
-pub fn webmap<'py>(
-    py: Python<'py>,
-) -> PyResult<(
-    Bound<'py, numpy::PyArray2<f64>>,
-    Bound<'py, numpy::PyArray2<f64>>,
-)> {
+pub fn webmap<'py>(py: Python<'py>) -> PyResult<(Points<'py>, Points<'py>)> {
     let s = Scenario::webmap();
     Ok((
         point_array(py, s.landmarks())?,

@@ -12,7 +12,7 @@ const EIGEN_FLOOR: f64 = 1e-12;
 #[inline]
 pub fn log_density2(v: &Vector2<f64>, s: &Matrix2<f64>) -> Option<f64> {
     let det = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)];
-    if !(det > 0.0 && s[(0, 0)] > 0.0) || !det.is_finite() {
+    if !(det > 0.0 && s[(0, 0)] > 0.0 && det.is_finite()) {
         return None;
     }
     // v' S^-1 v with the closed-form 2x2 inverse.

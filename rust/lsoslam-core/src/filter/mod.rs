@@ -298,12 +298,12 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     &mut self.log_weights,
                     |_, p, _| {
                         // Bailey's predict: Pv = Gv Pv Gv' + Gu Q Gu', Jacobians at the prior pose.
-                        let jac = motion.jacobians(&p.pose, control, dt);
+                        let (next, jac) = motion.predict_with_jacobians(&p.pose, control, dt);
                         p.pose_cov = gaussian::symmetrised(
                             &(jac.pose * p.pose_cov * jac.pose.transpose()
                                 + jac.control * q * jac.control.transpose()),
                         );
-                        p.pose = motion.predict(&p.pose, control, dt);
+                        p.pose = next;
                     },
                 );
             }

@@ -21,6 +21,19 @@ pub trait MotionModel: Send + Sync {
 
     /// The Jacobians of [`MotionModel::predict`] at `(pose, control, dt)`.
     fn jacobians(&self, pose: &Pose, control: &Control, dt: f64) -> MotionJacobians;
+
+    /// Both at once; models override it to share the trigonometry.
+    fn predict_with_jacobians(
+        &self,
+        pose: &Pose,
+        control: &Control,
+        dt: f64,
+    ) -> (Pose, MotionJacobians) {
+        (
+            self.predict(pose, control, dt),
+            self.jacobians(pose, control, dt),
+        )
+    }
 }
 
 /// Bailey's bicycle ("ACFR") vehicle, the paper's eq. (14): control `[V, G]`, with G the steer
@@ -62,10 +75,25 @@ impl MotionModel for Bicycle {
 
     #[inline]
     fn jacobians(&self, pose: &Pose, control: &Control, dt: f64) -> MotionJacobians {
+        self.predict_with_jacobians(pose, control, dt).1
+    }
+
+    #[inline]
+    fn predict_with_jacobians(
+        &self,
+        pose: &Pose,
+        control: &Control,
+        dt: f64,
+    ) -> (Pose, MotionJacobians) {
         let (speed, steer) = (control[0], control[1]);
         let distance = speed * dt;
         let (s, c) = (pose[2] + steer).sin_cos();
         let (sg, cg) = steer.sin_cos();
+        let next = Pose::new(
+            pose[0] + distance * c,
+            pose[1] + distance * s,
+            wrap_angle(pose[2] + distance * sg / self.wheelbase),
+        );
         #[rustfmt::skip]
         let pose_jac = Matrix3::new(
             1.0, 0.0, -distance * s,
@@ -78,10 +106,13 @@ impl MotionModel for Bicycle {
             dt * s,                    distance * c,
             dt * sg / self.wheelbase,  distance * cg / self.wheelbase,
         );
-        MotionJacobians {
-            pose: pose_jac,
-            control: control_jac,
-        }
+        (
+            next,
+            MotionJacobians {
+                pose: pose_jac,
+                control: control_jac,
+            },
+        )
     }
 }
 
@@ -118,6 +149,16 @@ mod tests {
                 assert_relative_eq!(jac.control[(i, j)], d[i], epsilon = 1e-7);
             }
         }
+    }
+
+    #[test]
+    fn fused_prediction_equals_predict() -> crate::Result<()> {
+        let model = Bicycle::new(4.0)?;
+        let (pose, control) = (Pose::new(1.0, -2.0, 3.1), Control::new(3.0, 0.4));
+        let (next, jac) = model.predict_with_jacobians(&pose, &control, 0.025);
+        assert_eq!(next, model.predict(&pose, &control, 0.025));
+        assert_eq!(jac, model.jacobians(&pose, &control, 0.025));
+        Ok(())
     }
 
     #[test]
