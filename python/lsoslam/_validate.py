@@ -33,7 +33,8 @@ def as_array(value: object, name: str, shape: Sequence[int | None], *, finite: b
         raise ValueError(f"{name}: expected a real numeric array of shape {expected}, got dtype {arr.dtype}")
     if arr.ndim != len(shape) or any(d is not None and d != s for d, s in zip(shape, arr.shape)):
         raise ValueError(f"{name}: expected shape {expected}, got {arr.shape}")
-    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    # np.ascontiguousarray would turn a 0-d array into shape (1,); asarray keeps the shape.
+    arr = np.asarray(arr, dtype=np.float64, order="C")
     if finite and arr.size and not np.isfinite(arr).all():
         bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
         raise ValueError(f"{name}: expected finite values, got {arr[bad]} at index {bad if len(bad) > 1 else bad[0]}")

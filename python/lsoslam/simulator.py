@@ -13,7 +13,8 @@ from .log import Log
 PRESETS = ("paper", "bailey")
 
 _FLOAT_PARAMS = ("speed", "max_steer", "max_steer_rate", "wheelbase", "dt", "max_range", "waypoint_tolerance")
-_INT_PARAMS = ("observe_every", "loops", "max_steps_per_waypoint")
+# Upper bounds keep integers inside what the core accepts (and a run finite).
+_INT_PARAMS = {"observe_every": 1_000_000, "loops": 1_000_000, "max_steps_per_waypoint": 1_000_000_000}
 
 
 class Simulator:
@@ -87,7 +88,7 @@ class Simulator:
             if key in _FLOAT_PARAMS:
                 out[key] = as_float(value, key, low=0.0, low_open=True)
             elif key in _INT_PARAMS:
-                out[key] = as_int(value, key, minimum=1)
+                out[key] = as_int(value, key, minimum=1, maximum=_INT_PARAMS[key])
             elif key in ("motion_noise", "observation_noise"):
                 out[key] = [float(v) for v in as_noise(value, key, positive=False)]
             elif key == "observation_timing":

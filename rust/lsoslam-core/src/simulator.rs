@@ -348,12 +348,20 @@ impl Simulator {
                         && rel.norm_squared() < range2;
                     if visible {
                         let z = sensor.predict(&pose, lm);
-                        let noise_r: f64 = sensor_rng.sample(StandardNormal);
+                        // A range sensor never reports a range <= 0: the range noise is a
+                        // Gaussian truncated to positive ranges (redrawn; with the presets'
+                        // 0.1 m noise no redraw happens in practice).
+                        let mut range =
+                            z[0] + sensor_sigma[0] * sensor_rng.sample::<f64, _>(StandardNormal);
+                        while range <= 0.0 {
+                            range = z[0]
+                                + sensor_sigma[0] * sensor_rng.sample::<f64, _>(StandardNormal);
+                        }
                         let noise_b: f64 = sensor_rng.sample(StandardNormal);
                         log.observations.push(Observation {
                             step,
                             measurement: Measurement::new(
-                                z[0] + sensor_sigma[0] * noise_r,
+                                range,
                                 wrap_angle(z[1] + sensor_sigma[1] * noise_b),
                             ),
                             id: id as u64,
@@ -443,6 +451,14 @@ mod tests {
             matches!(err, Error::WaypointUnreachable { index: 1, .. }),
             "{err}"
         );
+    }
+
+    #[test]
+    fn ranges_stay_positive_under_large_range_noise() -> Result<()> {
+        let cfg = SimConfig::paper().with_observation_noise(2.0, 0.01)?;
+        let log = Simulator::new(cfg, Scenario::webmap(), 1)?.run()?;
+        assert!(log.observations.iter().all(|o| o.measurement[0] > 0.0));
+        Ok(())
     }
 
     #[test]
