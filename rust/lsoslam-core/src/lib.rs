@@ -21,6 +21,7 @@ pub mod resampling;
 pub mod rng;
 pub mod scenario;
 pub mod simulator;
+pub mod swarm;
 
 pub use angle::wrap_angle;
 pub use error::{Error, Result};

@@ -1,5 +1,6 @@
 //! Validated configuration of the particle filters.
 
+use super::optimize::{SwarmFitness, SwarmStep};
 use crate::error::{Error, Result};
 use crate::models::Noise2;
 use crate::resampling::ResamplingScheme;
@@ -70,6 +71,11 @@ pub struct FilterConfig {
     /// Worker threads for this filter (`None`: rayon's global pool). Results do not depend
     /// on it.
     pub threads: Option<usize>,
+    /// FastSLAM 2.0 only: a swarm step that moves the sampled poses before the landmark
+    /// updates (LSO- or GFA-FastSLAM 2.0). Default none.
+    pub optimizer: Option<SwarmStep>,
+    /// What the swarm maximises. Default [`SwarmFitness::Likelihood`] (the paper's).
+    pub swarm_fitness: SwarmFitness,
 }
 
 impl FilterConfig {
@@ -86,7 +92,21 @@ impl FilterConfig {
             seed: 0,
             start_pose: Pose::zeros(),
             threads: None,
+            optimizer: None,
+            swarm_fitness: SwarmFitness::Likelihood,
         }
+    }
+
+    /// Sets the swarm step (FastSLAM 2.0 only; ignored by FastSLAM 1.0).
+    pub fn with_optimizer(mut self, optimizer: Option<SwarmStep>) -> Self {
+        self.optimizer = optimizer;
+        self
+    }
+
+    /// Sets what the swarm maximises.
+    pub fn with_swarm_fitness(mut self, fitness: SwarmFitness) -> Self {
+        self.swarm_fitness = fitness;
+        self
     }
 
     /// Sets the particle count (>= 1).

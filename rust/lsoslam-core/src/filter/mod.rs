@@ -15,6 +15,7 @@ mod association;
 mod config;
 pub mod ekf;
 mod gaussian;
+mod optimize;
 mod particle;
 
 use std::sync::Arc;
@@ -29,6 +30,7 @@ pub use association::{Associated, KnownAssociation};
 pub use config::{FilterConfig, Proposal, Weighting};
 pub use ekf::{Innovation, Landmark};
 pub use gaussian::{log_density2, log_density3, sqrt_psd3};
+pub use optimize::{SwarmFitness, SwarmStep};
 pub use particle::Particle;
 
 use crate::angle::wrap_angle;
@@ -363,19 +365,60 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             associated: &associated,
         };
         let skipped = std::sync::atomic::AtomicU64::new(0);
-        for_each_particle(
-            self.pool.as_deref(),
-            parallel,
-            &mut self.particles,
-            &mut self.log_weights,
-            |i, p, log_w| {
-                let mut rng = keyed(seed, Domain::Particle, draw, i as u64);
-                let failures = step.apply(p, log_w, &mut rng);
-                if failures > 0 {
-                    skipped.fetch_add(failures, std::sync::atomic::Ordering::Relaxed);
-                }
-            },
-        );
+        let count = |failures: u64| {
+            if failures > 0 {
+                skipped.fetch_add(failures, std::sync::atomic::Ordering::Relaxed);
+            }
+        };
+        let swarm = self.config.optimizer.as_ref().filter(|s| {
+            s.iterations() > 0 && step.proposal == Proposal::Optimal && !associated.known.is_empty()
+        });
+        match swarm {
+            None => for_each_particle(
+                self.pool.as_deref(),
+                parallel,
+                &mut self.particles,
+                &mut self.log_weights,
+                |i, p, log_w| {
+                    let mut rng = keyed(seed, Domain::Particle, draw, i as u64);
+                    count(step.apply(p, log_w, &mut rng));
+                },
+            ),
+            Some(swarm) => {
+                // LSO / GFA-FastSLAM 2.0: sample every particle, move the samples as a swarm,
+                // then weight and update the maps at the final poses.
+                let proposals =
+                    map_particles(self.pool.as_deref(), parallel, &self.particles, |i, p| {
+                        let mut rng = keyed(seed, Domain::Particle, draw, i as u64);
+                        step.propose(p, &mut rng)
+                    });
+                let moved = optimize::move_particles(
+                    swarm,
+                    self.config.swarm_fitness,
+                    &step,
+                    &self.particles,
+                    &self.log_weights,
+                    &proposals,
+                    seed,
+                    draw,
+                );
+                for_each_particle(
+                    self.pool.as_deref(),
+                    parallel,
+                    &mut self.particles,
+                    &mut self.log_weights,
+                    |i, p, log_w| {
+                        let (proposed, pose) = (&proposals[i], moved[i]);
+                        let increment = if pose == proposed.sample {
+                            proposed.increment
+                        } else {
+                            step.weight_at(proposed, &pose, step.log_likelihood(&p.map, &pose))
+                        };
+                        count(proposed.failures + step.finish(p, log_w, pose, increment));
+                    },
+                );
+            }
+        }
         self.stats.skipped_ekf_steps += skipped.into_inner();
         if associated.known.is_empty() {
             return report;
@@ -507,74 +550,151 @@ struct ParticleUpdate<'a> {
     associated: &'a Associated,
 }
 
+/// The FastSLAM 2.0 proposal of one particle at one update, kept between the sampling and
+/// the landmark updates so a swarm step can move the sample in between.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Proposed {
+    /// The predicted pose and its covariance before this update.
+    pub prior_pose: Pose,
+    pub prior_cov: Matrix3<f64>,
+    /// The proposal's mean and covariance.
+    pub mean: Pose,
+    pub cov: Matrix3<f64>,
+    /// The draw from the proposal.
+    pub sample: Pose,
+    /// Log-likelihood of the observations at the sample under the particle's map.
+    pub log_likelihood: f64,
+    /// The log-weight increment at the sample.
+    pub increment: f64,
+    /// EKF steps skipped while building the proposal.
+    pub failures: u64,
+}
+
 impl ParticleUpdate<'_> {
-    /// Updates one particle and its log weight; returns the number of EKF steps skipped.
-    fn apply(&self, p: &mut Particle, log_w: &mut f64, rng: &mut impl rand::Rng) -> u64 {
-        let known = &self.associated.known;
-        let new = &self.associated.new;
+    /// `sum log N(z - h(pose, m); 0, Hf Pf Hf' + R)` over the mapped observations (Bailey's
+    /// `likelihood_given_xv`); also the swarm's fitness.
+    pub(crate) fn log_likelihood(&self, map: &[Landmark], pose: &Pose) -> f64 {
+        self.associated
+            .known
+            .iter()
+            .map(|(z, slot)| {
+                ekf::landmark_innovation(self.sensor, &map[*slot], pose, z, self.observation_cov)
+                    .log_likelihood()
+            })
+            .sum()
+    }
+
+    /// Steps 1-3 of FastSLAM 2.0 for a particle with mapped observations: Bailey's
+    /// `sample_proposal` (sequential EKF updates of the pose, one sample, its weight).
+    pub(crate) fn propose(&self, p: &Particle, rng: &mut impl rand::Rng) -> Proposed {
+        let (prior_pose, prior_cov) = (p.pose, p.pose_cov);
+        let (mut mean, mut cov) = (prior_pose, prior_cov);
+        let mut marginal = 0.0;
+        let mut failures = 0;
+        for (z, slot) in &self.associated.known {
+            match ekf::update_pose_proposal(
+                self.sensor,
+                &mut mean,
+                &mut cov,
+                &p.map[*slot],
+                z,
+                self.observation_cov,
+            ) {
+                Some(innovation) => marginal += innovation.log_likelihood(),
+                None => failures += 1,
+            }
+        }
+        let sample = sample_pose(&mean, &cov, rng);
+        let log_likelihood = self.log_likelihood(&p.map, &sample);
+        let mut proposed = Proposed {
+            prior_pose,
+            prior_cov,
+            mean,
+            cov,
+            sample,
+            log_likelihood,
+            increment: marginal,
+            failures,
+        };
+        if self.weighting == Weighting::Sample {
+            proposed.increment = self.sample_weight(&proposed, &sample, log_likelihood);
+        }
+        proposed
+    }
+
+    /// The log weight increment of a pose: `likelihood * prior / proposal` there for
+    /// [`Weighting::Sample`]; the marginal likelihood (independent of the pose) otherwise.
+    pub(crate) fn weight_at(&self, proposed: &Proposed, pose: &Pose, log_likelihood: f64) -> f64 {
+        match self.weighting {
+            Weighting::Sample => self.sample_weight(proposed, pose, log_likelihood),
+            Weighting::Marginal => proposed.increment,
+        }
+    }
+
+    fn sample_weight(&self, proposed: &Proposed, pose: &Pose, log_likelihood: f64) -> f64 {
+        let prior = log_density3(
+            &pose_difference(pose, &proposed.prior_pose),
+            &proposed.prior_cov,
+        );
+        let proposal = log_density3(&pose_difference(pose, &proposed.mean), &proposed.cov);
+        log_likelihood + prior - proposal
+    }
+
+    /// Steps 4-5 at the final pose: weight, landmark EKF updates, new landmarks. Returns the
+    /// EKF steps skipped.
+    pub(crate) fn finish(
+        &self,
+        p: &mut Particle,
+        log_w: &mut f64,
+        pose: Pose,
+        increment: f64,
+    ) -> u64 {
         let r = self.observation_cov;
         let mut failures = 0;
+        *log_w += increment;
+        p.pose = pose;
+        p.pose_cov = Matrix3::zeros();
+        let map = Arc::make_mut(&mut p.map);
+        for (z, slot) in &self.associated.known {
+            if ekf::update_landmark(self.sensor, &mut map[*slot], &pose, z, r).is_none() {
+                failures += 1;
+            }
+        }
+        self.add_new_landmarks(p);
+        failures
+    }
+
+    fn add_new_landmarks(&self, p: &mut Particle) {
+        if !self.associated.new.is_empty() {
+            let map = Arc::make_mut(&mut p.map);
+            map.extend(
+                self.associated
+                    .new
+                    .iter()
+                    .map(|z| ekf::init_landmark(self.sensor, &p.pose, z, self.observation_cov)),
+            );
+        }
+    }
+
+    /// The whole update of one particle when no swarm step runs; returns the EKF steps
+    /// skipped.
+    fn apply(&self, p: &mut Particle, log_w: &mut f64, rng: &mut impl rand::Rng) -> u64 {
+        let known = &self.associated.known;
+        let r = self.observation_cov;
         match self.proposal {
+            Proposal::Optimal if !known.is_empty() => {
+                let proposed = self.propose(p, rng);
+                proposed.failures + self.finish(p, log_w, proposed.sample, proposed.increment)
+            }
             Proposal::Optimal => {
-                if !known.is_empty() {
-                    // Bailey's sample_proposal: sequential EKF updates of the pose by the mapped
-                    // observations, then one sample from the resulting Gaussian.
-                    let (prior_pose, prior_cov) = (p.pose, p.pose_cov);
-                    let (mut pose, mut cov) = (prior_pose, prior_cov);
-                    let mut marginal = 0.0;
-                    for (z, slot) in known {
-                        match ekf::update_pose_proposal(
-                            self.sensor,
-                            &mut pose,
-                            &mut cov,
-                            &p.map[*slot],
-                            z,
-                            r,
-                        ) {
-                            Some(innovation) => marginal += innovation.log_likelihood(),
-                            None => failures += 1,
-                        }
-                    }
-                    let sample = sample_pose(&pose, &cov, rng);
-                    *log_w += match self.weighting {
-                        Weighting::Marginal => marginal,
-                        Weighting::Sample => {
-                            let like: f64 = known
-                                .iter()
-                                .map(|(z, slot)| {
-                                    ekf::landmark_innovation(
-                                        self.sensor,
-                                        &p.map[*slot],
-                                        &sample,
-                                        z,
-                                        r,
-                                    )
-                                    .log_likelihood()
-                                })
-                                .sum();
-                            let prior =
-                                log_density3(&pose_difference(&sample, &prior_pose), &prior_cov);
-                            let proposal = log_density3(&pose_difference(&sample, &pose), &cov);
-                            like + prior - proposal
-                        }
-                    };
-                    p.pose = sample;
-                    p.pose_cov = Matrix3::zeros();
-                    let map = Arc::make_mut(&mut p.map);
-                    for (z, slot) in known {
-                        if ekf::update_landmark(self.sensor, &mut map[*slot], &sample, z, r)
-                            .is_none()
-                        {
-                            failures += 1;
-                        }
-                    }
-                } else if !new.is_empty() {
-                    // Only new landmarks: sample the pose from its prediction before mapping.
-                    p.pose = sample_pose(&p.pose, &p.pose_cov, rng);
-                    p.pose_cov = Matrix3::zeros();
-                }
+                // Only new landmarks: sample the pose from its prediction before mapping.
+                p.pose = sample_pose(&p.pose, &p.pose_cov, rng);
+                p.pose_cov = Matrix3::zeros();
+                self.add_new_landmarks(p);
+                0
             }
             Proposal::Motion => {
+                let mut failures = 0;
                 if !known.is_empty() {
                     let map = Arc::make_mut(&mut p.map);
                     for (z, slot) in known {
@@ -584,16 +704,10 @@ impl ParticleUpdate<'_> {
                         }
                     }
                 }
+                self.add_new_landmarks(p);
+                failures
             }
         }
-        if !new.is_empty() {
-            let map = Arc::make_mut(&mut p.map);
-            map.extend(
-                new.iter()
-                    .map(|z| ekf::init_landmark(self.sensor, &p.pose, z, r)),
-            );
-        }
-        failures
     }
 }
 
@@ -635,6 +749,32 @@ fn for_each_particle<F>(
             .zip(log_weights.par_iter_mut())
             .enumerate()
             .for_each(|(i, (p, w))| f(i, p, w))
+    };
+    match pool {
+        Some(pool) => pool.install(work),
+        None => work(),
+    }
+}
+
+fn map_particles<T, F>(
+    pool: Option<&rayon::ThreadPool>,
+    parallel: bool,
+    particles: &[Particle],
+    f: F,
+) -> Vec<T>
+where
+    T: Send,
+    F: Fn(usize, &Particle) -> T + Send + Sync,
+{
+    if !parallel {
+        return particles.iter().enumerate().map(|(i, p)| f(i, p)).collect();
+    }
+    let work = || {
+        particles
+            .par_iter()
+            .enumerate()
+            .map(|(i, p)| f(i, p))
+            .collect()
     };
     match pool {
         Some(pool) => pool.install(work),

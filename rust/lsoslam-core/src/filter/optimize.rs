@@ -1,0 +1,181 @@
+//! The swarm step of LSO- and GFA-FastSLAM 2.0 (the paper's Section 4): after importance
+//! sampling, the sampled poses are a population (lion `i` is particle `i`) whose fitness is
+//! the log-likelihood of this instant's observations under that particle's own map; the
+//! optimiser moves them, every heading wrapped after each move, and the filter then weights
+//! and updates the maps at the final poses.
+
+use nalgebra::Vector3;
+
+use super::{log_density3, pose_difference, Particle, ParticleUpdate, Proposed};
+use crate::error::{Error, Result};
+use crate::rng::{keyed, mix64, Domain};
+use crate::swarm::gfa::GfaOptimizer;
+use crate::swarm::lso::LsoOptimizer;
+use crate::swarm::{Objective, Space};
+use crate::{wrap_angle, Pose};
+
+/// Which optimiser moves the particle set.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum SwarmStep {
+    /// The lion swarm (LSO-FastSLAM 2.0).
+    Lso(LsoOptimizer),
+    /// The gravitational-field reconstruction (GFA-FastSLAM 2.0).
+    Gfa(GfaOptimizer),
+}
+
+impl SwarmStep {
+    /// Inner iterations per update; 0 leaves the filter exactly FastSLAM 2.0.
+    pub fn iterations(&self) -> usize {
+        match self {
+            Self::Lso(o) => o.config().iterations,
+            Self::Gfa(o) => o.config().iterations,
+        }
+    }
+
+    fn seed(&self) -> u64 {
+        match self {
+            Self::Lso(o) => o.config().seed,
+            Self::Gfa(o) => o.config().seed,
+        }
+    }
+}
+
+/// What the swarm maximises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SwarmFitness {
+    /// `sum log N(z - h(x, m); 0, Hf Pf Hf' + R)` under the particle's map (the paper's).
+    Likelihood,
+    /// The likelihood plus the log motion prior `log N(x - x_pred; 0, Pv_pred)`.
+    Posterior,
+}
+
+impl std::str::FromStr for SwarmFitness {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "likelihood" => Ok(Self::Likelihood),
+            "posterior" => Ok(Self::Posterior),
+            other => Err(Error::param(
+                "swarm_fitness",
+                "\"likelihood\" or \"posterior\"",
+                format!("{other:?}"),
+            )),
+        }
+    }
+}
+
+struct SlamObjective<'a, 'b> {
+    step: &'a ParticleUpdate<'b>,
+    particles: &'a [Particle],
+    proposals: &'a [Proposed],
+    with_prior: bool,
+}
+
+impl SlamObjective<'_, '_> {
+    fn fitness(&self, owner: usize, pose: &Pose) -> f64 {
+        let like = self.step.log_likelihood(&self.particles[owner].map, pose);
+        if self.with_prior {
+            let p = &self.proposals[owner];
+            like + log_density3(&pose_difference(pose, &p.prior_pose), &p.prior_cov)
+        } else {
+            like
+        }
+    }
+}
+
+impl Objective for SlamObjective<'_, '_> {
+    fn evaluate(&mut self, candidates: &[f64], owners: &[usize], fitness: &mut [f64]) {
+        for (k, &owner) in owners.iter().enumerate() {
+            let pose = Pose::new(
+                candidates[3 * k],
+                candidates[3 * k + 1],
+                wrap_angle(candidates[3 * k + 2]),
+            );
+            let f = self.fitness(owner, &pose);
+            fitness[k] = if f.is_nan() { f64::NEG_INFINITY } else { f };
+        }
+    }
+}
+
+/// The final pose of every particle after the swarm step.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn move_particles(
+    swarm: &SwarmStep,
+    fitness_kind: SwarmFitness,
+    step: &ParticleUpdate<'_>,
+    particles: &[Particle],
+    log_weights: &[f64],
+    proposals: &[Proposed],
+    filter_seed: u64,
+    draw: u64,
+) -> Vec<Pose> {
+    let n = particles.len();
+    let mut objective = SlamObjective {
+        step,
+        particles,
+        proposals,
+        with_prior: fitness_kind == SwarmFitness::Posterior,
+    };
+    let mut positions: Vec<f64> = proposals
+        .iter()
+        .flat_map(|p| [p.sample[0], p.sample[1], p.sample[2]])
+        .collect();
+    let mut fitness: Vec<f64> = match fitness_kind {
+        SwarmFitness::Likelihood => proposals.iter().map(|p| p.log_likelihood).collect(),
+        SwarmFitness::Posterior => (0..n)
+            .map(|i| objective.fitness(i, &proposals[i].sample))
+            .collect(),
+    };
+    let mut rng = keyed(
+        swarm.seed() ^ mix64(filter_seed),
+        Domain::Optimizer,
+        draw,
+        0,
+    );
+    match swarm {
+        SwarmStep::Lso(lso) => {
+            lso.optimize(
+                &Space::pose(),
+                &mut positions,
+                &mut fitness,
+                None,
+                &mut objective,
+                &mut rng,
+                None,
+            );
+        }
+        SwarmStep::Gfa(gfa) => {
+            // Masses: the weights after this update's importance weights.
+            let log_m: Vec<f64> = log_weights
+                .iter()
+                .zip(proposals)
+                .map(|(w, p)| w + p.increment)
+                .collect();
+            let max = log_m
+                .iter()
+                .copied()
+                .filter(|v| !v.is_nan())
+                .fold(f64::NEG_INFINITY, f64::max);
+            let masses: Vec<f64> = if max.is_finite() {
+                let e: Vec<f64> = log_m.iter().map(|v| (v - max).exp()).collect();
+                let total: f64 = e.iter().sum();
+                e.iter().map(|v| v / total).collect()
+            } else {
+                vec![1.0 / n as f64; n]
+            };
+            gfa.optimize(
+                &mut positions,
+                &mut fitness,
+                &masses,
+                &mut objective,
+                &mut rng,
+                None,
+            );
+        }
+    }
+    positions
+        .chunks_exact(3)
+        .map(|c| Pose::from(Vector3::new(c[0], c[1], wrap_angle(c[2]))))
+        .collect()
+}

@@ -1,0 +1,639 @@
+//! Lion swarm optimisation.
+//!
+//! - `mode = Original`: Liu et al.'s LSO as the paper's Section 3 states it: the king moves by
+//!   eq. (6), lionesses hunt in pairs by eq. (7) with the disturbance `alpha_f` of eq. (8),
+//!   cubs follow the king, a lioness or flee by eq. (9); every move is kept only when it
+//!   improves that lion's fitness (greedy update).
+//! - `mode = Paper`: the paper's Section 4 changes: the king searches a line set of `N + 1`
+//!   points around itself along each dimension (eq. 10, step `Delta = high * 1e-4` clipped to
+//!   `Delta_max`), lionesses do arithmetic crossover in pairs (eqs. 11-12, `a = 0.7`), cubs
+//!   move toward the king (eq. 13, `alpha_c = step (T - t) / T`).
+//!
+//! Roles are assigned by fitness at the start of every iteration: the best lion is the
+//! king, the next `adult_fraction * n` are lionesses, the rest cubs. `step` is
+//! `step_fraction * (high - low)` per dimension, over the search box (for a particle set,
+//! the particles' bounding box).
+//!
+//! The paper's moves `c (1 + alpha gamma)` multiply the position, so their spread grows with
+//! the distance from the origin of the coordinate frame: the optimiser is not translation
+//! invariant. `variant = Faithful` keeps that; `variant = Invariant` uses `c + alpha gamma`
+//! instead (the same spread wherever the problem sits), for ablation.
+
+use rand::{Rng, RngExt};
+use rand_distr::StandardNormal;
+
+use super::{argmax, bounding_box, summarise, IterationState, Objective, Observer, Space};
+use crate::error::{Error, Result};
+use crate::rng::{stream, Domain};
+
+/// Which set of movement rules.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LsoMode {
+    /// The paper's Section 4 (eqs. 10-13). The default.
+    Paper,
+    /// The original LSO of the paper's Section 3 (eqs. 6-9).
+    Original,
+}
+
+/// How a perturbation applies to a position.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LsoVariant {
+    /// `c (1 + alpha gamma)`, literally as written. The default.
+    Faithful,
+    /// `c + alpha gamma`: translation invariant.
+    Invariant,
+}
+
+impl std::str::FromStr for LsoMode {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "paper" => Ok(Self::Paper),
+            "original" => Ok(Self::Original),
+            other => Err(Error::param(
+                "mode",
+                "\"paper\" or \"original\"",
+                format!("{other:?}"),
+            )),
+        }
+    }
+}
+
+impl std::str::FromStr for LsoVariant {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "faithful" => Ok(Self::Faithful),
+            "invariant" => Ok(Self::Invariant),
+            other => Err(Error::param(
+                "variant",
+                "\"faithful\" or \"invariant\"",
+                format!("{other:?}"),
+            )),
+        }
+    }
+}
+
+/// Parameters of the lion swarm, validated by [`LsoOptimizer::new`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct LsoConfig {
+    /// Population size for [`LsoOptimizer::minimize`] (>= 2). Default 30. In LSO-FastSLAM
+    /// the pride is the particle set and this is not used.
+    pub n_lions: usize,
+    /// Iterations `T` (>= 0; 0 does nothing). Default 10.
+    pub iterations: usize,
+    /// Movement rules. Default [`LsoMode::Paper`].
+    pub mode: LsoMode,
+    /// Perturbation form. Default [`LsoVariant::Faithful`].
+    pub variant: LsoVariant,
+    /// Fraction `beta` of lions that are lionesses, in `[0, 0.5]`. Default 0.2 (the original
+    /// LSO draws it in (0, 0.5); public codes use 0.2).
+    pub adult_fraction: f64,
+    /// `step = step_fraction * (high - low)`, > 0. Default 0.1 (the original LSO's).
+    pub step_fraction: f64,
+    /// Crossover coefficient `a` of eqs. (11-12), in `[0, 1]`. Default 0.7 (the paper's).
+    pub crossover: f64,
+    /// The king's step `Delta = king_step_fraction * high` of eq. (10), > 0. Default 1e-4
+    /// (the paper's).
+    pub king_step_fraction: f64,
+    /// `Delta_max` of eq. (10), > 0, in the units of the search space (for a pose: metres
+    /// and radians alike). The paper gives no value. Default infinity (never clips).
+    pub king_step_max: f64,
+    /// Seed of the optimiser's stream.
+    pub seed: u64,
+}
+
+impl Default for LsoConfig {
+    fn default() -> Self {
+        Self {
+            n_lions: 30,
+            iterations: 10,
+            mode: LsoMode::Paper,
+            variant: LsoVariant::Faithful,
+            adult_fraction: 0.2,
+            step_fraction: 0.1,
+            crossover: 0.7,
+            king_step_fraction: 1e-4,
+            king_step_max: f64::INFINITY,
+            seed: 0,
+        }
+    }
+}
+
+/// The result of [`LsoOptimizer::minimize`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Minimum {
+    /// The best position found.
+    pub x: Vec<f64>,
+    /// The objective there.
+    pub fun: f64,
+    /// One entry per iteration (fitness is minus the objective).
+    pub history: Vec<IterationState>,
+    /// Objective evaluations.
+    pub evaluations: usize,
+}
+
+/// The lion swarm optimiser.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LsoOptimizer {
+    config: LsoConfig,
+}
+
+/// Candidates of one phase, with the lion each is proposed for.
+struct Batch {
+    dims: usize,
+    positions: Vec<f64>,
+    owners: Vec<usize>,
+}
+
+impl Batch {
+    fn new(dims: usize) -> Self {
+        Self {
+            dims,
+            positions: Vec::new(),
+            owners: Vec::new(),
+        }
+    }
+
+    fn push(&mut self, owner: usize, position: &[f64]) {
+        self.positions.extend_from_slice(position);
+        self.owners.push(owner);
+    }
+
+    /// Evaluates the batch and keeps, per lion, the best candidate that beats it.
+    fn accept<O: Objective + ?Sized>(
+        &mut self,
+        objective: &mut O,
+        positions: &mut [f64],
+        fitness: &mut [f64],
+    ) -> usize {
+        let count = self.owners.len();
+        if count == 0 {
+            return 0;
+        }
+        let mut values = vec![f64::NEG_INFINITY; count];
+        objective.evaluate(&self.positions, &self.owners, &mut values);
+        let d = self.dims;
+        for (k, &owner) in self.owners.iter().enumerate() {
+            if values[k] > fitness[owner] {
+                fitness[owner] = values[k];
+                positions[owner * d..(owner + 1) * d]
+                    .copy_from_slice(&self.positions[k * d..(k + 1) * d]);
+            }
+        }
+        self.positions.clear();
+        self.owners.clear();
+        count
+    }
+}
+
+impl LsoOptimizer {
+    /// An optimiser; every parameter is checked against its documented domain.
+    pub fn new(config: LsoConfig) -> Result<Self> {
+        if config.n_lions < 2 {
+            return Err(Error::param("n_lions", "an integer >= 2", config.n_lions));
+        }
+        if !(0.0..=0.5).contains(&config.adult_fraction) {
+            return Err(Error::param(
+                "adult_fraction",
+                "a fraction in [0, 0.5]",
+                config.adult_fraction,
+            ));
+        }
+        if !(config.step_fraction.is_finite() && config.step_fraction > 0.0) {
+            return Err(Error::param(
+                "step_fraction",
+                "a finite number > 0",
+                config.step_fraction,
+            ));
+        }
+        if !(0.0..=1.0).contains(&config.crossover) {
+            return Err(Error::param(
+                "crossover",
+                "a number in [0, 1]",
+                config.crossover,
+            ));
+        }
+        if !(config.king_step_fraction.is_finite() && config.king_step_fraction > 0.0) {
+            return Err(Error::param(
+                "king_step_fraction",
+                "a finite number > 0",
+                config.king_step_fraction,
+            ));
+        }
+        if config.king_step_max.is_nan() || config.king_step_max <= 0.0 {
+            return Err(Error::param(
+                "king_step_max",
+                "a number > 0 (infinity allowed)",
+                config.king_step_max,
+            ));
+        }
+        Ok(Self { config })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &LsoConfig {
+        &self.config
+    }
+
+    /// Minimises `f` over the box `[lower, upper]` from a uniform initial pride.
+    /// `f` receives `(candidates, values)`: `values.len()` positions of `lower.len()`
+    /// coordinates each, row after row, and writes one objective value per position.
+    pub fn minimize(
+        &self,
+        f: &mut dyn FnMut(&[f64], &mut [f64]),
+        lower: &[f64],
+        upper: &[f64],
+        observer: Option<&mut dyn Observer>,
+    ) -> Result<Minimum> {
+        let dims = lower.len();
+        if dims == 0 || upper.len() != dims {
+            return Err(Error::input(
+                "bounds",
+                format!(
+                    "expected lower and upper of the same length >= 1, got {} and {}",
+                    dims,
+                    upper.len()
+                ),
+            ));
+        }
+        if lower
+            .iter()
+            .zip(upper)
+            .any(|(l, u)| !(l.is_finite() && u.is_finite() && l < u))
+        {
+            return Err(Error::input(
+                "bounds",
+                "expected finite lower < upper in every dimension",
+            ));
+        }
+        let n = self.config.n_lions;
+        let mut rng = stream(self.config.seed, Domain::Optimizer);
+        let mut positions: Vec<f64> = (0..n * dims)
+            .map(|k| lower[k % dims] + rng.random::<f64>() * (upper[k % dims] - lower[k % dims]))
+            .collect();
+        let mut objective = Minimising { f };
+        let mut fitness = vec![f64::NEG_INFINITY; n];
+        let owners: Vec<usize> = (0..n).collect();
+        objective.evaluate(&positions, &owners, &mut fitness);
+        let space = Space::euclidean(dims);
+        let mut history = Vec::with_capacity(self.config.iterations);
+        let mut recorder = Recorder {
+            inner: observer,
+            history: &mut history,
+        };
+        let evaluations = n + self.optimize(
+            &space,
+            &mut positions,
+            &mut fitness,
+            Some((lower, upper)),
+            &mut objective,
+            &mut rng,
+            Some(&mut recorder),
+        );
+        let best = argmax(&fitness);
+        Ok(Minimum {
+            x: positions[best * dims..(best + 1) * dims].to_vec(),
+            fun: -fitness[best],
+            history,
+            evaluations,
+        })
+    }
+
+    /// Runs the configured iterations on a population in place (`fitness[i]` must be the
+    /// fitness of row `i` of `positions`). With `bounds`, real dimensions are clipped to
+    /// them and they are the search box; otherwise the box is the population's bounding box
+    /// at each iteration. Returns the number of evaluations.
+    #[allow(clippy::too_many_arguments)]
+    pub fn optimize<O: Objective + ?Sized, R: Rng + ?Sized>(
+        &self,
+        space: &Space,
+        positions: &mut [f64],
+        fitness: &mut [f64],
+        bounds: Option<(&[f64], &[f64])>,
+        objective: &mut O,
+        rng: &mut R,
+        mut observer: Option<&mut dyn Observer>,
+    ) -> usize {
+        let cfg = &self.config;
+        let n = fitness.len();
+        let dims = space.dims();
+        let total = cfg.iterations;
+        if n < 2 || total == 0 {
+            return 0;
+        }
+        let mut evaluations = 0;
+        let mut batch = Batch::new(dims);
+        let mut previous_king = positions[argmax(fitness) * dims..][..dims].to_vec();
+        let mut candidate = vec![0.0; dims];
+        for t in 0..total {
+            let mut order: Vec<usize> = (0..n).collect();
+            order.sort_by(|&a, &b| {
+                fitness[b]
+                    .partial_cmp(&fitness[a])
+                    .unwrap_or(std::cmp::Ordering::Equal)
+                    .then(a.cmp(&b))
+            });
+            let king = order[0];
+            let n_lionesses = ((cfg.adult_fraction * n as f64).round() as usize).min(n - 1);
+            let mut lionesses: Vec<usize> = order[1..1 + n_lionesses].to_vec();
+            let cubs: Vec<usize> = order[1 + n_lionesses..].to_vec();
+            let (low, high) = match bounds {
+                Some((l, h)) => (l.to_vec(), h.to_vec()),
+                None => bounding_box(space, positions, n, king),
+            };
+            let step: Vec<f64> = (0..dims)
+                .map(|d| cfg.step_fraction * (high[d] - low[d]))
+                .collect();
+            let remaining = (total - t) as f64 / total as f64;
+            let g: Vec<f64> = positions[king * dims..][..dims].to_vec();
+            let clip = |d: usize, v: f64| -> f64 {
+                match bounds {
+                    Some((l, h)) if !space.circular[d] => v.clamp(l[d], h[d]),
+                    _ => space.normalise(d, v),
+                }
+            };
+            let perturb = |c: f64, alpha: f64, gamma: f64| -> f64 {
+                match cfg.variant {
+                    LsoVariant::Faithful => c * (1.0 + alpha * gamma),
+                    LsoVariant::Invariant => c + alpha * gamma,
+                }
+            };
+            match cfg.mode {
+                LsoMode::Paper => {
+                    // King, eq. (10): line search of N/2 steps each way along every dimension.
+                    let groups = space.groups.iter().copied().max().map_or(0, |m| m + 1);
+                    let mut far = vec![0.0f64; groups];
+                    for i in 0..n {
+                        let mut d2 = vec![0.0; groups];
+                        for d in 0..dims {
+                            let off = space.diff(d, positions[i * dims + d], g[d]);
+                            d2[space.groups[d]] += off * off;
+                        }
+                        for (f, v) in far.iter_mut().zip(d2) {
+                            *f = f.max(v.sqrt());
+                        }
+                    }
+                    for d in 0..dims {
+                        let delta =
+                            (far[space.groups[d]] * cfg.king_step_fraction).min(cfg.king_step_max);
+                        if delta <= 0.0 {
+                            continue;
+                        }
+                        for j in 1..=(n / 2).max(1) {
+                            for sign in [-1.0, 1.0] {
+                                candidate.copy_from_slice(&g);
+                                candidate[d] = clip(d, g[d] + sign * j as f64 * delta);
+                                batch.push(king, &candidate);
+                            }
+                        }
+                    }
+                    evaluations += batch.accept(objective, positions, fitness);
+                    // Lionesses, eqs. (11-12): random pairs, arithmetic crossover.
+                    shuffle(&mut lionesses, rng);
+                    for pair in lionesses.chunks_exact(2) {
+                        let (m, k) = (pair[0], pair[1]);
+                        for (own, other) in [(m, k), (k, m)] {
+                            for d in 0..dims {
+                                candidate[d] = clip(
+                                    d,
+                                    space.lerp(
+                                        d,
+                                        positions[own * dims + d],
+                                        positions[other * dims + d],
+                                        1.0 - cfg.crossover,
+                                    ),
+                                );
+                            }
+                            batch.push(own, &candidate);
+                        }
+                    }
+                    evaluations += batch.accept(objective, positions, fitness);
+                    // Cubs, eq. (13): toward the king, disturbance shrinking over the iterations.
+                    let g: Vec<f64> = positions[king * dims..][..dims].to_vec();
+                    for &i in &cubs {
+                        for d in 0..dims {
+                            let centre = space.lerp(d, positions[i * dims + d], g[d], 0.5);
+                            let gamma: f64 = rng.sample(StandardNormal);
+                            candidate[d] = clip(d, perturb(centre, step[d] * remaining, gamma));
+                        }
+                        batch.push(i, &candidate);
+                    }
+                    evaluations += batch.accept(objective, positions, fitness);
+                }
+                LsoMode::Original => {
+                    // King, eq. (6): scaled by its distance from the previous best.
+                    let scale = (0..dims)
+                        .map(|d| space.diff(d, previous_king[d], g[d]).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                    for d in 0..dims {
+                        let gamma: f64 = rng.sample(StandardNormal);
+                        candidate[d] = clip(d, perturb(g[d], scale, gamma));
+                    }
+                    batch.push(king, &candidate);
+                    // Lionesses, eqs. (7-8): midpoint with a random partner, disturbance
+                    // alpha_f = step * exp(-30 t / T)^10.
+                    let alpha_f = (-30.0 * t as f64 / total as f64).exp().powi(10);
+                    for &i in &lionesses {
+                        let partner = lionesses[rng.random_range(0..lionesses.len())];
+                        for d in 0..dims {
+                            let centre = space.lerp(
+                                d,
+                                positions[i * dims + d],
+                                positions[partner * dims + d],
+                                0.5,
+                            );
+                            let gamma: f64 = rng.sample(StandardNormal);
+                            candidate[d] = clip(d, perturb(centre, step[d] * alpha_f, gamma));
+                        }
+                        batch.push(i, &candidate);
+                    }
+                    // Cubs, eq. (9): toward the king, a lioness, or away (g' = low + high - g).
+                    for &i in &cubs {
+                        let q: f64 = rng.random();
+                        let lioness = if lionesses.is_empty() {
+                            king
+                        } else {
+                            lionesses[rng.random_range(0..lionesses.len())]
+                        };
+                        for d in 0..dims {
+                            let target = if q <= 1.0 / 3.0 {
+                                g[d]
+                            } else if q <= 2.0 / 3.0 {
+                                positions[lioness * dims + d]
+                            } else {
+                                space.normalise(d, low[d] + high[d] - g[d])
+                            };
+                            let centre = space.lerp(d, positions[i * dims + d], target, 0.5);
+                            let gamma: f64 = rng.sample(StandardNormal);
+                            candidate[d] = clip(d, perturb(centre, step[d] * remaining, gamma));
+                        }
+                        batch.push(i, &candidate);
+                    }
+                    evaluations += batch.accept(objective, positions, fitness);
+                    previous_king = g;
+                }
+            }
+            if let Some(obs) = observer.as_deref_mut() {
+                obs.observe(&summarise(space, positions, fitness, t, evaluations));
+            }
+        }
+        evaluations
+    }
+}
+
+/// Fisher-Yates with the optimiser's stream.
+fn shuffle<R: Rng + ?Sized>(items: &mut [usize], rng: &mut R) {
+    for i in (1..items.len()).rev() {
+        let j = rng.random_range(0..=i);
+        items.swap(i, j);
+    }
+}
+
+/// Turns an objective to minimise into a fitness to maximise.
+struct Minimising<'a> {
+    f: &'a mut dyn FnMut(&[f64], &mut [f64]),
+}
+
+impl Objective for Minimising<'_> {
+    fn evaluate(&mut self, candidates: &[f64], _owners: &[usize], fitness: &mut [f64]) {
+        (self.f)(candidates, fitness);
+        for v in fitness.iter_mut() {
+            *v = if v.is_nan() { f64::NEG_INFINITY } else { -*v };
+        }
+    }
+}
+
+/// Keeps the history and forwards to the user's observer.
+struct Recorder<'a, 'b> {
+    inner: Option<&'b mut dyn Observer>,
+    history: &'a mut Vec<IterationState>,
+}
+
+impl Observer for Recorder<'_, '_> {
+    fn observe(&mut self, state: &IterationState) {
+        self.history.push(*state);
+        if let Some(inner) = self.inner.as_deref_mut() {
+            inner.observe(state);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::swarm::objectives;
+
+    fn solve(
+        name: &str,
+        dims: usize,
+        config: LsoConfig,
+        half_width: f64,
+        shift: f64,
+    ) -> Result<Minimum> {
+        let f = objectives::by_name(name)?;
+        let opt = LsoOptimizer::new(config)?;
+        let lower = vec![shift - half_width; dims];
+        let upper = vec![shift + half_width; dims];
+        let mut eval = |c: &[f64], out: &mut [f64]| {
+            for (k, v) in out.iter_mut().enumerate() {
+                let x: Vec<f64> = c[k * dims..(k + 1) * dims]
+                    .iter()
+                    .map(|v| v - shift)
+                    .collect();
+                *v = f(&x);
+            }
+        };
+        opt.minimize(&mut eval, &lower, &upper, None)
+    }
+
+    #[test]
+    fn paper_mode_solves_the_sphere() -> Result<()> {
+        // Budget: 30 lions and 200 iterations per dimension.
+        for dims in [2, 5, 10] {
+            for variant in [LsoVariant::Invariant, LsoVariant::Faithful] {
+                let cfg = LsoConfig {
+                    iterations: 200 * dims,
+                    n_lions: 30,
+                    seed: 7,
+                    variant,
+                    ..LsoConfig::default()
+                };
+                let m = solve("sphere", dims, cfg, 5.0, 0.0)?;
+                assert!(m.fun < 1e-6, "{dims} dims, {variant:?}: {}", m.fun);
+                assert_eq!(m.history.len(), 200 * dims);
+            }
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn greedy_history_never_worsens() -> Result<()> {
+        for mode in [LsoMode::Paper, LsoMode::Original] {
+            let cfg = LsoConfig {
+                iterations: 50,
+                mode,
+                seed: 3,
+                ..LsoConfig::default()
+            };
+            let m = solve("rastrigin", 4, cfg, 5.12, 0.0)?;
+            for w in m.history.windows(2) {
+                assert!(w[1].best_fitness >= w[0].best_fitness);
+            }
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn invariant_variant_does_not_depend_on_the_origin() -> Result<()> {
+        for variant in [LsoVariant::Invariant, LsoVariant::Faithful] {
+            let cfg = LsoConfig {
+                iterations: 60,
+                seed: 11,
+                variant,
+                ..LsoConfig::default()
+            };
+            let near = solve("sphere", 3, cfg.clone(), 5.0, 0.0)?.fun;
+            let far = solve("sphere", 3, cfg, 5.0, 1000.0)?.fun;
+            if variant == LsoVariant::Invariant {
+                assert!(
+                    far < 1e-3 && near < 1e-3,
+                    "invariant: near {near}, far {far}"
+                );
+            } else {
+                // 1000 m from the origin, c (1 + alpha gamma) scatters the cubs across
+                // thousands of units and greedy selection rejects nearly every move.
+                assert!(
+                    far > 100.0 * near.max(1e-12),
+                    "faithful: near {near}, far {far}"
+                );
+            }
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn rejects_bad_parameters() {
+        assert!(LsoOptimizer::new(LsoConfig {
+            n_lions: 1,
+            ..LsoConfig::default()
+        })
+        .is_err());
+        assert!(LsoOptimizer::new(LsoConfig {
+            adult_fraction: 0.7,
+            ..LsoConfig::default()
+        })
+        .is_err());
+        assert!(LsoOptimizer::new(LsoConfig {
+            crossover: 1.5,
+            ..LsoConfig::default()
+        })
+        .is_err());
+        assert!(LsoOptimizer::new(LsoConfig {
+            king_step_max: 0.0,
+            ..LsoConfig::default()
+        })
+        .is_err());
+    }
+}

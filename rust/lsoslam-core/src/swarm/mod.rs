@@ -1,0 +1,188 @@
+//! Swarm optimisers over a population of candidate solutions: the lion swarm ([`lso`]) and
+//! the gravitational-field reconstruction ([`gfa`]). Both maximise a fitness, evaluated in
+//! batches so that an objective implemented in Python is called once per phase, and both
+//! serve two uses: as general optimisers ([`lso::LsoOptimizer::minimize`]) and as the step
+//! that moves a particle set after importance sampling in LSO- and GFA-FastSLAM 2.0, where
+//! lion `i` is particle `i` and its fitness is the likelihood under its own map.
+
+pub mod gfa;
+pub mod lso;
+pub mod objectives;
+
+use crate::angle::wrap_angle;
+
+/// Fitness of candidate positions (higher is better).
+pub trait Objective {
+    /// `candidates` holds `owners.len()` positions of `dims` values each, row after row;
+    /// candidate `k` is proposed for lion `owners[k]`. Writes one fitness per candidate.
+    fn evaluate(&mut self, candidates: &[f64], owners: &[usize], fitness: &mut [f64]);
+}
+
+/// One iteration's summary, passed to an [`Observer`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IterationState {
+    /// 0-based iteration index.
+    pub iteration: usize,
+    /// Best fitness in the population after the iteration.
+    pub best_fitness: f64,
+    /// Mean fitness after the iteration.
+    pub mean_fitness: f64,
+    /// Mean distance of the positions from their centroid (circular dimensions wrapped).
+    pub diversity: f64,
+    /// Candidates evaluated so far.
+    pub evaluations: usize,
+}
+
+/// Receives each iteration's state: logging, progress and plotting hang off observers.
+pub trait Observer {
+    /// Called after every iteration.
+    fn observe(&mut self, state: &IterationState);
+}
+
+/// The search space: dimension count and which dimensions are angles (wrapped into
+/// `[-pi, pi)` after every move, and averaged on the circle).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Space {
+    /// Whether each dimension is an angle.
+    pub circular: Vec<bool>,
+    /// Distance group of each dimension: the king's step of eq. (10) uses the largest
+    /// distance from the king within each group (position and heading of a pose apart).
+    pub groups: Vec<usize>,
+}
+
+impl Space {
+    /// `dims` real dimensions in one distance group.
+    pub fn euclidean(dims: usize) -> Self {
+        Self {
+            circular: vec![false; dims],
+            groups: vec![0; dims],
+        }
+    }
+
+    /// A planar pose `[x, y, heading]`: position and heading are separate groups.
+    pub fn pose() -> Self {
+        Self {
+            circular: vec![false, false, true],
+            groups: vec![0, 0, 1],
+        }
+    }
+
+    /// Number of dimensions.
+    pub fn dims(&self) -> usize {
+        self.circular.len()
+    }
+
+    /// `a - b` in dimension `d`.
+    #[inline]
+    pub(crate) fn diff(&self, d: usize, a: f64, b: f64) -> f64 {
+        if self.circular[d] {
+            wrap_angle(a - b)
+        } else {
+            a - b
+        }
+    }
+
+    /// Puts a value back into its domain.
+    #[inline]
+    pub(crate) fn normalise(&self, d: usize, v: f64) -> f64 {
+        if self.circular[d] {
+            wrap_angle(v)
+        } else {
+            v
+        }
+    }
+
+    /// `a + t (b - a)`, on the circle for angles.
+    #[inline]
+    pub(crate) fn lerp(&self, d: usize, a: f64, b: f64, t: f64) -> f64 {
+        self.normalise(d, a + t * self.diff(d, b, a))
+    }
+
+    /// Mean distance from the centroid (angles about the first row's value).
+    pub(crate) fn diversity(&self, positions: &[f64], n: usize) -> f64 {
+        let dims = self.dims();
+        if n == 0 {
+            return 0.0;
+        }
+        let mut centre = vec![0.0; dims];
+        for i in 0..n {
+            for d in 0..dims {
+                centre[d] += self.diff(d, positions[i * dims + d], positions[d]) / n as f64;
+            }
+        }
+        (0..n)
+            .map(|i| {
+                (0..dims)
+                    .map(|d| {
+                        let off = self.diff(d, positions[i * dims + d], positions[d]) - centre[d];
+                        off * off
+                    })
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .sum::<f64>()
+            / n as f64
+    }
+}
+
+/// The per-dimension bounding box of a population (angles: about the best lion, so the box
+/// does not straddle the branch cut).
+pub(crate) fn bounding_box(
+    space: &Space,
+    positions: &[f64],
+    n: usize,
+    best: usize,
+) -> (Vec<f64>, Vec<f64>) {
+    let dims = space.dims();
+    let mut low = vec![f64::INFINITY; dims];
+    let mut high = vec![f64::NEG_INFINITY; dims];
+    for i in 0..n {
+        for d in 0..dims {
+            let v = if space.circular[d] {
+                positions[best * dims + d]
+                    + space.diff(d, positions[i * dims + d], positions[best * dims + d])
+            } else {
+                positions[i * dims + d]
+            };
+            low[d] = low[d].min(v);
+            high[d] = high[d].max(v);
+        }
+    }
+    (low, high)
+}
+
+/// Population statistics for an [`IterationState`].
+pub(crate) fn summarise(
+    space: &Space,
+    positions: &[f64],
+    fitness: &[f64],
+    iteration: usize,
+    evaluations: usize,
+) -> IterationState {
+    let n = fitness.len();
+    let best = fitness.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let finite: Vec<f64> = fitness.iter().copied().filter(|f| f.is_finite()).collect();
+    let mean = if finite.is_empty() {
+        f64::NEG_INFINITY
+    } else {
+        finite.iter().sum::<f64>() / finite.len() as f64
+    };
+    IterationState {
+        iteration,
+        best_fitness: best,
+        mean_fitness: mean,
+        diversity: space.diversity(positions, n),
+        evaluations,
+    }
+}
+
+/// Index of the largest fitness (NaN counts as worst; ties go to the lowest index).
+pub(crate) fn argmax(fitness: &[f64]) -> usize {
+    let mut best = 0;
+    for (i, &f) in fitness.iter().enumerate() {
+        if f > fitness[best] || fitness[best].is_nan() {
+            best = i;
+        }
+    }
+    best
+}
