@@ -15,12 +15,16 @@ from . import kernels, metrics, scenarios
 from ._core import WaypointUnreachableError, __version__
 from .filters import FastSlam1, FastSlam2
 from .log import Log
+from .optimizer import GfaOptimizer, LsoOptimizer, OptimizeResult
 from .result import RunResult
 from .simulator import Simulator
 
 __all__ = [
     "FastSlam1",
     "FastSlam2",
+    "GfaOptimizer",
+    "LsoOptimizer",
+    "OptimizeResult",
     "Log",
     "RunResult",
     "Simulator",

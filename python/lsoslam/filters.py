@@ -10,6 +10,7 @@ import numpy as np
 from . import _core
 from ._validate import as_array, as_choice, as_float, as_int, as_noise, as_observations, as_seed
 from .log import Log
+from .optimizer import GfaOptimizer, LsoOptimizer
 from .result import RunResult
 
 RESAMPLING_SCHEMES = ("systematic", "stratified", "multinomial", "residual")
@@ -38,6 +39,8 @@ class _ParticleFilter:
         start_pose: Any = None,
         n_threads: int | None = None,
         weighting: str = "sample",
+        optimizer: Any = None,
+        swarm_fitness: str = "likelihood",
     ) -> None:
         self.n_particles = as_int(n_particles, "n_particles", minimum=1, maximum=10_000_000)
         self.seed = as_seed(seed)
@@ -49,6 +52,10 @@ class _ParticleFilter:
         self.start_pose = None if start_pose is None else as_array(start_pose, "start_pose", (3,))
         self.n_threads = None if n_threads is None else as_int(n_threads, "n_threads", minimum=1, maximum=1024)
         self.weighting = as_choice(weighting, "weighting", ("sample", "marginal"))
+        if optimizer is not None and not isinstance(optimizer, (LsoOptimizer, GfaOptimizer)):
+            raise ValueError(f"optimizer: expected an lsoslam.LsoOptimizer, an lsoslam.GfaOptimizer or None, got {type(optimizer).__name__}")
+        self.optimizer = optimizer
+        self.swarm_fitness = as_choice(swarm_fitness, "swarm_fitness", ("likelihood", "posterior"))
         self._core = self._build(None)
 
     def _models(self, log: Log | None) -> dict:
@@ -82,6 +89,8 @@ class _ParticleFilter:
             m["start_pose"],
             self.weighting,
             self.n_threads,
+            None if self.optimizer is None else self.optimizer._core,
+            self.swarm_fitness,
         )
 
     # -- whole runs -------------------------------------------------------------------
@@ -110,7 +119,14 @@ class _ParticleFilter:
         elapsed = time.perf_counter() - start
         self._core = core
         stats = {k: out.pop(k) for k in ("resamples", "degenerate_resets", "skipped_ekf_steps")}
-        return RunResult(**out, algorithm=self._algorithm, n_particles=self.n_particles, seed=self.seed, elapsed=elapsed, stats=stats)
+        return RunResult(**out, algorithm=self.algorithm, n_particles=self.n_particles, seed=self.seed, elapsed=elapsed, stats=stats)
+
+    @property
+    def algorithm(self) -> str:
+        """``"fastslam1"``, ``"fastslam2"``, ``"lso-fastslam2"`` or ``"gfa-fastslam2"``."""
+        if self.optimizer is None:
+            return self._algorithm
+        return ("lso-" if isinstance(self.optimizer, LsoOptimizer) else "gfa-") + self._algorithm
 
     # -- step by step -----------------------------------------------------------------
 
@@ -255,6 +271,16 @@ class FastSlam2(_ParticleFilter):
         ``"sample"`` (default): ``likelihood * prior / proposal`` at the sampled pose
         (Bailey's code). ``"marginal"``: the marginal likelihood of Probabilistic Robotics
         Table 13.3.
+    optimizer : LsoOptimizer or GfaOptimizer, optional
+        A swarm step after importance sampling: LSO-FastSLAM 2.0 (the paper's algorithm) or
+        GFA-FastSLAM 2.0. The sampled poses are the population, each particle's fitness is
+        the log-likelihood of this update's observations under its own map; after the
+        swarm the weights are recomputed at the final poses, then the landmarks are updated
+        there and the set resampled. With ``iterations=0`` the filter is FastSLAM 2.0
+        exactly.
+    swarm_fitness : {"likelihood", "posterior"}
+        What the swarm maximises: the likelihood (the paper's; default) or the likelihood
+        plus the log motion prior.
 
     Without a log (stepping from the start with :meth:`predict` and :meth:`update`), the
     models default to the paper preset's: wheelbase 4 m, noise (0.3 m/s, 1.5 deg) and
@@ -284,6 +310,7 @@ class FastSlam1(_ParticleFilter):
     _algorithm = "fastslam1"
 
     def __init__(self, n_particles: int = 100, **kwargs: Any) -> None:
-        if "weighting" in kwargs:
-            raise ValueError("weighting: applies to FastSlam2 only")
+        for key in ("weighting", "optimizer", "swarm_fitness"):
+            if key in kwargs:
+                raise ValueError(f"{key}: applies to FastSlam2 only")
         super().__init__(n_particles, **kwargs)

@@ -43,7 +43,7 @@ fn report_dict<'py>(py: Python<'py>, report: &UpdateReport) -> PyResult<Bound<'p
 #[pymethods]
 impl PyParticleFilter {
     #[new]
-    #[pyo3(signature = (algorithm, n_particles, seed, resampling, neff_threshold, motion_noise, observation_noise, wheelbase, start_pose, weighting, threads=None))]
+    #[pyo3(signature = (algorithm, n_particles, seed, resampling, neff_threshold, motion_noise, observation_noise, wheelbase, start_pose, weighting, threads=None, optimizer=None, swarm_fitness="likelihood"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         algorithm: &str,
@@ -57,7 +57,13 @@ impl PyParticleFilter {
         start_pose: [f64; 3],
         weighting: &str,
         threads: Option<usize>,
+        optimizer: Option<&Bound<'_, PyAny>>,
+        swarm_fitness: &str,
     ) -> PyResult<Self> {
+        let optimizer = match optimizer {
+            Some(o) if !o.is_none() => Some(crate::optimizer::swarm_step(o)?),
+            _ => None,
+        };
         let config = FilterConfig::new(proposal(algorithm)?)
             .with_n_particles(n_particles)
             .and_then(|c| c.with_neff_threshold(neff_threshold))
@@ -68,7 +74,9 @@ impl PyParticleFilter {
             .py_err()?
             .with_seed(seed)
             .with_resampling(resampling.parse::<ResamplingScheme>().py_err()?)
-            .with_weighting(weighting.parse::<Weighting>().py_err()?);
+            .with_weighting(weighting.parse::<Weighting>().py_err()?)
+            .with_optimizer(optimizer)
+            .with_swarm_fitness(swarm_fitness.parse().py_err()?);
         let inner = ParticleFilter::new(config, Bicycle::new(wheelbase).py_err()?).py_err()?;
         Ok(Self { inner })
     }

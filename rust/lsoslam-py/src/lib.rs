@@ -5,6 +5,7 @@ mod convert;
 mod errors;
 mod filter;
 mod kernels;
+mod optimizer;
 mod simulator;
 
 use pyo3::prelude::*;
@@ -17,6 +18,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m.py().get_type::<errors::WaypointUnreachableError>(),
     )?;
     m.add_class::<filter::PyParticleFilter>()?;
+    m.add_class::<optimizer::PyLsoOptimizer>()?;
+    m.add_class::<optimizer::PyGfaOptimizer>()?;
     m.add_function(wrap_pyfunction!(simulator::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(simulator::sim_config, m)?)?;
     m.add_function(wrap_pyfunction!(simulator::webmap, m)?)?;
