@@ -1,4 +1,4 @@
-"""The ``lsoslam`` command: ``lsoslam run`` and ``lsoslam bench``."""
+"""The ``lsoslam`` command: ``lsoslam run``, ``lsoslam bench`` and ``lsoslam compare``."""
 
 from __future__ import annotations
 
@@ -45,6 +45,26 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _compare(args: argparse.Namespace) -> int:
+    from .experiments import run_experiment
+
+    res = run_experiment(
+        particles=args.particles,
+        runs=args.runs,
+        algorithms=args.algorithms,
+        preset=args.preset,
+        first_seed=args.seed,
+        workers=args.workers,
+        lso_kwargs={"iterations": args.lso_iterations},
+        gfa_kwargs={"iterations": args.gfa_iterations},
+        progress=not args.quiet,
+    )
+    print(res.format_tables())
+    paths = res.save(args.out)
+    print(f"\nsaved to {args.out}: " + ", ".join(p.name for p in paths))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="lsoslam", description="Landmark SLAM with particle filters.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -59,6 +79,20 @@ def main(argv: list[str] | None = None) -> int:
     b = sub.add_parser("bench", help="time full runs and print a table")
     bench.add_arguments(b)
     b.set_defaults(func=bench.run)
+    from .experiments import ALGORITHMS
+
+    c = sub.add_parser("compare", help="the paper's experiment: FastSLAM 2.0, GFA- and LSO-FastSLAM 2.0 over particle counts and runs")
+    c.add_argument("--particles", type=int, nargs="+", default=[20, 50, 80, 100])
+    c.add_argument("--runs", type=int, default=20, help="Monte Carlo runs per algorithm and particle count")
+    c.add_argument("--algorithms", nargs="+", choices=ALGORITHMS, default=list(ALGORITHMS))
+    c.add_argument("--workers", type=int, default=None, help="worker threads (default: all cores)")
+    c.add_argument("--out", default="runs/compare", help="output folder (default runs/compare)")
+    c.add_argument("--lso-iterations", type=int, default=10)
+    c.add_argument("--gfa-iterations", type=int, default=5)
+    c.add_argument("--preset", choices=PRESETS, default="paper")
+    c.add_argument("--seed", type=int, default=1, help="seed of the first run (run r uses seed + r)")
+    c.add_argument("--quiet", action="store_true", help="no progress line")
+    c.set_defaults(func=_compare)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

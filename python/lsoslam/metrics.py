@@ -11,6 +11,10 @@ from .log import Log
 from .result import RunResult
 
 
+# Smallest eigenvalue ratio of a covariance that pose_nees inverts.
+_NEES_MIN_CONDITION = 1e-12
+
+
 def position_errors(log: Log, result: RunResult) -> np.ndarray:
     """Euclidean position error after each control step (paper eq. 16), shape (T,)."""
     _check(log, result)
@@ -33,14 +37,18 @@ def pose_nees(log: Log, result: RunResult) -> np.ndarray:
     """Normalised estimation error squared of the pose per step, shape (T,).
 
     ``e' P^-1 e`` with ``e`` the pose error (heading wrapped) and ``P`` the estimate's
-    covariance; NaN where ``P`` is singular. For a consistent filter it follows a
+    covariance; NaN where ``P`` is numerically singular (smallest eigenvalue below 1e-12
+    times the largest). For a consistent filter it follows a
     chi-square distribution with 3 degrees of freedom (mean 3).
     """
     _check(log, result)
     err = result.estimates - log.true_poses
     err[:, 2] = wrap_angles(np.ascontiguousarray(err[:, 2]))
     out = np.full(len(err), np.nan)
-    ok = np.linalg.det(result.covariances) > 0
+    # Only numerically positive definite covariances: a depleted particle set (many copies
+    # of few poses) gives a near-singular covariance whose inverse is round-off.
+    eig = np.linalg.eigvalsh(result.covariances)
+    ok = eig[:, 0] > _NEES_MIN_CONDITION * np.maximum(eig[:, -1], np.finfo(float).tiny)
     if ok.any():
         sol = np.linalg.solve(result.covariances[ok], err[ok][..., None])[..., 0]
         out[ok] = np.einsum("ij,ij->i", err[ok], sol)

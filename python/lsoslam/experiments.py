@@ -1,0 +1,568 @@
+"""The paper's Monte Carlo experiment: FastSLAM 2.0, GFA- and LSO-FastSLAM 2.0 over particle
+counts and runs, with common random numbers, and the paper's Tables 2-4 and Figures 4-6.
+
+Run ``r`` (0-based) simulates the log ``Simulator(preset, seed=first_seed + r)`` and runs every
+algorithm and particle count on that same log, with filter and optimiser seed
+``first_seed + r``, so differences between algorithms on one run are paired.
+
+Example::
+
+    from lsoslam.experiments import run_experiment
+    res = run_experiment(particles=(20, 100), runs=10)
+    print(res.format_tables())
+    res.save("runs/compare")
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import metrics
+from .filters import FastSlam2
+from .optimizer import GfaOptimizer, LsoOptimizer
+from .simulator import Simulator
+from .stats import mean_ci
+
+ALGORITHMS = ("fastslam2", "gfa-fastslam2", "lso-fastslam2")
+_LABELS = {"fastslam2": "FastSLAM2.0", "gfa-fastslam2": "GFA-FastSLAM2.0", "lso-fastslam2": "LSO-FastSLAM2.0"}
+
+# The paper's numbers (Sensors 2022, 22(3), 1297).
+PAPER_TABLE2 = {  # N -> algorithm -> (mean localization error, landmark RMSE)
+    20: {"fastslam2": (3.0535, 4.1399), "gfa-fastslam2": (2.9060, 3.3545), "lso-fastslam2": (2.3025, 2.2837)},
+    50: {"fastslam2": (2.7718, 3.2106), "gfa-fastslam2": (2.3629, 2.5990), "lso-fastslam2": (2.0470, 2.2837)},
+    80: {"fastslam2": (2.6843, 2.9199), "gfa-fastslam2": (1.7504, 1.9072), "lso-fastslam2": (1.2745, 1.3762)},
+    100: {"fastslam2": (2.5907, 2.8538), "gfa-fastslam2": (1.3693, 1.6422), "lso-fastslam2": (1.1745, 1.3279)},
+}
+PAPER_TABLE3 = {"fastslam2": (2.7718, 1.6403), "gfa-fastslam2": (1.4036, 0.9059), "lso-fastslam2": (1.1867, 0.2519)}
+PAPER_TABLE4 = {
+    "fastslam2": (2.0447, 2.2676, 2.9871),
+    "gfa-fastslam2": (1.6015, 1.1018, 1.5841),
+    "lso-fastslam2": (0.6932, 1.0518, 1.3383),
+}
+PAPER_NEFF_N20 = {"fastslam2": 13.8256, "gfa-fastslam2": 16.3859, "lso-fastslam2": 17.1674}
+
+# Metrics kept per run (``elapsed`` is kept apart: it is the only non-deterministic one).
+_RUN_KEYS = (
+    "mean_localization_error",
+    "localization_error_variance",
+    "rmse_x",
+    "rmse_y",
+    "rmse_landmarks",
+    "neff_mean",
+    "nees_mean",
+    "nees_median",
+    "nees_in_band",
+    "rmse_position",
+    "rmse_heading",
+    "max_localization_error",
+    "final_localization_error",
+    "n_landmarks_mapped",
+)
+
+
+def nees_band(dof: int = 3) -> tuple[float, float]:
+    """Two-sided 95% interval of chi-square(``dof``): scipy's if importable, else the 3-dof constants."""
+    try:
+        from scipy.stats import chi2
+    except ImportError:
+        if dof != 3:
+            raise ValueError("nees_band: without scipy only dof=3 is known") from None
+        return 0.216, 9.348
+    return float(chi2.ppf(0.025, dof)), float(chi2.ppf(0.975, dof))
+
+
+def _make_filter(algorithm: str, n_particles: int, seed: int, lso_kwargs: dict | None, gfa_kwargs: dict | None) -> FastSlam2:
+    if algorithm == "fastslam2":
+        optimizer = None
+    elif algorithm == "lso-fastslam2":
+        optimizer = LsoOptimizer(**{"iterations": 10, **(lso_kwargs or {}), "seed": seed})
+    elif algorithm == "gfa-fastslam2":
+        optimizer = GfaOptimizer(**{"iterations": 5, **(gfa_kwargs or {}), "seed": seed})
+    else:
+        raise ValueError(f"algorithm: expected one of {ALGORITHMS}, got {algorithm!r}")
+    return FastSlam2(n_particles=n_particles, seed=seed, optimizer=optimizer)
+
+
+def run_task(
+    algorithm: str,
+    n_particles: int,
+    run: int,
+    seed: int,
+    preset: str,
+    lso_kwargs: dict | None,
+    gfa_kwargs: dict | None,
+    keep: tuple[str, ...],
+    band: tuple[float, float],
+) -> dict:
+    """One (algorithm, N, run): simulate the run's log, filter it, return its metrics.
+
+    A top-level function of plain arguments, so any executor (threads, processes, a
+    ``dask.distributed.Client``) can run it. ``keep`` names the traces to return besides the
+    metrics: ``"neff"`` (neff_steps, neff), ``"error"`` (per-step position error), ``"map"``
+    (estimates, landmarks, landmark_ids).
+    """
+    log = Simulator(preset=preset, seed=seed).run()
+    res = _make_filter(algorithm, n_particles, seed, lso_kwargs, gfa_kwargs).run(log)
+    m = metrics.evaluate(log, res)
+    nees = metrics.pose_nees(log, res)
+    finite = nees[np.isfinite(nees)]
+    m["nees_median"] = float(np.median(finite)) if finite.size else math.nan
+    m["nees_in_band"] = float(np.mean((finite >= band[0]) & (finite <= band[1]))) if finite.size else math.nan
+    row = {"algorithm": algorithm, "particles": int(n_particles), "run": int(run), "seed": int(seed)}
+    row.update({k: m[k] for k in _RUN_KEYS})
+    traces: dict[str, Any] = {}
+    if "neff" in keep:
+        traces["neff_steps"] = np.asarray(res.neff_steps).copy()
+        traces["neff"] = np.asarray(res.neff).copy()
+    if "error" in keep:
+        traces["error"] = metrics.position_errors(log, res)
+    if "map" in keep:
+        traces["estimates"] = np.asarray(res.estimates).copy()
+        traces["landmarks"] = np.asarray(res.landmarks).copy()
+        traces["landmark_ids"] = np.asarray(res.landmark_ids).copy()
+    return {"row": row, "elapsed": float(m["elapsed"]), "traces": traces}
+
+
+@dataclass
+class ExperimentResult:
+    """The outcome of :func:`run_experiment`.
+
+    Attributes
+    ----------
+    runs : list of dict
+        One per (algorithm, N, run), sorted by (algorithm order, N, run): ``algorithm``,
+        ``particles``, ``run``, ``seed`` and the metrics. Independent of workers and
+        completion order.
+    particles, algorithms, n_runs, preset, first_seed : the settings.
+    traces : dict
+        ``"neff"``: algorithm -> (steps, neff) at the Figure 4 particle count, first run;
+        ``"error"``: algorithm -> per-step position error, first run, largest N;
+        ``"map"``: algorithm -> dict(estimates, landmarks, landmark_ids), first run, largest N;
+        ``"truth"``: dict(true_poses, landmarks) of the first run's log.
+    elapsed : dict
+        (algorithm, N, run) -> filter wall time (s).
+    """
+
+    runs: list
+    particles: tuple = ()
+    algorithms: tuple = ()
+    n_runs: int = 0
+    preset: str = "paper"
+    first_seed: int = 1
+    traces: dict = field(default_factory=dict)
+    elapsed: dict = field(default_factory=dict)
+    settings: dict = field(default_factory=dict)
+
+    # -- helpers ----------------------------------------------------------------------
+
+    @property
+    def largest(self) -> int:
+        return max(self.particles)
+
+    @property
+    def neff_particles(self) -> int:
+        """The particle count of Figure 4: 20 if run, else the smallest."""
+        return 20 if 20 in self.particles else min(self.particles)
+
+    def _values(self, algorithm: str, n: int, key: str) -> np.ndarray:
+        rows = sorted((r for r in self.runs if r["algorithm"] == algorithm and r["particles"] == n), key=lambda r: r["run"])
+        return np.array([r[key] for r in rows], dtype=float)
+
+    def _ci(self, algorithm: str, n: int, key: str) -> tuple[float, float]:
+        return mean_ci(self._values(algorithm, n, key))
+
+    # -- tables -----------------------------------------------------------------------
+
+    def table2(self) -> list[dict]:
+        """Per N and algorithm: mean localization error and landmark RMSE, mean and 95% CI half-width."""
+        out = []
+        for n in self.particles:
+            for alg in self.algorithms:
+                e, eh = self._ci(alg, n, "mean_localization_error")
+                lm, lmh = self._ci(alg, n, "rmse_landmarks")
+                paper = PAPER_TABLE2.get(n, {}).get(alg, (None, None))
+                out.append({
+                    "particles": n, "algorithm": alg,
+                    "mean_localization_error": e, "mean_localization_error_ci95": eh,
+                    "rmse_landmarks": lm, "rmse_landmarks_ci95": lmh,
+                    "paper_mean_localization_error": paper[0], "paper_rmse_landmarks": paper[1],
+                })
+        return out
+
+    def table3(self) -> list[dict]:
+        """At the largest N: mean and variance of the localization error (each averaged over runs)."""
+        n = self.largest
+        out = []
+        for alg in self.algorithms:
+            e, eh = self._ci(alg, n, "mean_localization_error")
+            v, vh = self._ci(alg, n, "localization_error_variance")
+            paper = PAPER_TABLE3.get(alg, (None, None))
+            out.append({
+                "particles": n, "algorithm": alg,
+                "mean_localization_error": e, "mean_localization_error_ci95": eh,
+                "localization_error_variance": v, "localization_error_variance_ci95": vh,
+                "paper_mean": paper[0], "paper_variance": paper[1],
+            })
+        return out
+
+    def table4(self) -> list[dict]:
+        """At the largest N: RMSE of x, y and the landmarks, mean and 95% CI half-width."""
+        n = self.largest
+        out = []
+        for alg in self.algorithms:
+            row: dict[str, Any] = {"particles": n, "algorithm": alg}
+            for key in ("rmse_x", "rmse_y", "rmse_landmarks"):
+                row[key], row[key + "_ci95"] = self._ci(alg, n, key)
+            paper = PAPER_TABLE4.get(alg, (None, None, None))
+            row.update({"paper_rmse_x": paper[0], "paper_rmse_y": paper[1], "paper_rmse_landmarks": paper[2]})
+            out.append(row)
+        return out
+
+    def paired_differences(self, baseline: str = "fastslam2", key: str = "mean_localization_error") -> list[dict]:
+        """Per N and non-baseline algorithm: mean over runs of ``key(algorithm) - key(baseline)``
+        on the same run, with its 95% CI half-width (a paired comparison)."""
+        if baseline not in self.algorithms:
+            raise ValueError(f"baseline: {baseline!r} was not run (algorithms: {self.algorithms})")
+        out = []
+        for n in self.particles:
+            base = {r["run"]: r[key] for r in self.runs if r["algorithm"] == baseline and r["particles"] == n}
+            for alg in self.algorithms:
+                if alg == baseline:
+                    continue
+                other = {r["run"]: r[key] for r in self.runs if r["algorithm"] == alg and r["particles"] == n}
+                common = sorted(set(base) & set(other))
+                diffs = np.array([other[r] - base[r] for r in common], dtype=float)
+                mean, half = mean_ci(diffs)
+                out.append({
+                    "particles": n, "algorithm": alg, "baseline": baseline, "metric": key,
+                    "mean_difference": mean, "ci95": half, "n_runs": len(common),
+                    "significant": bool(np.isfinite(half) and abs(mean) > half),
+                })
+        return out
+
+    def nees_summary(self) -> list[dict]:
+        """Per algorithm and N: mean pose NEES (3 if consistent; over runs, of each run's mean over steps),
+        the median NEES (each run's median, robust to near-singular covariances) and the mean fraction
+        of steps in the 95% chi-square(3) band."""
+        lo, hi = nees_band(3)
+        out = []
+        for alg in self.algorithms:
+            for n in self.particles:
+                m, h = self._ci(alg, n, "nees_mean")
+                md, mdh = self._ci(alg, n, "nees_median")
+                f, fh = self._ci(alg, n, "nees_in_band")
+                out.append({"algorithm": alg, "particles": n, "nees_mean": m, "nees_mean_ci95": h,
+                            "nees_median": md, "nees_median_ci95": mdh,
+                            "fraction_in_band": f, "fraction_in_band_ci95": fh, "band_low": lo, "band_high": hi})
+        return out
+
+    def neff_summary(self) -> list[dict]:
+        """Per algorithm and N: mean effective sample size over weighted updates, mean over runs."""
+        out = []
+        for alg in self.algorithms:
+            for n in self.particles:
+                m, h = self._ci(alg, n, "neff_mean")
+                out.append({"algorithm": alg, "particles": n, "neff_mean": m, "neff_mean_ci95": h,
+                            "paper_neff_mean": PAPER_NEFF_N20.get(alg) if n == 20 else None})
+        return out
+
+    def tables(self) -> dict:
+        """Every table, by name."""
+        out = {
+            "table2": self.table2(),
+            "table3": self.table3(),
+            "table4": self.table4(),
+            "nees_summary": self.nees_summary(),
+            "neff_summary": self.neff_summary(),
+        }
+        if "fastslam2" in self.algorithms:
+            out["paired_differences"] = self.paired_differences("fastslam2")
+        return out
+
+    def format_tables(self) -> str:
+        """All tables as aligned text, with the paper's numbers beside ours where it has them."""
+        lab = _LABELS.get
+        parts = [f"{len(self.runs)} runs: {self.n_runs} per cell, preset {self.preset!r}, seeds "
+                 f"{self.first_seed}..{self.first_seed + self.n_runs - 1} (common random numbers); "
+                 f"'+-' is the 95% CI half-width over runs"]
+        parts.append(_text_table(
+            "Table 2: mean localization error and landmark RMSE (m)",
+            ["N", "algorithm", "loc. error", "paper", "landmark RMSE", "paper"],
+            [[r["particles"], lab(r["algorithm"], r["algorithm"]), _pm(r["mean_localization_error"], r["mean_localization_error_ci95"]),
+              _num(r["paper_mean_localization_error"]), _pm(r["rmse_landmarks"], r["rmse_landmarks_ci95"]), _num(r["paper_rmse_landmarks"])]
+             for r in self.table2()]))
+        parts.append(_text_table(
+            f"Table 3: localization error at N = {self.largest}: mean (m) and variance (m^2)",
+            ["algorithm", "mean", "paper", "variance", "paper"],
+            [[lab(r["algorithm"], r["algorithm"]), _pm(r["mean_localization_error"], r["mean_localization_error_ci95"]), _num(r["paper_mean"]),
+              _pm(r["localization_error_variance"], r["localization_error_variance_ci95"]), _num(r["paper_variance"])]
+             for r in self.table3()]))
+        parts.append(_text_table(
+            f"Table 4: RMSE at N = {self.largest} (m)",
+            ["algorithm", "x", "paper", "y", "paper", "landmarks", "paper"],
+            [[lab(r["algorithm"], r["algorithm"]), _pm(r["rmse_x"], r["rmse_x_ci95"]), _num(r["paper_rmse_x"]),
+              _pm(r["rmse_y"], r["rmse_y_ci95"]), _num(r["paper_rmse_y"]),
+              _pm(r["rmse_landmarks"], r["rmse_landmarks_ci95"]), _num(r["paper_rmse_landmarks"])]
+             for r in self.table4()]))
+        if "fastslam2" in self.algorithms and len(self.algorithms) > 1:
+            parts.append(_text_table(
+                "Paired differences of the mean localization error vs FastSLAM2.0 (m; negative = better)",
+                ["N", "algorithm", "mean difference", "runs", "CI excludes 0"],
+                [[r["particles"], lab(r["algorithm"], r["algorithm"]), _pm(r["mean_difference"], r["ci95"]), r["n_runs"],
+                  "yes" if r["significant"] else "no"] for r in self.paired_differences()]))
+        lo, hi = nees_band(3)
+        parts.append(_text_table(
+            f"Pose NEES (3 if consistent) and fraction of steps in the 95% chi-square(3) band [{lo:.3f}, {hi:.3f}]",
+            ["algorithm", "N", "mean NEES", "median NEES", "in band"],
+            [[lab(r["algorithm"], r["algorithm"]), r["particles"], _pm(r["nees_mean"], r["nees_mean_ci95"]),
+              _pm(r["nees_median"], r["nees_median_ci95"]),
+              _pm(r["fraction_in_band"], r["fraction_in_band_ci95"])] for r in self.nees_summary()]))
+        parts.append(_text_table(
+            "Mean effective sample size over weighted updates (paper: N = 20 only)",
+            ["algorithm", "N", "mean Neff", "paper"],
+            [[lab(r["algorithm"], r["algorithm"]), r["particles"], _pm(r["neff_mean"], r["neff_mean_ci95"]), _num(r["paper_neff_mean"])]
+             for r in self.neff_summary()]))
+        return "\n\n".join(parts)
+
+    # -- output -----------------------------------------------------------------------
+
+    def save(self, folder: str | os.PathLike) -> list[Path]:
+        """Write ``runs.csv``, ``summary.json`` and, with matplotlib, the PNG figures. Returns the paths."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        written = []
+        path = folder / "runs.csv"
+        columns = ["algorithm", "particles", "run", "seed", *_RUN_KEYS, "elapsed"]
+        with path.open("w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=columns)
+            w.writeheader()
+            for r in self.runs:
+                w.writerow({**r, "elapsed": self.elapsed.get((r["algorithm"], r["particles"], r["run"]), "")})
+        written.append(path)
+        try:
+            figures = self._figures(folder)
+            figure_note = None
+        except ImportError as exc:
+            figures, figure_note = [], f"figures skipped: matplotlib is not importable ({exc})"
+        summary = {
+            "settings": {"particles": list(self.particles), "algorithms": list(self.algorithms), "runs": self.n_runs,
+                         "preset": self.preset, "first_seed": self.first_seed, **self.settings},
+            "tables": self.tables(),
+            "figures": [p.name for p in figures],
+        }
+        if figure_note:
+            summary["figures_note"] = figure_note
+        path = folder / "summary.json"
+        path.write_text(json.dumps(_jsonable(summary), indent=2, allow_nan=False) + "\n")
+        written.append(path)
+        return written + figures
+
+    def _figures(self, folder: Path) -> list[Path]:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        def subplots(figsize: tuple) -> tuple:
+            fig = Figure(figsize=figsize)
+            FigureCanvasAgg(fig)  # the Agg backend, without touching pyplot's global state
+            return fig, fig.subplots()
+
+        out = []
+        if self.traces.get("neff"):
+            fig, ax = subplots(figsize=(8, 4))
+            for alg, (steps, neff) in self.traces["neff"].items():
+                ax.plot(steps, neff, lw=0.8, label=_LABELS.get(alg, alg))
+            ax.set(xlabel="control step", ylabel="Neff", title=f"Figure 4: effective sample size, N = {self.neff_particles}, run 1")
+            ax.legend()
+            out.append(_savefig(fig, folder / "figure4_neff.png"))
+        if self.traces.get("map"):
+            truth = self.traces["truth"]
+            fig, ax = subplots(figsize=(8, 8))
+            ax.plot(truth["true_poses"][:, 0], truth["true_poses"][:, 1], "k-", lw=1.5, label="true trajectory")
+            ax.plot(truth["landmarks"][:, 0], truth["landmarks"][:, 1], "k*", ms=9, label="true landmarks")
+            markers = ("o", "s", "^", "v", "D")
+            for k, (alg, m) in enumerate(self.traces["map"].items()):
+                (line,) = ax.plot(m["estimates"][:, 0], m["estimates"][:, 1], lw=0.9, label=f"{_LABELS.get(alg, alg)} trajectory")
+                ax.plot(m["landmarks"][:, 0], m["landmarks"][:, 1], markers[k % len(markers)], mfc="none", color=line.get_color(),
+                        label=f"{_LABELS.get(alg, alg)} map")
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.set(xlabel="x (m)", ylabel="y (m)", title=f"Figure 5: trajectories and maps, N = {self.largest}, run 1")
+            ax.legend(fontsize=8)
+            out.append(_savefig(fig, folder / "figure5_trajectories.png"))
+        if self.traces.get("error"):
+            fig, ax = subplots(figsize=(8, 4))
+            for alg, err in self.traces["error"].items():
+                ax.plot(np.arange(len(err)), err, lw=0.8, label=_LABELS.get(alg, alg))
+            ax.set(xlabel="control step", ylabel="position error (m)", title=f"Figure 6: localization error, N = {self.largest}, run 1")
+            ax.legend()
+            out.append(_savefig(fig, folder / "figure6_error.png"))
+        return out
+
+
+def run_experiment(
+    particles: Sequence[int] = (20, 50, 80, 100),
+    runs: int = 20,
+    algorithms: Sequence[str] = ALGORITHMS,
+    preset: str = "paper",
+    first_seed: int = 1,
+    workers: int | None = None,
+    executor: Any = None,
+    lso_kwargs: dict | None = None,
+    gfa_kwargs: dict | None = None,
+    progress: bool = True,
+) -> ExperimentResult:
+    """Run every (algorithm, N, run) and collect the results.
+
+    Parameters
+    ----------
+    particles : sequence of int
+        Particle counts.
+    runs : int
+        Monte Carlo runs per (algorithm, N).
+    algorithms : sequence of str
+        Among ``"fastslam2"``, ``"gfa-fastslam2"``, ``"lso-fastslam2"``.
+    preset : str
+        Simulator preset.
+    first_seed : int
+        Run ``r`` uses seed ``first_seed + r`` for the simulator, the filter and the optimiser.
+    workers : int, optional
+        Threads of the default executor (default ``os.cpu_count()``). Ignored with ``executor``.
+    executor : object, optional
+        Anything with ``submit(fn, *args)`` returning futures with ``.result()``
+        (``concurrent.futures`` executors, ``dask.distributed.Client``).
+    lso_kwargs, gfa_kwargs : dict, optional
+        Arguments of :class:`LsoOptimizer` / :class:`GfaOptimizer` (``seed`` is set per run).
+    progress : bool
+        Print ``done/total runs`` to stderr.
+    """
+    particles = tuple(int(n) for n in particles)
+    algorithms = tuple(algorithms)
+    if not particles or min(particles) < 1 or len(set(particles)) != len(particles):
+        raise ValueError(f"particles: expected distinct counts >= 1, got {particles}")
+    if not algorithms or len(set(algorithms)) != len(algorithms) or any(a not in ALGORITHMS for a in algorithms):
+        raise ValueError(f"algorithms: expected distinct names among {ALGORITHMS}, got {algorithms}")
+    runs = int(runs)
+    if runs < 1:
+        raise ValueError(f"runs: expected >= 1, got {runs}")
+    if workers is not None and int(workers) < 1:
+        raise ValueError(f"workers: expected >= 1, got {workers}")
+    lso_kwargs = dict(lso_kwargs or {})
+    gfa_kwargs = dict(gfa_kwargs or {})
+    for kw in (lso_kwargs, gfa_kwargs):
+        kw.pop("seed", None)
+    # Fail early on bad optimiser arguments, not inside a worker.
+    _make_filter("lso-fastslam2", 1, 0, lso_kwargs, None)
+    _make_filter("gfa-fastslam2", 1, 0, None, gfa_kwargs)
+
+    result = ExperimentResult(runs=[], particles=particles, algorithms=algorithms, n_runs=runs, preset=preset,
+                              first_seed=first_seed,
+                              settings={"lso_kwargs": {"iterations": 10, **lso_kwargs}, "gfa_kwargs": {"iterations": 5, **gfa_kwargs}})
+    neff_n, largest = result.neff_particles, result.largest
+    band = nees_band(3)
+    tasks = []
+    for alg in algorithms:
+        for n in particles:
+            for r in range(runs):
+                keep = []
+                if r == 0 and n == neff_n:
+                    keep.append("neff")
+                if r == 0 and n == largest:
+                    keep += ["error", "map"]
+                tasks.append((alg, n, r, first_seed + r, preset, lso_kwargs, gfa_kwargs, tuple(keep), band))
+    # Longest first for load balance; results are sorted afterwards.
+    cost = {"fastslam2": 1.0, "gfa-fastslam2": 1.2, "lso-fastslam2": 3.0}
+    order = sorted(range(len(tasks)), key=lambda i: -cost[tasks[i][0]] * tasks[i][1])
+
+    own = executor is None
+    if own:
+        from concurrent.futures import ThreadPoolExecutor
+
+        executor = ThreadPoolExecutor(max_workers=int(workers) if workers else (os.cpu_count() or 1))
+    outputs: list[Any] = [None] * len(tasks)
+    try:
+        futures = [(i, executor.submit(run_task, *tasks[i])) for i in order]
+        for done, (i, fut) in enumerate(futures, 1):
+            outputs[i] = fut.result()
+            if progress:
+                print(f"\r  {done}/{len(tasks)} runs", end="", file=sys.stderr, flush=True)
+        if progress:
+            print(file=sys.stderr, flush=True)
+    finally:
+        if own:
+            executor.shutdown(wait=True, cancel_futures=True)
+
+    alg_rank = {a: k for k, a in enumerate(algorithms)}
+    items = sorted(zip(tasks, outputs), key=lambda t: (alg_rank[t[0][0]], t[0][1], t[0][2]))
+    traces: dict[str, dict] = {"neff": {}, "error": {}, "map": {}}
+    for task, out in items:
+        alg, n, r = task[0], task[1], task[2]
+        result.runs.append(out["row"])
+        result.elapsed[(alg, n, r)] = out["elapsed"]
+        tr = out["traces"]
+        if "neff" in tr:
+            traces["neff"][alg] = (tr["neff_steps"], tr["neff"])
+        if "error" in tr:
+            traces["error"][alg] = tr["error"]
+        if "estimates" in tr:
+            traces["map"][alg] = {k: tr[k] for k in ("estimates", "landmarks", "landmark_ids")}
+    truth_log = Simulator(preset=preset, seed=first_seed).run()
+    traces["truth"] = {"true_poses": truth_log.true_poses, "landmarks": truth_log.landmarks}
+    result.traces = traces
+    return result
+
+
+# -- formatting helpers ------------------------------------------------------------------
+
+
+def _num(v: Any, digits: int = 4) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float) and not math.isfinite(v):
+        return "nan"
+    return f"{v:.3e}" if abs(v) >= 1e5 else f"{v:.{digits}f}"
+
+
+def _pm(mean: float, half: float) -> str:
+    return f"{_num(mean)} +- {_num(half)}"
+
+
+def _text_table(title: str, header: list[str], rows: list[list[Any]]) -> str:
+    cells = [[str(c) for c in header]] + [[str(c) for c in row] for row in rows]
+    widths = [max(len(row[k]) for row in cells) for k in range(len(header))]
+
+    left = [h == "algorithm" for h in header]
+
+    def line(row: list[str]) -> str:
+        return "  ".join(c.ljust(w) if lf else c.rjust(w) for c, w, lf in zip(row, widths, left)).rstrip()
+
+    sep = "  ".join("-" * w for w in widths)
+    return "\n".join([title, line(cells[0]), sep, *(line(r) for r in cells[1:])])
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+def _savefig(fig: Any, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    return path
