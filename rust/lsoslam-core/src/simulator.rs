@@ -392,15 +392,13 @@ impl Simulator {
 mod tests {
     use super::*;
 
-    fn run(config: SimConfig) -> Log {
-        Simulator::new(config, Scenario::webmap(), 1)
-            .and_then(|s| s.run())
-            .expect("the webmap is drivable")
+    fn run(config: SimConfig) -> Result<Log> {
+        Simulator::new(config, Scenario::webmap(), 1)?.run()
     }
 
     #[test]
-    fn one_loop_matches_bailey_counts() {
-        let log = run(SimConfig::paper());
+    fn one_loop_matches_bailey_counts() -> crate::Result<()> {
+        let log = run(SimConfig::paper())?;
         assert_eq!(log.len(), 8779);
         // Observation instants every 9 steps (Bailey's accumulator), 975 in one loop.
         assert!(log.observations.iter().all(|o| (o.step + 1) % 9 == 0));
@@ -428,29 +426,29 @@ mod tests {
         assert_eq!(instants.len(), 729);
         assert_eq!(remapped, 1009);
         assert_eq!(seen.len(), 30);
+        Ok(())
     }
 
     #[test]
-    fn two_loops_and_exact_timing() {
-        assert_eq!(run(SimConfig::bailey()).len(), 17_382);
-        let exact = run(SimConfig::paper().with_observation_timing(ObservationTiming::Exact));
+    fn two_loops_and_exact_timing() -> crate::Result<()> {
+        assert_eq!(run(SimConfig::bailey())?.len(), 17_382);
+        let exact = run(SimConfig::paper().with_observation_timing(ObservationTiming::Exact))?;
         assert!(exact.observations.iter().all(|o| (o.step + 1) % 8 == 0));
+        Ok(())
     }
 
     #[test]
-    fn table1_steering_fails_with_the_waypoint() {
+    fn table1_steering_fails_with_the_waypoint() -> Result<()> {
         let cfg = SimConfig::paper()
             .with_max_steer(10f64.to_radians())
             .and_then(|c| c.with_max_steer_rate(15f64.to_radians()))
-            .and_then(|c| c.with_max_steps_per_waypoint(20_000))
-            .expect("valid");
-        let err = Simulator::new(cfg, Scenario::webmap(), 1)
-            .and_then(|s| s.run())
-            .expect_err("cannot turn");
+            .and_then(|c| c.with_max_steps_per_waypoint(20_000))?;
+        let outcome = Simulator::new(cfg, Scenario::webmap(), 1)?.run();
         assert!(
-            matches!(err, Error::WaypointUnreachable { index: 1, .. }),
-            "{err}"
+            matches!(outcome, Err(Error::WaypointUnreachable { index: 1, .. })),
+            "{outcome:?}"
         );
+        Ok(())
     }
 
     #[test]
@@ -462,14 +460,11 @@ mod tests {
     }
 
     #[test]
-    fn truth_is_seed_independent_and_noise_is_not() {
-        let a = Simulator::new(SimConfig::paper(), Scenario::webmap(), 1)
-            .and_then(|s| s.run())
-            .expect("runs");
-        let b = Simulator::new(SimConfig::paper(), Scenario::webmap(), 2)
-            .and_then(|s| s.run())
-            .expect("runs");
+    fn truth_is_seed_independent_and_noise_is_not() -> Result<()> {
+        let a = Simulator::new(SimConfig::paper(), Scenario::webmap(), 1)?.run()?;
+        let b = Simulator::new(SimConfig::paper(), Scenario::webmap(), 2)?.run()?;
         assert_eq!(a.true_poses, b.true_poses);
         assert_ne!(a.controls, b.controls);
+        Ok(())
     }
 }

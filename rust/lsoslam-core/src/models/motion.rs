@@ -122,8 +122,8 @@ mod tests {
     use approx::assert_relative_eq;
 
     #[test]
-    fn jacobians_match_finite_differences() {
-        let model = Bicycle::new(4.0).expect("valid wheelbase");
+    fn jacobians_match_finite_differences() -> crate::Result<()> {
+        let model = Bicycle::new(4.0)?;
         let pose = Pose::new(1.0, -2.0, 0.7);
         let control = Control::new(3.0, 0.2);
         let dt = 0.025;
@@ -149,6 +149,7 @@ mod tests {
                 assert_relative_eq!(jac.control[(i, j)], d[i], epsilon = 1e-7);
             }
         }
+        Ok(())
     }
 
     #[test]
