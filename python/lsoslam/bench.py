@@ -13,10 +13,9 @@ import resource
 import statistics
 import time
 
-from .filters import FastSlam1, FastSlam2
+from .filters import FILTERS
 from .simulator import Simulator
 
-_FILTERS = {"fastslam2": FastSlam2, "fastslam1": FastSlam1}
 
 
 def _peak_rss_mib() -> float:
@@ -30,7 +29,7 @@ def run_benchmark(particles=(20, 100, 1000), algorithms=("fastslam2",), loops=1,
     rows = []
     for name in algorithms:
         for n in particles:
-            slam = _FILTERS[name](n_particles=n, seed=seed, n_threads=threads)
+            slam = FILTERS[name](n_particles=n, seed=seed, n_threads=threads)
             times = []
             for _ in range(repeats):
                 start = time.perf_counter()
@@ -85,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--particles", type=int, nargs="+", default=[20, 100, 1000])
-    parser.add_argument("--algorithms", nargs="+", choices=sorted(_FILTERS), default=["fastslam2"])
+    parser.add_argument("--algorithms", nargs="+", choices=sorted(FILTERS), default=["fastslam2"])
     parser.add_argument("--loops", type=int, default=1)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--threads", type=int, default=1)

@@ -8,11 +8,10 @@ import sys
 import numpy as np
 
 from . import bench, metrics
-from .filters import FastSlam1, FastSlam2
+from .filters import FILTERS
 from .simulator import PRESETS, Simulator
 from .stats import mean_ci
 
-_FILTERS = {"fastslam2": FastSlam2, "fastslam1": FastSlam1}
 _SHOWN = (
     "mean_localization_error",
     "localization_error_variance",
@@ -30,7 +29,7 @@ def _run(args: argparse.Namespace) -> int:
     per_seed = []
     for seed in range(args.seed, args.seed + args.seeds):
         log = Simulator(preset=args.preset, seed=seed, **overrides).run()
-        res = _FILTERS[args.algorithm](n_particles=args.particles, seed=seed).run(log)
+        res = FILTERS[args.algorithm](n_particles=args.particles, seed=seed).run(log)
         per_seed.append(metrics.evaluate(log, res))
     print(f"{args.algorithm}, {args.particles} particles, preset {args.preset!r}, {len(log)} steps, seeds {args.seed}..{args.seed + args.seeds - 1}")
     if args.seeds == 1:
@@ -69,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="lsoslam", description="Landmark SLAM with particle filters.")
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="simulate the paper's scenario and print a filter's errors")
-    run.add_argument("--algorithm", choices=sorted(_FILTERS), default="fastslam2")
+    run.add_argument("--algorithm", choices=sorted(FILTERS), default="fastslam2")
     run.add_argument("--particles", type=int, default=100)
     run.add_argument("--preset", choices=PRESETS, default="paper")
     run.add_argument("--loops", type=int, default=None, help="override the preset's number of loops")

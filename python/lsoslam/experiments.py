@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from . import metrics
+from .metrics import nees_band
 from .filters import FastSlam2
 from .optimizer import GfaOptimizer, LsoOptimizer
 from .simulator import Simulator
@@ -70,17 +71,6 @@ _RUN_KEYS = (
 )
 
 
-def nees_band(dof: int = 3) -> tuple[float, float]:
-    """Two-sided 95% interval of chi-square(``dof``): scipy's if importable, else the 3-dof constants."""
-    try:
-        from scipy.stats import chi2
-    except ImportError:
-        if dof != 3:
-            raise ValueError("nees_band: without scipy only dof=3 is known") from None
-        return 0.216, 9.348
-    return float(chi2.ppf(0.025, dof)), float(chi2.ppf(0.975, dof))
-
-
 def _make_filter(algorithm: str, n_particles: int, seed: int, lso_kwargs: dict | None, gfa_kwargs: dict | None) -> FastSlam2:
     if algorithm == "fastslam2":
         optimizer = None
@@ -102,7 +92,6 @@ def run_task(
     lso_kwargs: dict | None,
     gfa_kwargs: dict | None,
     keep: tuple[str, ...],
-    band: tuple[float, float],
 ) -> dict:
     """One (algorithm, N, run): simulate the run's log, filter it, return its metrics.
 
@@ -114,10 +103,6 @@ def run_task(
     log = Simulator(preset=preset, seed=seed).run()
     res = _make_filter(algorithm, n_particles, seed, lso_kwargs, gfa_kwargs).run(log)
     m = metrics.evaluate(log, res)
-    nees = metrics.pose_nees(log, res)
-    finite = nees[np.isfinite(nees)]
-    m["nees_median"] = float(np.median(finite)) if finite.size else math.nan
-    m["nees_in_band"] = float(np.mean((finite >= band[0]) & (finite <= band[1]))) if finite.size else math.nan
     row = {"algorithm": algorithm, "particles": int(n_particles), "run": int(run), "seed": int(seed)}
     row.update({k: m[k] for k in _RUN_KEYS})
     traces: dict[str, Any] = {}
@@ -467,7 +452,6 @@ def run_experiment(
                               first_seed=first_seed,
                               settings={"lso_kwargs": {"iterations": 10, **lso_kwargs}, "gfa_kwargs": {"iterations": 5, **gfa_kwargs}})
     neff_n, largest = result.neff_particles, result.largest
-    band = nees_band(3)
     tasks = []
     for alg in algorithms:
         for n in particles:
@@ -477,7 +461,7 @@ def run_experiment(
                     keep.append("neff")
                 if r == 0 and n == largest:
                     keep += ["error", "map"]
-                tasks.append((alg, n, r, first_seed + r, preset, lso_kwargs, gfa_kwargs, tuple(keep), band))
+                tasks.append((alg, n, r, first_seed + r, preset, lso_kwargs, gfa_kwargs, tuple(keep)))
     # Longest first for load balance; results are sorted afterwards.
     cost = {"fastslam2": 1.0, "gfa-fastslam2": 1.2, "lso-fastslam2": 3.0}
     order = sorted(range(len(tasks)), key=lambda i: -cost[tasks[i][0]] * tasks[i][1])

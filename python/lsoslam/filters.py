@@ -75,8 +75,6 @@ class _ParticleFilter:
 
     def _build(self, log: Log | None) -> Any:
         m = self._models(log)
-        if min(m["observation_noise"]) <= 0:
-            raise ValueError(f"observation_noise: the filter needs two standard deviations > 0, got {m['observation_noise']}")
         return _core.ParticleFilter(
             self._algorithm,
             self.n_particles,
@@ -314,3 +312,7 @@ class FastSlam1(_ParticleFilter):
             if key in kwargs:
                 raise ValueError(f"{key}: applies to FastSlam2 only")
         super().__init__(n_particles, **kwargs)
+
+
+#: The filters by the name the command line and benchmarks use.
+FILTERS = {"fastslam2": FastSlam2, "fastslam1": FastSlam1}

@@ -15,6 +15,22 @@ from .result import RunResult
 _NEES_MIN_CONDITION = 1e-12
 
 
+# Two-sided 95% interval of chi-square with 3 degrees of freedom (scipy.stats.chi2.ppf at
+# 0.025 and 0.975), the band a consistent filter's pose NEES falls in 95% of the time.
+NEES_BAND_3DOF = (0.2158, 9.3484)
+
+
+def nees_band(dof: int = 3) -> tuple[float, float]:
+    """Two-sided 95% interval of chi-square(``dof``): scipy's if importable, else the 3-dof constants."""
+    try:
+        from scipy.stats import chi2
+    except ImportError:
+        if dof != 3:
+            raise ValueError("nees_band: without scipy only dof=3 is known") from None
+        return NEES_BAND_3DOF
+    return float(chi2.ppf(0.025, dof)), float(chi2.ppf(0.975, dof))
+
+
 def position_errors(log: Log, result: RunResult) -> np.ndarray:
     """Euclidean position error after each control step (paper eq. 16), shape (T,)."""
     _check(log, result)
@@ -67,14 +83,17 @@ def evaluate(log: Log, result: RunResult) -> dict:
         map from the truth over mapped landmarks, matched by id (m, Tables 2 and 4);
         ``neff_mean``: mean effective sample size over weighted updates (Figure 4);
         ``rmse_position`` (m), ``rmse_heading`` (rad), ``max_localization_error`` (m),
-        ``final_localization_error`` (m), ``n_landmarks_mapped``, ``nees_mean`` (pose NEES,
-        3 for a consistent filter), ``elapsed`` (s).
+        ``final_localization_error`` (m), ``n_landmarks_mapped``, ``nees_mean`` and
+        ``nees_median`` (pose NEES, 3 for a consistent filter), ``nees_in_band`` (fraction of
+        steps inside the 95% chi-square(3) band), ``elapsed`` (s).
     """
     err = position_errors(log, result)
     dx, dy = (result.estimates[:, :2] - log.true_poses[:, :2]).T
     dh = wrap_angles(np.ascontiguousarray(result.estimates[:, 2] - log.true_poses[:, 2]))
     _, lm_err = landmark_errors(log, result)
     nees = pose_nees(log, result)
+    finite = nees[np.isfinite(nees)]
+    lo, hi = nees_band(3)
     return {
         "mean_localization_error": float(err.mean()),
         "localization_error_variance": float(err.var()),
@@ -87,7 +106,9 @@ def evaluate(log: Log, result: RunResult) -> dict:
         "max_localization_error": float(err.max()),
         "final_localization_error": float(err[-1]),
         "n_landmarks_mapped": int(len(result.landmark_ids)),
-        "nees_mean": float(np.nanmean(nees)) if np.isfinite(nees).any() else math.nan,
+        "nees_mean": float(finite.mean()) if finite.size else math.nan,
+        "nees_median": float(np.median(finite)) if finite.size else math.nan,
+        "nees_in_band": float(np.mean((finite >= lo) & (finite <= hi))) if finite.size else math.nan,
         "elapsed": float(result.elapsed),
     }
 

@@ -10,7 +10,7 @@ use rand::RngExt;
 use rand_distr::StandardNormal;
 
 use crate::angle::wrap_angle;
-use crate::error::{non_negative, positive, Error, Result};
+use crate::error::{positive, Error, Result};
 use crate::log::{Log, Observation};
 use crate::models::{Bicycle, MotionModel, Noise2, ObservationModel, RangeBearing};
 use crate::rng::{stream, Domain};
@@ -98,8 +98,8 @@ impl SimConfig {
             max_steer_rate: 20f64.to_radians(),
             wheelbase: 4.0,
             dt: 0.025,
-            motion_noise: noise(0.3, 1.5f64.to_radians()),
-            observation_noise: noise(0.1, 1f64.to_radians()),
+            motion_noise: Noise2::from_sigma(0.3, 1.5f64.to_radians()),
+            observation_noise: Noise2::from_sigma(0.1, 1f64.to_radians()),
             max_range: 30.0,
             observe_every: 8,
             observation_timing: ObservationTiming::Accumulated,
@@ -112,7 +112,7 @@ impl SimConfig {
     /// Bailey's `configfile.m`: steer noise 3 deg and two loops.
     pub fn bailey() -> Self {
         Self {
-            motion_noise: noise(0.3, 3f64.to_radians()),
+            motion_noise: Noise2::from_sigma(0.3, 3f64.to_radians()),
             loops: 2,
             ..Self::paper()
         }
@@ -206,13 +206,8 @@ impl SimConfig {
         let o = self.observation_noise.sigma();
         Noise2::new("motion_noise", m[0], m[1])?;
         Noise2::new("observation_noise", o[0], o[1])?;
-        non_negative("max_steer", self.max_steer)?;
         Ok(())
     }
-}
-
-fn noise(a: f64, b: f64) -> Noise2 {
-    Noise2::from_sigma(a, b)
 }
 
 fn at_least_one(name: &'static str, n: usize) -> Result<usize> {

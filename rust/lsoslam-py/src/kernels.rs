@@ -6,7 +6,7 @@ use lsoslam_core::{
     wrap_angle, Bicycle, Control, Measurement, MotionModel, ObservationModel, Point, Pose,
     RangeBearing, ResamplingScheme,
 };
-use nalgebra::{Matrix2, Matrix3};
+use nalgebra::Matrix2;
 use numpy::{
     PyArray1, PyArray2, PyArrayDyn, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArrayDyn,
     ToPyArray,
@@ -29,26 +29,19 @@ fn vec2(a: &PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<nalgebra::Vector2
     Ok(nalgebra::Vector2::new(a0, a1))
 }
 
-fn mat2(a: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Matrix2<f64>> {
-    let r = rows::<2>(a, name)?;
-    if r.len() != 2 {
+/// A `(N, N)` array as a fixed-size matrix.
+fn square<const N: usize>(
+    a: &PyReadonlyArray2<'_, f64>,
+    name: &str,
+) -> PyResult<nalgebra::SMatrix<f64, N, N>> {
+    let r = rows::<N>(a, name)?;
+    if r.len() != N {
         return Err(value_error(format!(
-            "{name}: expected shape (2, 2), got ({}, 2)",
+            "{name}: expected shape ({N}, {N}), got ({}, {N})",
             r.len()
         )));
     }
-    Ok(Matrix2::new(r[0][0], r[0][1], r[1][0], r[1][1]))
-}
-
-fn mat3(a: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Matrix3<f64>> {
-    let r = rows::<3>(a, name)?;
-    if r.len() != 3 {
-        return Err(value_error(format!(
-            "{name}: expected shape (3, 3), got ({}, 3)",
-            r.len()
-        )));
-    }
-    Ok(Matrix3::from_fn(|i, j| r[i][j]))
+    Ok(nalgebra::SMatrix::from_fn(|i, j| r[i][j]))
 }
 
 fn noise_cov(a: &PyReadonlyArray1<'_, f64>, name: &'static str) -> PyResult<Matrix2<f64>> {
@@ -129,7 +122,7 @@ pub fn landmark_update<'py>(
 ) -> PyResult<(Arr1<'py>, Arr2<'py>, Arr1<'py>, Arr2<'py>)> {
     let mut lm = Landmark {
         mean: vec2(&mean, "mean")?,
-        cov: mat2(&cov, "cov")?,
+        cov: square::<2>(&cov, "cov")?,
     };
     let r = noise_cov(&observation_noise, "observation_noise")?;
     let innovation = ekf::update_landmark(
@@ -160,10 +153,10 @@ pub fn pose_proposal_update<'py>(
     observation_noise: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<(Arr1<'py>, Arr2<'py>)> {
     let mut x = pose(&pose_, "pose")?;
-    let mut p = mat3(&pose_cov, "pose_cov")?;
+    let mut p = square::<3>(&pose_cov, "pose_cov")?;
     let lm = Landmark {
         mean: vec2(&landmark_mean, "landmark_mean")?,
-        cov: mat2(&landmark_cov, "landmark_cov")?,
+        cov: square::<2>(&landmark_cov, "landmark_cov")?,
     };
     let r = noise_cov(&observation_noise, "observation_noise")?;
     ekf::update_pose_proposal(&RangeBearing, &mut x, &mut p, &lm, &vec2(&z, "z")?, &r)
