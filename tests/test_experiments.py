@@ -182,3 +182,16 @@ def test_cli_compare(tmp_path, capsys):
         assert len(list(csv.DictReader(fh))) == 2 * len(ALGORITHMS)
     if HAS_MPL:
         assert (out / "figure5_trajectories.png").exists()
+
+
+def test_a_dask_local_cluster_gives_the_local_numbers():
+    # The runner takes any executor with submit/result; a two-worker Dask cluster (separate
+    # processes, so tasks and results cross a pickle boundary) must reproduce the local run.
+    from dask.distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, Client(cluster) as client:
+        remote = run_experiment(particles=(10,), runs=2, executor=client, progress=False)
+        assert len(client.scheduler_info()["workers"]) == 2
+    local = run_experiment(particles=(10,), runs=2, workers=1, progress=False)
+    assert remote.runs == local.runs
+    np.testing.assert_array_equal(remote.traces["error"]["lso-fastslam2"], local.traces["error"]["lso-fastslam2"])

@@ -64,6 +64,34 @@ def _compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _value(text: str) -> int | float | str:
+    """A swept value as typed: an integer, else a float (``inf`` too), else a string."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from .sweep import format_sweep, run_sweep
+
+    rows = run_sweep(
+        args.parameter,
+        [_value(v) for v in args.values],
+        algorithm=args.algorithm,
+        particles=args.particles,
+        runs=args.runs,
+        preset=args.preset,
+        first_seed=args.seed,
+        workers=args.workers,
+        progress=not args.quiet,
+    )
+    print(format_sweep(rows))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="lsoslam", description="Landmark SLAM with particle filters.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -92,6 +120,19 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--seed", type=int, default=1, help="seed of the first run (run r uses seed + r)")
     c.add_argument("--quiet", action="store_true", help="no progress line")
     c.set_defaults(func=_compare)
+    from .sweep import SWEEPABLE
+
+    w = sub.add_parser("sweep", help="vary one swarm parameter; paired differences against FastSLAM 2.0")
+    w.add_argument("--algorithm", choices=sorted(SWEEPABLE), default="lso-fastslam2")
+    w.add_argument("--parameter", required=True, help="e.g. iterations, adult_fraction, step_fraction, variant")
+    w.add_argument("--values", nargs="+", required=True)
+    w.add_argument("--particles", type=int, nargs="+", default=[20, 100])
+    w.add_argument("--runs", type=int, default=20)
+    w.add_argument("--workers", type=int, default=None)
+    w.add_argument("--preset", choices=PRESETS, default="paper")
+    w.add_argument("--seed", type=int, default=1)
+    w.add_argument("--quiet", action="store_true", help="no progress line")
+    w.set_defaults(func=_sweep)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -364,9 +364,13 @@ class ExperimentResult:
         out = []
         if self.traces.get("neff"):
             fig, ax = subplots(figsize=(8, 4))
-            for alg, (steps, neff) in self.traces["neff"].items():
-                ax.plot(steps, neff, lw=0.8, label=_LABELS.get(alg, alg))
-            ax.set(xlabel="control step", ylabel="Neff", title=f"Figure 4: effective sample size, N = {self.neff_particles}, run 1")
+            # Neff exists only at weighted updates; plot it per update (a line through the
+            # gaps between updates would show values that were never computed), with its mean.
+            for k, (alg, (_steps, neff)) in enumerate(self.traces["neff"].items()):
+                colour = f"C{k}"
+                ax.plot(np.arange(1, len(neff) + 1), neff, lw=0.7, color=colour, label=f"{_LABELS.get(alg, alg)} (mean {np.mean(neff):.1f})")
+                ax.axhline(np.mean(neff), color=colour, ls="--", lw=1.2)
+            ax.set(xlabel="weighted update", ylabel="Neff", title=f"Figure 4: effective sample size, N = {self.neff_particles}, run 1")
             ax.legend()
             out.append(_savefig(fig, folder / "figure4_neff.png"))
         if self.traces.get("map"):
