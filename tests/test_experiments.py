@@ -154,7 +154,7 @@ def test_save(exp2, tmp_path):
     assert float(rows[0]["mean_localization_error"]) == pytest.approx(exp2.runs[0]["mean_localization_error"])
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary["tables"]) >= {"table2", "table3", "table4", "paired_differences", "nees_summary", "neff_summary"}
-    pngs = ["figure4_neff.png", "figure5_trajectories.png", "figure6_error.png"]
+    pngs = ["figure4_neff.png", "figure5_trajectories.png", "figure6_error.png", "comparison_error.png"]
     if HAS_MPL:
         for name in pngs:
             assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

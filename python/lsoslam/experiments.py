@@ -115,6 +115,7 @@ def run_task(
         traces["estimates"] = np.asarray(res.estimates).copy()
         traces["landmarks"] = np.asarray(res.landmarks).copy()
         traces["landmark_ids"] = np.asarray(res.landmark_ids).copy()
+        traces["landmark_covariances"] = np.asarray(res.landmark_covariances).copy()
     return {"row": row, "elapsed": float(m["elapsed"]), "traces": traces}
 
 
@@ -353,47 +354,29 @@ class ExperimentResult:
         return written + figures
 
     def _figures(self, folder: Path) -> list[Path]:
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
+        from .viz import plot
 
-        def subplots(figsize: tuple) -> tuple:
-            fig = Figure(figsize=figsize)
-            FigureCanvasAgg(fig)  # the Agg backend, without touching pyplot's global state
-            return fig, fig.subplots()
-
+        label = {alg: _LABELS.get(alg, alg) for alg in self.algorithms}
         out = []
         if self.traces.get("neff"):
-            fig, ax = subplots(figsize=(8, 4))
-            # Neff exists only at weighted updates; plot it per update (a line through the
-            # gaps between updates would show values that were never computed), with its mean.
-            for k, (alg, (_steps, neff)) in enumerate(self.traces["neff"].items()):
-                colour = f"C{k}"
-                ax.plot(np.arange(1, len(neff) + 1), neff, lw=0.7, color=colour, label=f"{_LABELS.get(alg, alg)} (mean {np.mean(neff):.1f})")
-                ax.axhline(np.mean(neff), color=colour, ls="--", lw=1.2)
-            ax.set(xlabel="weighted update", ylabel="Neff", title=f"Figure 4: effective sample size, N = {self.neff_particles}, run 1")
-            ax.legend()
-            out.append(_savefig(fig, folder / "figure4_neff.png"))
+            ax = plot.plot_neff({label[a]: neff for a, (_steps, neff) in self.traces["neff"].items()}, n_particles=self.neff_particles,
+                                title=f"Figure 4: effective sample size, N = {self.neff_particles}, run 1")
+            out.append(plot.save(ax, folder / "figure4_neff.png"))
         if self.traces.get("map"):
             truth = self.traces["truth"]
-            fig, ax = subplots(figsize=(8, 8))
-            ax.plot(truth["true_poses"][:, 0], truth["true_poses"][:, 1], "k-", lw=1.5, label="true trajectory")
-            ax.plot(truth["landmarks"][:, 0], truth["landmarks"][:, 1], "k*", ms=9, label="true landmarks")
-            markers = ("o", "s", "^", "v", "D")
-            for k, (alg, m) in enumerate(self.traces["map"].items()):
-                (line,) = ax.plot(m["estimates"][:, 0], m["estimates"][:, 1], lw=0.9, label=f"{_LABELS.get(alg, alg)} trajectory")
-                ax.plot(m["landmarks"][:, 0], m["landmarks"][:, 1], markers[k % len(markers)], mfc="none", color=line.get_color(),
-                        label=f"{_LABELS.get(alg, alg)} map")
-            ax.set_aspect("equal", adjustable="datalim")
-            ax.set(xlabel="x (m)", ylabel="y (m)", title=f"Figure 5: trajectories and maps, N = {self.largest}, run 1")
-            ax.legend(fontsize=8)
-            out.append(_savefig(fig, folder / "figure5_trajectories.png"))
+            estimates = {label[a]: {"poses": m["estimates"], "landmarks": m["landmarks"], "landmark_covariances": m.get("landmark_covariances")}
+                         for a, m in self.traces["map"].items()}
+            ax = plot.plot_map(truth["true_poses"], truth["landmarks"], estimates, title=f"Figure 5: trajectories and maps, N = {self.largest}, run 1")
+            out.append(plot.save(ax, folder / "figure5_trajectories.png"))
         if self.traces.get("error"):
-            fig, ax = subplots(figsize=(8, 4))
-            for alg, err in self.traces["error"].items():
-                ax.plot(np.arange(len(err)), err, lw=0.8, label=_LABELS.get(alg, alg))
-            ax.set(xlabel="control step", ylabel="position error (m)", title=f"Figure 6: localization error, N = {self.largest}, run 1")
-            ax.legend()
-            out.append(_savefig(fig, folder / "figure6_error.png"))
+            ax = plot.plot_error({label[a]: err for a, err in self.traces["error"].items()},
+                                 title=f"Figure 6: localization error, N = {self.largest}, run 1")
+            out.append(plot.save(ax, folder / "figure6_error.png"))
+        if len(self.particles) > 1:
+            rows = [{**r, "algorithm": label[r["algorithm"]]} for r in self.table2()]
+            ax = plot.plot_comparison(rows, ylabel="mean localization error (m)",
+                                      title=f"mean localization error over {self.n_runs} runs, 95% intervals")
+            out.append(plot.save(ax, folder / "comparison_error.png"))
         return out
 
 
@@ -501,7 +484,7 @@ def run_experiment(
         if "error" in tr:
             traces["error"][alg] = tr["error"]
         if "estimates" in tr:
-            traces["map"][alg] = {k: tr[k] for k in ("estimates", "landmarks", "landmark_ids")}
+            traces["map"][alg] = {k: tr[k] for k in ("estimates", "landmarks", "landmark_ids", "landmark_covariances")}
     truth_log = Simulator(preset=preset, seed=first_seed).run()
     traces["truth"] = {"true_poses": truth_log.true_poses, "landmarks": truth_log.landmarks}
     result.traces = traces
@@ -548,9 +531,3 @@ def _jsonable(obj: Any) -> Any:
     if isinstance(obj, np.bool_):
         return bool(obj)
     return obj
-
-
-def _savefig(fig: Any, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    return path

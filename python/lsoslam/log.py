@@ -115,6 +115,18 @@ class Log:
         lo, hi = np.searchsorted(steps, [step, step + 1])
         return np.ascontiguousarray(self.observations[lo:hi, 1:])
 
+    def dead_reckoning(self) -> np.ndarray:
+        """The poses from integrating the noisy controls alone, shape (T, 3): what the
+        vehicle believes without landmarks (the same bicycle model as the filters)."""
+        from . import _core
+
+        poses = np.empty((len(self), 3))
+        pose = np.array(self.start_pose, dtype=float)
+        for k in range(len(self)):
+            pose = _core.bicycle_predict(pose, self.controls[k], float(self.dts[k]), self.wheelbase)
+            poses[k] = pose
+        return poses
+
     @classmethod
     def _from_core(cls, d: dict, metadata: dict) -> "Log":
         return cls(**d, metadata=metadata)

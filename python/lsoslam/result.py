@@ -38,6 +38,11 @@ class RunResult:
     seed : int
     elapsed : float
         Wall time of the run (s).
+    swarm_history : ndarray, shape (S, 5)
+        LSO / GFA-FastSLAM 2.0: one row per swarm iteration, ``[step, iteration,
+        best_fitness, mean_fitness, diversity]`` (fitness: log-likelihood under the
+        particles' own maps; diversity: mean distance of the poses from their centroid).
+        Empty, shape (0, 5), without an optimiser.
     stats : dict
         Counters: ``resamples``, ``degenerate_resets`` (updates after which every weight
         had underflowed and weights were reset to uniform), ``skipped_ekf_steps``.
@@ -55,6 +60,7 @@ class RunResult:
     n_particles: int
     seed: int
     elapsed: float
+    swarm_history: np.ndarray = field(default_factory=lambda: np.zeros((0, 5)))
     stats: dict = field(default_factory=dict)
 
     def __len__(self) -> int:

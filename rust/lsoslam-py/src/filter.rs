@@ -132,6 +132,22 @@ impl PyParticleFilter {
             "landmark_covariances",
             cov2_array(py, &out.map.covariances)?,
         )?;
+        d.set_item(
+            "swarm_history",
+            crate::convert::matrix_rows(
+                py,
+                out.swarm.iter().map(|(k, s)| {
+                    [
+                        *k as f64,
+                        s.iteration as f64,
+                        s.best_fitness,
+                        s.mean_fitness,
+                        s.diversity,
+                    ]
+                }),
+                out.swarm.len(),
+            )?,
+        )?;
         d.set_item("resamples", out.stats.resamples)?;
         d.set_item("degenerate_resets", out.stats.degenerate_resets)?;
         d.set_item("skipped_ekf_steps", out.stats.skipped_ekf_steps)?;

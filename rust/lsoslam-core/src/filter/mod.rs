@@ -38,6 +38,7 @@ use crate::error::{finite, Error, Result};
 use crate::log::Observation;
 use crate::models::{Bicycle, MotionModel, RangeBearing};
 use crate::rng::{keyed, stream, Domain};
+use crate::swarm::IterationState;
 use crate::{Control, Measurement, Point, Pose};
 
 /// Below these particle counts a step runs on the calling thread: rayon's dispatch costs more
@@ -105,6 +106,9 @@ pub struct RunOutput {
     pub map: MapEstimate,
     /// Counters of the run.
     pub stats: FilterStats,
+    /// Every swarm iteration of the run, with the control step of its update (empty
+    /// without a swarm step).
+    pub swarm: Vec<(usize, IterationState)>,
 }
 
 /// FastSLAM 1.0 / 2.0 over a motion model `M` and the range-bearing sensor.
@@ -123,6 +127,8 @@ pub struct ParticleFilter<M: MotionModel = Bicycle> {
     resample_rng: Pcg64,
     draws: u64,
     stats: FilterStats,
+    /// The swarm's iterations at the last update (empty without a swarm step).
+    swarm_history: Vec<IterationState>,
     pool: Option<Arc<rayon::ThreadPool>>,
 }
 
@@ -162,6 +168,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             resample_rng: stream(config.seed, Domain::Filter),
             draws: 0,
             stats: FilterStats::default(),
+            swarm_history: Vec::new(),
             pool,
             motion,
             sensor: RangeBearing,
@@ -183,6 +190,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         self.resample_rng = stream(self.config.seed, Domain::Filter);
         self.draws = 0;
         self.stats = FilterStats::default();
+        self.swarm_history.clear();
     }
 
     /// The configuration.
@@ -213,6 +221,11 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     /// Counters since the last reset.
     pub fn stats(&self) -> FilterStats {
         self.stats
+    }
+
+    /// The swarm's iterations at the last update (empty without a swarm step).
+    pub fn swarm_history(&self) -> &[IterationState] {
+        &self.swarm_history
     }
 
     /// Effective sample size `1 / sum(w^2)`.
@@ -356,6 +369,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             return report;
         }
         let (seed, draw) = (self.config.seed, self.next_draw());
+        self.swarm_history.clear();
         let parallel = self.particles.len() >= PARALLEL_MIN_UPDATE;
         let step = ParticleUpdate {
             sensor: &self.sensor,
@@ -392,7 +406,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                         let mut rng = keyed(seed, Domain::Particle, draw, i as u64);
                         step.propose(p, &mut rng)
                     });
-                let moved = optimize::move_particles(
+                let (moved, history) = optimize::move_particles(
                     swarm,
                     self.config.swarm_fitness,
                     &step,
@@ -402,6 +416,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     seed,
                     draw,
                 );
+                self.swarm_history = history;
                 for_each_particle(
                     self.pool.as_deref(),
                     parallel,
@@ -461,6 +476,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                 covariances: Vec::new(),
             },
             stats: FilterStats::default(),
+            swarm: Vec::new(),
         };
         let mut cursor = 0;
         let mut batch: Vec<(Measurement, u64)> = Vec::new();
@@ -477,6 +493,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             }
             if !batch.is_empty() {
                 let report = self.update_unchecked(&batch);
+                out.swarm.extend(self.swarm_history.iter().map(|s| (k, *s)));
                 if let Some(neff) = report.neff {
                     out.neff.push(neff);
                     out.neff_steps.push(k);

@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::rng::{keyed, mix64, Domain};
 use crate::swarm::gfa::GfaOptimizer;
 use crate::swarm::lso::LsoOptimizer;
-use crate::swarm::{Objective, Space};
+use crate::swarm::{History, IterationState, Objective, Space};
 use crate::{wrap_angle, Pose};
 
 /// Which optimiser moves the particle set.
@@ -98,7 +98,7 @@ impl Objective for SlamObjective<'_, '_> {
     }
 }
 
-/// The final pose of every particle after the swarm step.
+/// The final pose of every particle after the swarm step, and the swarm's iterations.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn move_particles(
     swarm: &SwarmStep,
@@ -109,7 +109,7 @@ pub(super) fn move_particles(
     proposals: &[Proposed],
     filter_seed: u64,
     draw: u64,
-) -> Vec<Pose> {
+) -> (Vec<Pose>, Vec<IterationState>) {
     let n = particles.len();
     let mut objective = SlamObjective {
         step,
@@ -133,6 +133,7 @@ pub(super) fn move_particles(
         draw,
         0,
     );
+    let mut history = History::default();
     match swarm {
         SwarmStep::Lso(lso) => {
             lso.optimize(
@@ -142,7 +143,7 @@ pub(super) fn move_particles(
                 None,
                 &mut objective,
                 &mut rng,
-                None,
+                Some(&mut history),
             );
         }
         SwarmStep::Gfa(gfa) => {
@@ -170,12 +171,13 @@ pub(super) fn move_particles(
                 &masses,
                 &mut objective,
                 &mut rng,
-                None,
+                Some(&mut history),
             );
         }
     }
-    positions
+    let poses = positions
         .chunks_exact(3)
         .map(|c| Pose::from(Vector3::new(c[0], c[1], wrap_angle(c[2]))))
-        .collect()
+        .collect();
+    (poses, history.0)
 }

@@ -39,6 +39,16 @@ pub trait Observer {
     fn observe(&mut self, state: &IterationState);
 }
 
+/// An observer that keeps every iteration's state.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct History(pub Vec<IterationState>);
+
+impl Observer for History {
+    fn observe(&mut self, state: &IterationState) {
+        self.0.push(*state);
+    }
+}
+
 /// The search space: dimension count and which dimensions are angles (wrapped into
 /// `[-pi, pi)` after every move, and averaged on the circle).
 #[derive(Debug, Clone, PartialEq)]
