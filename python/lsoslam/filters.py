@@ -19,6 +19,11 @@ RESAMPLING_SCHEMES = ("systematic", "stratified", "multinomial", "residual")
 _DEFAULT_WHEELBASE = 4.0
 _DEFAULT_MOTION_NOISE = (0.3, np.deg2rad(1.5))
 _DEFAULT_OBSERVATION_NOISE = (0.1, np.deg2rad(1.0))
+_DEFAULT_MAX_RANGE = 30.0
+
+# Feature management parameters in the core's order, with their defaults (max_range and
+# field_of_view default to the log's sensor).
+_FEATURE_MANAGEMENT = {"max_range": _DEFAULT_MAX_RANGE, "field_of_view": np.pi / 2, "initial": 1.0, "seen": 1.0, "missed": 1.0, "delete_below": 0.0}
 
 
 class _ParticleFilter:
@@ -41,6 +46,11 @@ class _ParticleFilter:
         weighting: str = "sample",
         optimizer: Any = None,
         swarm_fitness: str = "likelihood",
+        data_association: str = "known",
+        gate_reject: float = 4.0,
+        gate_augment: float = 25.0,
+        new_landmark_log_likelihood: float | None = None,
+        feature_management: bool | dict = False,
     ) -> None:
         self.n_particles = as_int(n_particles, "n_particles", minimum=1, maximum=10_000_000)
         self.seed = as_seed(seed)
@@ -56,7 +66,24 @@ class _ParticleFilter:
             raise ValueError(f"optimizer: expected an lsoslam.LsoOptimizer, an lsoslam.GfaOptimizer or None, got {type(optimizer).__name__}")
         self.optimizer = optimizer
         self.swarm_fitness = as_choice(swarm_fitness, "swarm_fitness", ("likelihood", "posterior"))
+        self.data_association = as_choice(data_association, "data_association", ("known", "ml"))
+        self.gate_reject = as_float(gate_reject, "gate_reject", low=0.0, low_open=True)
+        self.gate_augment = as_float(gate_augment, "gate_augment", low=self.gate_reject)
+        self.new_landmark_log_likelihood = (
+            None if new_landmark_log_likelihood is None else as_float(new_landmark_log_likelihood, "new_landmark_log_likelihood")
+        )
+        self.feature_management = self._check_feature_management(feature_management)
         self._core = self._build(None)
+
+    @staticmethod
+    def _check_feature_management(value: Any) -> dict | None:
+        if value is False or value is None:
+            return None
+        if value is True:
+            return {}
+        if not isinstance(value, dict) or set(value) - set(_FEATURE_MANAGEMENT):
+            raise ValueError(f"feature_management: expected True, False or a dict with keys among {tuple(_FEATURE_MANAGEMENT)}, got {value!r}")
+        return {k: as_float(v, f"feature_management[{k!r}]") for k, v in value.items()}
 
     def _models(self, log: Log | None) -> dict:
         """The models in force: explicit arguments, else the log's, else the paper preset's."""
@@ -71,10 +98,18 @@ class _ParticleFilter:
             "observation_noise": [float(v) for v in pick(self.observation_noise, log and log.observation_noise, _DEFAULT_OBSERVATION_NOISE)],
             "wheelbase": float(pick(self.wheelbase, log and log.wheelbase, _DEFAULT_WHEELBASE)),
             "start_pose": [float(v) for v in pick(self.start_pose, log and log.start_pose, np.zeros(3))],
+            "motion_model": log.motion_model if log is not None else "bicycle",
+            "motion_params": dict(log.motion_params) if log is not None else {},
+            "max_range": log.max_range if log is not None else _DEFAULT_MAX_RANGE,
+            "field_of_view": log.field_of_view if log is not None else np.pi / 2,
         }
 
     def _build(self, log: Log | None) -> Any:
         m = self._models(log)
+        management = None
+        if self.feature_management is not None:
+            fm = {**_FEATURE_MANAGEMENT, "max_range": m["max_range"], "field_of_view": m["field_of_view"], **self.feature_management}
+            management = [float(fm[k]) for k in _FEATURE_MANAGEMENT]
         return _core.ParticleFilter(
             self._algorithm,
             self.n_particles,
@@ -89,6 +124,13 @@ class _ParticleFilter:
             self.n_threads,
             None if self.optimizer is None else self.optimizer._core,
             self.swarm_fitness,
+            m["motion_model"],
+            m["motion_params"],
+            self.data_association,
+            self.gate_reject,
+            self.gate_augment,
+            self.new_landmark_log_likelihood,
+            management,
         )
 
     # -- whole runs -------------------------------------------------------------------
@@ -117,7 +159,7 @@ class _ParticleFilter:
         elapsed = time.perf_counter() - start
         self._core = core
         stats = {k: out.pop(k) for k in ("resamples", "degenerate_resets", "skipped_ekf_steps")}
-        return RunResult(**out, algorithm=self.algorithm, n_particles=self.n_particles, seed=self.seed, elapsed=elapsed, stats=stats)
+        return RunResult(**out, data_association=self.data_association, algorithm=self.algorithm, n_particles=self.n_particles, seed=self.seed, elapsed=elapsed, stats=stats)
 
     @property
     def algorithm(self) -> str:
@@ -279,6 +321,23 @@ class FastSlam2(_ParticleFilter):
     swarm_fitness : {"likelihood", "posterior"}
         What the swarm maximises: the likelihood (the paper's; default) or the likelihood
         plus the log motion prior.
+    data_association : {"known", "ml"}
+        ``"known"`` (default): by the id column of the observations. ``"ml"``: per particle,
+        maximum likelihood at its predicted pose against its own map, never reading the id:
+        an observation joins the landmark with the smallest ``NIS + ln det S`` among those
+        with ``NIS < gate_reject``, starts a new landmark if every ``NIS > gate_augment``,
+        and is discarded in between (Bailey's gates); each new landmark credits the
+        particle ``new_landmark_log_likelihood`` (default: the sensor density at the augment
+        gate). The map estimate is then the highest-weight particle's map.
+    gate_reject, gate_augment : float
+        The NIS gates of ``"ml"``; defaults 4.0 and 25.0.
+    new_landmark_log_likelihood : float, optional
+        Montemerlo's ``log p0`` for ``"ml"``.
+    feature_management : bool or dict
+        With ``"ml"``: per-landmark existence evidence, ``initial`` (1) when created, ``+seen``
+        (1) when associated, ``-missed`` (1) when within ``max_range`` and ``field_of_view``
+        (the log's sensor) and not seen; deleted below ``delete_below`` (0). ``True`` for the
+        defaults, a dict to override some. Default off.
 
     Without a log (stepping from the start with :meth:`predict` and :meth:`update`), the
     models default to the paper preset's: wheelbase 4 m, noise (0.3 m/s, 1.5 deg) and

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ._validate import as_array
+
+MOTION_MODELS = ("bicycle", "unicycle", "ackermann")
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,6 +52,25 @@ class Log:
         Id of each landmark row (default ``0..M-1``).
     metadata : dict
         Free-form description (preset, seed, source).
+    motion_model : {"bicycle", "unicycle", "ackermann"}
+        The vehicle model of the controls. ``"bicycle"``: ``[speed, steer]`` with
+        ``wheelbase`` (paper eq. 14). ``"unicycle"``: ``[speed, turn rate]`` (m/s, rad/s);
+        ``wheelbase`` is unused. ``"ackermann"``: ``[encoder speed, steer]`` of a car whose
+        pose is that of a sensor mounted off the rear axle (Guivant and Nebot's Victoria Park
+        model), with ``wheelbase`` the axle distance and ``motion_params`` holding
+        ``encoder_offset`` (m) and ``sensor_offset`` ``(a, b)`` (m ahead of the front axle,
+        m to the left).
+    motion_params : dict
+        Extra parameters of ``motion_model`` (see above).
+    field_of_view : float
+        Half-angle of the sensor's field of view (rad); pi/2 (the default) is the
+        simulator's forward half disc.
+    reference : dict, optional
+        A pose reference that is not at the control steps, e.g. GPS:
+        ``{"name": str, "times": (R,), "positions": (R, 2)}``.
+
+    ``true_poses`` and ``true_controls`` may be None for real data without pose ground
+    truth; ``landmarks`` may be empty (shape (0, 2)) when the map is unknown.
     """
 
     times: np.ndarray
@@ -66,10 +88,15 @@ class Log:
     max_range: float
     landmark_ids: np.ndarray | None = None
     metadata: dict = field(default_factory=dict)
+    motion_model: str = "bicycle"
+    motion_params: dict = field(default_factory=dict)
+    reference: dict | None = None
+    field_of_view: float = math.pi / 2
 
     def __post_init__(self) -> None:
         put = object.__setattr__
         t = np.asarray(self.dts).shape[0] if np.ndim(self.dts) == 1 else None
+        optional = ("true_poses", "true_controls")
         arrays = {
             "times": (t,),
             "dts": (t,),
@@ -84,6 +111,8 @@ class Log:
             "observation_noise": (2,),
         }
         for name, shape in arrays.items():
+            if name in optional and getattr(self, name) is None:
+                continue
             arr = as_array(getattr(self, name), f"Log.{name}", shape)
             arr.setflags(write=False)
             put(self, name, arr)
@@ -100,6 +129,17 @@ class Log:
         put(self, "wheelbase", float(self.wheelbase))
         put(self, "max_range", float(self.max_range))
         put(self, "metadata", dict(self.metadata))
+        if self.motion_model not in MOTION_MODELS:
+            raise ValueError(f"Log.motion_model: expected one of {MOTION_MODELS}, got {self.motion_model!r}")
+        put(self, "motion_params", dict(self.motion_params))
+        put(self, "field_of_view", float(self.field_of_view))
+        if self.reference is not None:
+            ref = dict(self.reference)
+            times = as_array(ref.get("times"), "Log.reference['times']", (None,))
+            ref["times"] = times
+            ref["positions"] = as_array(ref.get("positions"), "Log.reference['positions']", (len(times), 2))
+            ref.setdefault("name", "reference")
+            put(self, "reference", ref)
 
     def __len__(self) -> int:
         return int(self.dts.shape[0])
@@ -117,13 +157,13 @@ class Log:
 
     def dead_reckoning(self) -> np.ndarray:
         """The poses from integrating the noisy controls alone, shape (T, 3): what the
-        vehicle believes without landmarks (the same bicycle model as the filters)."""
+        vehicle believes without landmarks (the log's motion model, as the filters use it)."""
         from . import _core
 
         poses = np.empty((len(self), 3))
         pose = np.array(self.start_pose, dtype=float)
         for k in range(len(self)):
-            pose = _core.bicycle_predict(pose, self.controls[k], float(self.dts[k]), self.wheelbase)
+            pose = _core.motion_predict(self.motion_model, self.wheelbase, self.motion_params, pose, self.controls[k], float(self.dts[k]))
             poses[k] = pose
         return poses
 

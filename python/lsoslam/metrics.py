@@ -11,6 +11,9 @@ from .log import Log
 from .result import RunResult
 
 
+# Largest distance (m) at which an estimated landmark of an "ml" map counts as a true one.
+MATCH_DISTANCE = 5.0
+
 # Smallest eigenvalue ratio of a covariance that pose_nees inverts.
 _NEES_MIN_CONDITION = 1e-12
 
@@ -37,11 +40,39 @@ def position_errors(log: Log, result: RunResult) -> np.ndarray:
     return np.hypot(*(result.estimates[:, :2] - log.true_poses[:, :2]).T)
 
 
-def landmark_errors(log: Log, result: RunResult) -> tuple[np.ndarray, np.ndarray]:
-    """Distance of each mapped landmark from the truth, matched by id.
+def match_landmarks(estimated: np.ndarray, truth: np.ndarray, max_distance: float = MATCH_DISTANCE) -> list[tuple[int, int]]:
+    """One-to-one matching of estimated to true landmarks, nearest pairs first (greedy),
+    pairs farther than ``max_distance`` left unmatched. Returns ``(estimated row, true
+    row)`` pairs."""
+    est = np.asarray(estimated, dtype=float).reshape(-1, 2)
+    tru = np.asarray(truth, dtype=float).reshape(-1, 2)
+    if not len(est) or not len(tru):
+        return []
+    d = np.hypot(est[:, None, 0] - tru[None, :, 0], est[:, None, 1] - tru[None, :, 1])
+    pairs, used_e, used_t = [], set(), set()
+    for flat in np.argsort(d, axis=None, kind="stable"):
+        i, j = divmod(int(flat), len(tru))
+        if d[i, j] > max_distance:
+            break
+        if i not in used_e and j not in used_t:
+            pairs.append((i, j))
+            used_e.add(i)
+            used_t.add(j)
+    return pairs
 
-    Returns ``(ids (L,), errors (L,))`` for the mapped landmarks whose id is in the log.
+
+def landmark_errors(log: Log, result: RunResult) -> tuple[np.ndarray, np.ndarray]:
+    """Distance of each mapped landmark from the truth.
+
+    With known association landmarks are matched by id; with ``"ml"`` (whose map carries
+    its own numbering) by :func:`match_landmarks`. Returns ``(ids (L,), errors (L,))``: the
+    log's ids of the matched landmarks and their errors.
     """
+    if result.data_association == "ml":
+        pairs = match_landmarks(result.landmarks, log.landmarks)
+        ids = np.array([log.landmark_ids[j] for _, j in pairs], dtype=np.int64)
+        errors = np.array([np.hypot(*(result.landmarks[i] - log.landmarks[j])) for i, j in pairs])
+        return ids, errors
     row_of = {int(i): k for k, i in enumerate(log.landmark_ids)}
     keep = [k for k, i in enumerate(result.landmark_ids) if int(i) in row_of]
     ids = result.landmark_ids[keep]
@@ -83,7 +114,8 @@ def evaluate(log: Log, result: RunResult) -> dict:
         map from the truth over mapped landmarks, matched by id (m, Tables 2 and 4);
         ``neff_mean``: mean effective sample size over weighted updates (Figure 4);
         ``rmse_position`` (m), ``rmse_heading`` (rad), ``max_localization_error`` (m),
-        ``final_localization_error`` (m), ``n_landmarks_mapped``, ``nees_mean`` and
+        ``final_localization_error`` (m), ``n_landmarks_mapped``, ``n_landmarks_matched`` (mapped landmarks matched to a true
+        one: by id, or with ``"ml"`` association one to one within 5 m), ``nees_mean`` and
         ``nees_median`` (pose NEES, 3 for a consistent filter), ``nees_in_band`` (fraction of
         steps inside the 95% chi-square(3) band), ``elapsed`` (s).
     """
@@ -106,6 +138,7 @@ def evaluate(log: Log, result: RunResult) -> dict:
         "max_localization_error": float(err.max()),
         "final_localization_error": float(err[-1]),
         "n_landmarks_mapped": int(len(result.landmark_ids)),
+        "n_landmarks_matched": int(len(lm_err)),
         "nees_mean": float(finite.mean()) if finite.size else math.nan,
         "nees_median": float(np.median(finite)) if finite.size else math.nan,
         "nees_in_band": float(np.mean((finite >= lo) & (finite <= hi))) if finite.size else math.nan,

@@ -38,6 +38,9 @@ class RunResult:
     seed : int
     elapsed : float
         Wall time of the run (s).
+    data_association : str
+        ``"known"`` or ``"ml"``; with ``"ml"`` the map is the best particle's and its ids
+        are its own slot numbers, not the log's landmark ids.
     swarm_history : ndarray, shape (S, 5)
         LSO / GFA-FastSLAM 2.0: one row per swarm iteration, ``[step, iteration,
         best_fitness, mean_fitness, diversity]`` (fitness: log-likelihood under the
@@ -61,6 +64,7 @@ class RunResult:
     seed: int
     elapsed: float
     swarm_history: np.ndarray = field(default_factory=lambda: np.zeros((0, 5)))
+    data_association: str = "known"
     stats: dict = field(default_factory=dict)
 
     def __len__(self) -> int:

@@ -13,6 +13,8 @@ from .log import Log
 PRESETS = ("paper", "bailey")
 
 _FLOAT_PARAMS = ("speed", "max_steer", "max_steer_rate", "wheelbase", "dt", "max_range", "waypoint_tolerance")
+# Probabilities and rates: (low, high, low open).
+_RATE_PARAMS = {"detection_probability": (0.0, 1.0, True), "clutter_rate": (0.0, 1e6, False)}
 # Upper bounds keep integers inside what the core accepts (and a run finite).
 _INT_PARAMS = {"observe_every": 1_000_000, "loops": 1_000_000, "max_steps_per_waypoint": 1_000_000_000}
 
@@ -50,7 +52,10 @@ class Simulator:
         which observes every 9 steps with the defaults, as behind the paper's numbers;
         ``"exact"``: every ``observe_every`` steps), ``waypoint_tolerance`` (m), ``loops``,
         ``max_steps_per_waypoint`` (the budget after which an unreachable waypoint raises
-        :class:`WaypointUnreachableError`).
+        :class:`WaypointUnreachableError`), ``detection_probability`` (each visible landmark
+        is detected with this probability; default 1), ``clutter_rate`` (expected spurious
+        detections per observation instant, Poisson, uniform over the visible half disc,
+        with ids from ``M`` upward; default 0).
 
     Examples
     --------
@@ -87,6 +92,9 @@ class Simulator:
         for key, value in overrides.items():
             if key in _FLOAT_PARAMS:
                 out[key] = as_float(value, key, low=0.0, low_open=True)
+            elif key in _RATE_PARAMS:
+                low, high, low_open = _RATE_PARAMS[key]
+                out[key] = as_float(value, key, low=low, high=high, low_open=low_open)
             elif key in _INT_PARAMS:
                 out[key] = as_int(value, key, minimum=1, maximum=_INT_PARAMS[key])
             elif key in ("motion_noise", "observation_noise"):
@@ -94,7 +102,7 @@ class Simulator:
             elif key == "observation_timing":
                 out[key] = as_choice(value, key, ("accumulated", "exact"))
             else:
-                known = ", ".join((*_FLOAT_PARAMS, *_INT_PARAMS, "motion_noise", "observation_noise", "observation_timing"))
+                known = ", ".join((*_FLOAT_PARAMS, *_INT_PARAMS, *_RATE_PARAMS, "motion_noise", "observation_noise", "observation_timing"))
                 raise ValueError(f"unknown simulator parameter {key!r}; expected one of {known}")
         return out
 

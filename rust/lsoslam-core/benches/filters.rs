@@ -40,10 +40,7 @@ fn kernels(c: &mut Criterion) {
     let r = Matrix2::from_diagonal(&nalgebra::Vector2::new(0.01, 0.0003));
     let pose = Pose::new(1.0, 2.0, 0.3);
     let z = Measurement::new(10.0, 0.2);
-    let lm = Landmark {
-        mean: Point::new(10.5, 4.0),
-        cov: Matrix2::identity() * 0.2,
-    };
+    let lm = Landmark::new(Point::new(10.5, 4.0), Matrix2::identity() * 0.2);
     c.bench_function("landmark_update", |b| {
         b.iter(|| {
             let mut l = lm;

@@ -27,7 +27,9 @@ pub use angle::wrap_angle;
 pub use error::{Error, Result};
 pub use filter::{FilterConfig, ParticleFilter, Proposal, RunOutput};
 pub use log::{Log, Observation};
-pub use models::{Bicycle, MotionModel, Noise2, ObservationModel, RangeBearing};
+pub use models::{
+    Ackermann, Bicycle, MotionModel, Noise2, ObservationModel, RangeBearing, Unicycle, VehicleModel,
+};
 pub use resampling::ResamplingScheme;
 pub use scenario::Scenario;
 pub use simulator::{ObservationTiming, SimConfig, Simulator};

@@ -20,6 +20,8 @@ pub enum Domain {
     Filter = 0xf117_e125,
     /// Swarm optimisers.
     Optimizer = 0x0b71_3125,
+    /// The simulator's missed detections and clutter.
+    Detection = 0xde7e_c710,
 }
 
 /// SplitMix64 finaliser: a bijective mixer with good avalanche.

@@ -77,6 +77,13 @@ pub struct SimConfig {
     /// Steps allowed between reaching two waypoints before the run fails. Default 20,000
     /// (500 s at the default dt; the webmap's longest leg takes about 800 steps).
     pub max_steps_per_waypoint: usize,
+    /// Probability that a visible landmark is detected at an observation instant, in
+    /// `(0, 1]`. Default 1.
+    pub detection_probability: f64,
+    /// Expected number of spurious detections (clutter) per observation instant, Poisson,
+    /// uniform over the visible half disc, >= 0. Default 0. Clutter carries ids from
+    /// `landmarks.len()` upward, one per detection, so it never matches a landmark.
+    pub clutter_rate: f64,
 }
 
 macro_rules! setter {
@@ -106,6 +113,8 @@ impl SimConfig {
             waypoint_tolerance: 1.0,
             loops: 1,
             max_steps_per_waypoint: 20_000,
+            detection_probability: 1.0,
+            clutter_rate: 0.0,
         }
     }
 
@@ -182,6 +191,28 @@ impl SimConfig {
         Ok(self)
     }
 
+    /// Sets the detection probability, in `(0, 1]`.
+    pub fn with_detection_probability(mut self, p: f64) -> Result<Self> {
+        if !(p > 0.0 && p <= 1.0) {
+            return Err(Error::param(
+                "detection_probability",
+                "a probability in (0, 1]",
+                p,
+            ));
+        }
+        self.detection_probability = p;
+        Ok(self)
+    }
+
+    /// Sets the clutter rate (spurious detections per observation instant, finite, >= 0).
+    pub fn with_clutter_rate(mut self, rate: f64) -> Result<Self> {
+        if !(rate.is_finite() && rate >= 0.0) {
+            return Err(Error::param("clutter_rate", "a finite rate >= 0", rate));
+        }
+        self.clutter_rate = rate;
+        Ok(self)
+    }
+
     /// Checks every field (for configurations built by struct literal).
     pub fn validate(&self) -> Result<()> {
         for (name, v) in [
@@ -206,6 +237,9 @@ impl SimConfig {
         let o = self.observation_noise.sigma();
         Noise2::new("motion_noise", m[0], m[1])?;
         Noise2::new("observation_noise", o[0], o[1])?;
+        self.clone()
+            .with_detection_probability(self.detection_probability)?
+            .with_clutter_rate(self.clutter_rate)?;
         Ok(())
     }
 }
@@ -216,6 +250,16 @@ fn at_least_one(name: &'static str, n: usize) -> Result<usize> {
     } else {
         Err(Error::param(name, "an integer >= 1", n))
     }
+}
+
+/// A Poisson draw by inversion (rates here are a few per instant).
+fn poisson(rate: f64, rng: &mut impl rand::Rng) -> usize {
+    let (limit, mut product, mut count) = ((-rate).exp(), rng.random::<f64>(), 0);
+    while product > limit {
+        product *= rng.random::<f64>();
+        count += 1;
+    }
+    count
 }
 
 /// Drives a [`Scenario`] with a [`SimConfig`] and records a [`Log`].
@@ -259,6 +303,10 @@ impl Simulator {
         let landmarks = self.scenario.landmarks();
         let mut control_rng = stream(self.seed, Domain::ControlNoise);
         let mut sensor_rng = stream(self.seed, Domain::SensorNoise);
+        // Missed detections and clutter draw from their own stream, so a run without them is
+        // the same run as before they existed.
+        let mut detection_rng = stream(self.seed, Domain::Detection);
+        let mut next_clutter_id = landmarks.len() as u64;
         let control_sigma = cfg.motion_noise.sigma();
         let sensor_sigma = cfg.observation_noise.sigma();
         let tolerance2 = cfg.waypoint_tolerance * cfg.waypoint_tolerance;
@@ -341,7 +389,9 @@ impl Simulator {
                         && rel.y.abs() < cfg.max_range
                         && rel.x * cos_h + rel.y * sin_h > 0.0
                         && rel.norm_squared() < range2;
-                    if visible {
+                    let detected = cfg.detection_probability >= 1.0
+                        || detection_rng.random::<f64>() < cfg.detection_probability;
+                    if visible && detected {
                         let z = sensor.predict(&pose, lm);
                         // A range sensor never reports a range <= 0: the range noise is a
                         // Gaussian truncated to positive ranges (redrawn; with the presets'
@@ -361,6 +411,19 @@ impl Simulator {
                             ),
                             id: id as u64,
                         });
+                    }
+                }
+                if cfg.clutter_rate > 0.0 {
+                    for _ in 0..poisson(cfg.clutter_rate, &mut detection_rng) {
+                        // Uniform over the forward half disc of the sensor.
+                        let range = cfg.max_range * detection_rng.random::<f64>().sqrt();
+                        let bearing = (detection_rng.random::<f64>() - 0.5) * std::f64::consts::PI;
+                        log.observations.push(Observation {
+                            step,
+                            measurement: Measurement::new(range.max(f64::MIN_POSITIVE), bearing),
+                            id: next_clutter_id,
+                        });
+                        next_clutter_id += 1;
                     }
                 }
             }
@@ -451,6 +514,36 @@ mod tests {
         let cfg = SimConfig::paper().with_observation_noise(2.0, 0.01)?;
         let log = Simulator::new(cfg, Scenario::webmap(), 1)?.run()?;
         assert!(log.observations.iter().all(|o| o.measurement[0] > 0.0));
+        Ok(())
+    }
+
+    #[test]
+    fn missed_detections_and_clutter() -> Result<()> {
+        let base = run(SimConfig::paper())?;
+        let missing = run(SimConfig::paper().with_detection_probability(0.5)?)?;
+        let ratio = missing.observations.len() as f64 / base.observations.len() as f64;
+        assert!((0.45..0.55).contains(&ratio), "kept {ratio}");
+        let cluttered = run(SimConfig::paper().with_clutter_rate(2.0)?)?;
+        let spurious = cluttered.observations.iter().filter(|o| o.id >= 35).count() as f64;
+        let instants = (cluttered.len() / 9) as f64;
+        assert!(
+            (spurious / instants - 2.0).abs() < 0.2,
+            "{} per instant",
+            spurious / instants
+        );
+        assert!(cluttered
+            .observations
+            .iter()
+            .filter(|o| o.id >= 35)
+            .all(|o| o.measurement[0] > 0.0 && o.measurement[0] < 30.0));
+        // The landmark detections are those of the run without clutter.
+        let real: Vec<_> = cluttered
+            .observations
+            .iter()
+            .filter(|o| o.id < 35)
+            .copied()
+            .collect();
+        assert_eq!(real, base.observations);
         Ok(())
     }
 

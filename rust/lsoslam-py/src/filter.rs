@@ -1,8 +1,8 @@
 //! `ParticleFilter`: FastSLAM 1.0 / 2.0 over the bicycle model.
 
-use lsoslam_core::filter::{UpdateReport, Weighting};
+use lsoslam_core::filter::{FeatureManagement, MaximumLikelihood, UpdateReport, Weighting};
 use lsoslam_core::{
-    Bicycle, Control, FilterConfig, ParticleFilter, Pose, Proposal, ResamplingScheme,
+    Control, FilterConfig, ParticleFilter, Pose, Proposal, ResamplingScheme, VehicleModel,
 };
 use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
@@ -27,7 +27,7 @@ fn proposal(name: &str) -> PyResult<Proposal> {
 /// A particle filter. Every method validates all its input before changing any state.
 #[pyclass(name = "ParticleFilter", module = "lsoslam._core")]
 pub struct PyParticleFilter {
-    inner: ParticleFilter<Bicycle>,
+    inner: ParticleFilter<VehicleModel>,
 }
 
 fn report_dict<'py>(py: Python<'py>, report: &UpdateReport) -> PyResult<Bound<'py, PyDict>> {
@@ -43,7 +43,7 @@ fn report_dict<'py>(py: Python<'py>, report: &UpdateReport) -> PyResult<Bound<'p
 #[pymethods]
 impl PyParticleFilter {
     #[new]
-    #[pyo3(signature = (algorithm, n_particles, seed, resampling, neff_threshold, motion_noise, observation_noise, wheelbase, start_pose, weighting, threads=None, optimizer=None, swarm_fitness="likelihood"))]
+    #[pyo3(signature = (algorithm, n_particles, seed, resampling, neff_threshold, motion_noise, observation_noise, wheelbase, start_pose, weighting, threads=None, optimizer=None, swarm_fitness="likelihood", motion_model="bicycle", motion_params=None, data_association="known", gate_reject=4.0, gate_augment=25.0, new_landmark_log_likelihood=None, feature_management=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         algorithm: &str,
@@ -59,6 +59,13 @@ impl PyParticleFilter {
         threads: Option<usize>,
         optimizer: Option<&Bound<'_, PyAny>>,
         swarm_fitness: &str,
+        motion_model: &str,
+        motion_params: Option<&Bound<'_, PyDict>>,
+        data_association: &str,
+        gate_reject: f64,
+        gate_augment: f64,
+        new_landmark_log_likelihood: Option<f64>,
+        feature_management: Option<[f64; 6]>,
     ) -> PyResult<Self> {
         let optimizer = match optimizer {
             Some(o) if !o.is_none() => Some(crate::optimizer::swarm_step(o)?),
@@ -77,7 +84,33 @@ impl PyParticleFilter {
             .with_weighting(weighting.parse::<Weighting>().py_err()?)
             .with_optimizer(optimizer)
             .with_swarm_fitness(swarm_fitness.parse().py_err()?);
-        let inner = ParticleFilter::new(config, Bicycle::new(wheelbase).py_err()?).py_err()?;
+        let config = match data_association {
+            "known" => config,
+            "ml" => config
+                .with_ml_association(MaximumLikelihood {
+                    new_landmark_log_likelihood,
+                    ..MaximumLikelihood::new(gate_reject, gate_augment)
+                })
+                .py_err()?,
+            other => {
+                return Err(value_error(format!(
+                    "data_association: expected \"known\" or \"ml\", got {other:?}"
+                )))
+            }
+        };
+        let management = feature_management.map(
+            |[max_range, field_of_view, initial, seen, missed, delete_below]| FeatureManagement {
+                max_range,
+                field_of_view,
+                initial,
+                seen,
+                missed,
+                delete_below,
+            },
+        );
+        let config = config.with_feature_management(management).py_err()?;
+        let model = crate::models::vehicle_model(motion_model, wheelbase, motion_params)?;
+        let inner = ParticleFilter::new(config, model).py_err()?;
         Ok(Self { inner })
     }
 

@@ -120,10 +120,7 @@ pub fn landmark_update<'py>(
     z: PyReadonlyArray1<'py, f64>,
     observation_noise: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<(Arr1<'py>, Arr2<'py>, Arr1<'py>, Arr2<'py>)> {
-    let mut lm = Landmark {
-        mean: vec2(&mean, "mean")?,
-        cov: square::<2>(&cov, "cov")?,
-    };
+    let mut lm = Landmark::new(vec2(&mean, "mean")?, square::<2>(&cov, "cov")?);
     let r = noise_cov(&observation_noise, "observation_noise")?;
     let innovation = ekf::update_landmark(
         &RangeBearing,
@@ -154,10 +151,10 @@ pub fn pose_proposal_update<'py>(
 ) -> PyResult<(Arr1<'py>, Arr2<'py>)> {
     let mut x = pose(&pose_, "pose")?;
     let mut p = square::<3>(&pose_cov, "pose_cov")?;
-    let lm = Landmark {
-        mean: vec2(&landmark_mean, "landmark_mean")?,
-        cov: square::<2>(&landmark_cov, "landmark_cov")?,
-    };
+    let lm = Landmark::new(
+        vec2(&landmark_mean, "landmark_mean")?,
+        square::<2>(&landmark_cov, "landmark_cov")?,
+    );
     let r = noise_cov(&observation_noise, "observation_noise")?;
     ekf::update_pose_proposal(&RangeBearing, &mut x, &mut p, &lm, &vec2(&z, "z")?, &r)
         .ok_or_else(|| value_error("the innovation covariance is not invertible"))?;

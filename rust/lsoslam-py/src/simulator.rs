@@ -36,6 +36,8 @@ fn configure(preset: &str, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Si
             "observe_every" => cfg.with_observe_every(value.extract()?),
             "loops" => cfg.with_loops(value.extract()?),
             "max_steps_per_waypoint" => cfg.with_max_steps_per_waypoint(value.extract()?),
+            "detection_probability" => cfg.with_detection_probability(value.extract()?),
+            "clutter_rate" => cfg.with_clutter_rate(value.extract()?),
             "observation_timing" => {
                 let name: String = value.extract()?;
                 name.parse::<ObservationTiming>().map(|t| cfg.with_observation_timing(t))
@@ -44,7 +46,7 @@ fn configure(preset: &str, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Si
                 return Err(value_error(format!(
                     "unknown simulator parameter {other:?}; expected one of speed, max_steer, max_steer_rate, wheelbase, dt, \
                      motion_noise, observation_noise, max_range, observe_every, observation_timing, waypoint_tolerance, \
-                     loops, max_steps_per_waypoint"
+                     loops, max_steps_per_waypoint, detection_probability, clutter_rate"
                 )))
             }
         }
@@ -88,6 +90,8 @@ pub fn sim_config<'py>(
     d.set_item("waypoint_tolerance", cfg.waypoint_tolerance)?;
     d.set_item("loops", cfg.loops)?;
     d.set_item("max_steps_per_waypoint", cfg.max_steps_per_waypoint)?;
+    d.set_item("detection_probability", cfg.detection_probability)?;
+    d.set_item("clutter_rate", cfg.clutter_rate)?;
     Ok(d)
 }
 

@@ -1,5 +1,6 @@
 //! Validated configuration of the particle filters.
 
+use super::association::{FeatureManagement, MaximumLikelihood};
 use super::optimize::{SwarmFitness, SwarmStep};
 use crate::error::{Error, Result};
 use crate::models::Noise2;
@@ -43,6 +44,15 @@ impl std::str::FromStr for Weighting {
     }
 }
 
+/// How observations are matched to mapped landmarks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DataAssociation {
+    /// By the id in each observation (the simulator's, or a dataset's landmark ids).
+    Known,
+    /// Per particle, maximum likelihood with gates; ids are never read.
+    MaximumLikelihood(MaximumLikelihood),
+}
+
 /// Configuration of a [`crate::ParticleFilter`], built with [`FilterConfig::new`] and the
 /// validated `with_*` setters.
 #[derive(Debug, Clone, PartialEq)]
@@ -76,6 +86,10 @@ pub struct FilterConfig {
     pub optimizer: Option<SwarmStep>,
     /// What the swarm maximises. Default [`SwarmFitness::Likelihood`] (the paper's).
     pub swarm_fitness: SwarmFitness,
+    /// Data association. Default [`DataAssociation::Known`].
+    pub data_association: DataAssociation,
+    /// Feature management (with maximum-likelihood association only). Default none.
+    pub feature_management: Option<FeatureManagement>,
 }
 
 impl FilterConfig {
@@ -94,7 +108,66 @@ impl FilterConfig {
             threads: None,
             optimizer: None,
             swarm_fitness: SwarmFitness::Likelihood,
+            data_association: DataAssociation::Known,
+            feature_management: None,
         }
+    }
+
+    /// Maximum-likelihood association (`0 < gate_reject <= gate_augment`, finite; a
+    /// new-landmark log-likelihood, if given, finite).
+    pub fn with_ml_association(mut self, ml: MaximumLikelihood) -> Result<Self> {
+        let (r, a) = (ml.gate_reject, ml.gate_augment);
+        if !(r.is_finite() && a.is_finite() && 0.0 < r && r <= a) {
+            return Err(Error::param(
+                "gates",
+                "finite 0 < gate_reject <= gate_augment",
+                format!("{r}, {a}"),
+            ));
+        }
+        if ml
+            .new_landmark_log_likelihood
+            .is_some_and(|v| !v.is_finite())
+        {
+            return Err(Error::param(
+                "new_landmark_log_likelihood",
+                "a finite number",
+                format!("{:?}", ml.new_landmark_log_likelihood),
+            ));
+        }
+        self.data_association = DataAssociation::MaximumLikelihood(ml);
+        Ok(self)
+    }
+
+    /// Feature management (applies with maximum-likelihood association); every value finite,
+    /// `max_range` and `field_of_view` > 0.
+    pub fn with_feature_management(
+        mut self,
+        management: Option<FeatureManagement>,
+    ) -> Result<Self> {
+        if let Some(m) = &management {
+            let values = [
+                m.max_range,
+                m.field_of_view,
+                m.initial,
+                m.seen,
+                m.missed,
+                m.delete_below,
+            ];
+            if values.iter().any(|v| !v.is_finite())
+                || m.max_range <= 0.0
+                || m.field_of_view <= 0.0
+                || m.seen < 0.0
+                || m.missed < 0.0
+            {
+                return Err(Error::param(
+                    "feature_management",
+                    "finite values, max_range and field_of_view > 0, seen and missed >= 0",
+                    format!("{m:?}"),
+                ));
+            }
+        }
+        self.feature_management = management;
+        Ok(self)
     }
 
     /// Sets the swarm step (FastSLAM 2.0 only; ignored by FastSLAM 1.0).

@@ -11,13 +11,28 @@ use crate::angle::wrap_angle;
 use crate::models::ObservationModel;
 use crate::{Measurement, Point, Pose};
 
-/// A mapped landmark: a 2-D Gaussian.
+/// A mapped landmark: a 2-D Gaussian, with the evidence that it exists (feature
+/// management; unused with known data association).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Landmark {
     /// Mean `[x, y]`.
     pub mean: Point,
     /// Covariance (2x2, symmetric positive definite).
     pub cov: Matrix2<f64>,
+    /// Existence evidence: up when the landmark is seen, down when it is predicted visible
+    /// and not seen.
+    pub evidence: f64,
+}
+
+impl Landmark {
+    /// A landmark with no evidence yet.
+    pub fn new(mean: Point, cov: Matrix2<f64>) -> Self {
+        Self {
+            mean,
+            cov,
+            evidence: 0.0,
+        }
+    }
 }
 
 /// What an update saw: the innovation and its covariance.
@@ -110,10 +125,7 @@ pub fn init_landmark<O: ObservationModel>(
     observation_cov: &Matrix2<f64>,
 ) -> Landmark {
     let (mean, g) = sensor.inverse(pose, z);
-    Landmark {
-        mean,
-        cov: symmetrised(&(g * observation_cov * g.transpose())),
-    }
+    Landmark::new(mean, symmetrised(&(g * observation_cov * g.transpose())))
 }
 
 /// The likelihood factor of a mapped landmark at a pose, without updating anything:

@@ -26,8 +26,8 @@ use rand_distr::StandardNormal;
 use rand_pcg::Pcg64;
 use rayon::prelude::*;
 
-pub use association::{Associated, KnownAssociation};
-pub use config::{FilterConfig, Proposal, Weighting};
+pub use association::{Associated, FeatureManagement, KnownAssociation, MaximumLikelihood};
+pub use config::{DataAssociation, FilterConfig, Proposal, Weighting};
 pub use ekf::{Innovation, Landmark};
 pub use gaussian::{log_density2, log_density3, sqrt_psd3};
 pub use optimize::{SwarmFitness, SwarmStep};
@@ -264,8 +264,18 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     }
 
     /// The map estimate. With known association every particle maps the same landmarks, and
-    /// each landmark's estimate is the moment-matched mixture of the particles' EKFs.
+    /// each landmark's estimate is the moment-matched mixture of the particles' EKFs. With
+    /// maximum-likelihood association the particles' maps differ, and the estimate is the
+    /// map of the highest-weight particle, its landmarks numbered by slot.
     pub fn map(&self) -> MapEstimate {
+        if let DataAssociation::MaximumLikelihood(_) = self.config.data_association {
+            let map = &self.particles[self.best_particle()].map;
+            return MapEstimate {
+                ids: (0..map.len() as u64).collect(),
+                means: map.iter().map(|lm| lm.mean).collect(),
+                covariances: map.iter().map(|lm| lm.cov).collect(),
+            };
+        }
         let ids = self.association.ids().to_vec();
         let mut means = vec![Point::zeros(); ids.len()];
         let mut covariances = vec![Matrix2::zeros(); ids.len()];
@@ -292,6 +302,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     /// Errors (state untouched): a non-finite control, or `dt` not finite and > 0.
     pub fn predict(&mut self, control: &Control, dt: f64) -> Result<()> {
         validate_control(control, dt)?;
+        self.motion.validate_control(control)?;
         self.predict_unchecked(control, dt);
         Ok(())
     }
@@ -357,10 +368,9 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     }
 
     fn update_unchecked(&mut self, observations: &[(Measurement, u64)]) -> UpdateReport {
-        let associated = self.association.associate(observations);
         let mut report = UpdateReport {
-            n_known: associated.known.len(),
-            n_new: associated.new.len(),
+            n_known: 0,
+            n_new: 0,
             neff: None,
             resampled: false,
             degenerate: false,
@@ -368,15 +378,49 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         if observations.is_empty() {
             return report;
         }
+        let parallel = self.particles.len() >= PARALLEL_MIN_UPDATE;
+        // Known association: one table for every particle. Maximum likelihood: each particle
+        // decides at its own predicted pose, against its own map.
+        let (shared, per_particle) = match self.config.data_association {
+            DataAssociation::Known => (self.association.associate(observations), Vec::new()),
+            DataAssociation::MaximumLikelihood(ml) => {
+                let (sensor, r) = (&self.sensor, &self.observation_cov);
+                let each =
+                    map_particles(self.pool.as_deref(), parallel, &self.particles, |_, p| {
+                        ml.associate(sensor, p, observations, r)
+                    });
+                (Associated::default(), each)
+            }
+        };
+        let associations: Vec<&Associated> = if per_particle.is_empty() {
+            vec![&shared; self.particles.len()]
+        } else {
+            per_particle.iter().collect()
+        };
+        let best = self.best_particle();
+        report.n_known = associations[best].known.len();
+        report.n_new = associations[best].new.len();
+        let any_known = associations.iter().any(|a| !a.known.is_empty());
+        let ml = match self.config.data_association {
+            DataAssociation::MaximumLikelihood(ml) => Some(ml),
+            DataAssociation::Known => None,
+        };
+        let weights_change =
+            any_known || (ml.is_some() && associations.iter().any(|a| !a.new.is_empty()));
         let (seed, draw) = (self.config.seed, self.next_draw());
         self.swarm_history.clear();
-        let parallel = self.particles.len() >= PARALLEL_MIN_UPDATE;
         let step = ParticleUpdate {
             sensor: &self.sensor,
             observation_cov: &self.observation_cov,
             proposal: self.config.proposal,
             weighting: self.config.weighting,
-            associated: &associated,
+            new_landmark_log_likelihood: ml
+                .map(|m| m.new_landmark_log_likelihood(&self.config.observation_noise.sigma())),
+            feature_management: if ml.is_some() {
+                self.config.feature_management
+            } else {
+                None
+            },
         };
         let skipped = std::sync::atomic::AtomicU64::new(0);
         let count = |failures: u64| {
@@ -384,9 +428,11 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                 skipped.fetch_add(failures, std::sync::atomic::Ordering::Relaxed);
             }
         };
-        let swarm = self.config.optimizer.as_ref().filter(|s| {
-            s.iterations() > 0 && step.proposal == Proposal::Optimal && !associated.known.is_empty()
-        });
+        let swarm = self
+            .config
+            .optimizer
+            .as_ref()
+            .filter(|s| s.iterations() > 0 && step.proposal == Proposal::Optimal && any_known);
         match swarm {
             None => for_each_particle(
                 self.pool.as_deref(),
@@ -395,22 +441,24 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                 &mut self.log_weights,
                 |i, p, log_w| {
                     let mut rng = keyed(seed, Domain::Particle, draw, i as u64);
-                    count(step.apply(p, log_w, &mut rng));
+                    count(step.apply(p, log_w, &mut rng, associations[i]));
                 },
             ),
             Some(swarm) => {
                 // LSO / GFA-FastSLAM 2.0: sample every particle, move the samples as a swarm,
-                // then weight and update the maps at the final poses.
+                // then weight and update the maps at the final poses. A particle with nothing
+                // associated keeps its sample (its fitness is flat).
                 let proposals =
                     map_particles(self.pool.as_deref(), parallel, &self.particles, |i, p| {
                         let mut rng = keyed(seed, Domain::Particle, draw, i as u64);
-                        step.propose(p, &mut rng)
+                        step.propose(p, &mut rng, associations[i])
                     });
                 let (moved, history) = optimize::move_particles(
                     swarm,
                     self.config.swarm_fitness,
                     &step,
                     &self.particles,
+                    &associations,
                     &self.log_weights,
                     &proposals,
                     seed,
@@ -423,19 +471,23 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     &mut self.particles,
                     &mut self.log_weights,
                     |i, p, log_w| {
-                        let (proposed, pose) = (&proposals[i], moved[i]);
+                        let (proposed, pose, assoc) = (&proposals[i], moved[i], associations[i]);
                         let increment = if pose == proposed.sample {
                             proposed.increment
                         } else {
-                            step.weight_at(proposed, &pose, step.log_likelihood(&p.map, &pose))
+                            step.weight_at(
+                                proposed,
+                                &pose,
+                                step.log_likelihood(&p.map, &pose, assoc),
+                            )
                         };
-                        count(proposed.failures + step.finish(p, log_w, pose, increment));
+                        count(proposed.failures + step.finish(p, log_w, pose, increment, assoc));
                     },
                 );
             }
         }
         self.stats.skipped_ekf_steps += skipped.into_inner();
-        if associated.known.is_empty() {
+        if !weights_change {
             return report;
         }
         self.stats.weighted_updates += 1;
@@ -447,6 +499,17 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             report.resampled = true;
         }
         report
+    }
+
+    /// Index of the particle with the largest weight (the lowest index among ties).
+    pub fn best_particle(&self) -> usize {
+        let mut best = 0;
+        for (i, &w) in self.weights.iter().enumerate() {
+            if w > self.weights[best] {
+                best = i;
+            }
+        }
+        best
     }
 
     /// Runs a whole log from the start pose: `controls[k]` for `dts[k]`, then the
@@ -462,6 +525,14 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         observations: &[Observation],
     ) -> Result<RunOutput> {
         validate_run(controls, dts, observations)?;
+        for (k, c) in controls.iter().enumerate() {
+            self.motion.validate_control(c).map_err(|e| match e {
+                Error::InvalidInput { name, reason } => {
+                    Error::input(format!("{name} at step {k}"), reason)
+                }
+                other => other,
+            })?;
+        }
         self.reset();
         let steps = controls.len();
         let mut out = RunOutput {
@@ -564,7 +635,10 @@ struct ParticleUpdate<'a> {
     observation_cov: &'a Matrix2<f64>,
     proposal: Proposal,
     weighting: Weighting,
-    associated: &'a Associated,
+    /// Maximum-likelihood association: the log-likelihood credited per new landmark.
+    new_landmark_log_likelihood: Option<f64>,
+    /// Maximum-likelihood association: feature management, if configured.
+    feature_management: Option<FeatureManagement>,
 }
 
 /// The FastSLAM 2.0 proposal of one particle at one update, kept between the sampling and
@@ -588,10 +662,10 @@ pub(crate) struct Proposed {
 }
 
 impl ParticleUpdate<'_> {
-    /// `sum log N(z - h(pose, m); 0, Hf Pf Hf' + R)` over the mapped observations (Bailey's
-    /// `likelihood_given_xv`); also the swarm's fitness.
-    pub(crate) fn log_likelihood(&self, map: &[Landmark], pose: &Pose) -> f64 {
-        self.associated
+    /// `sum log N(z - h(pose, m); 0, Hf Pf Hf' + R)` over the particle's associated
+    /// observations (Bailey's `likelihood_given_xv`); also the swarm's fitness.
+    pub(crate) fn log_likelihood(&self, map: &[Landmark], pose: &Pose, assoc: &Associated) -> f64 {
+        assoc
             .known
             .iter()
             .map(|(z, slot)| {
@@ -603,12 +677,17 @@ impl ParticleUpdate<'_> {
 
     /// Steps 1-3 of FastSLAM 2.0 for a particle with mapped observations: Bailey's
     /// `sample_proposal` (sequential EKF updates of the pose, one sample, its weight).
-    pub(crate) fn propose(&self, p: &Particle, rng: &mut impl rand::Rng) -> Proposed {
+    pub(crate) fn propose(
+        &self,
+        p: &Particle,
+        rng: &mut impl rand::Rng,
+        assoc: &Associated,
+    ) -> Proposed {
         let (prior_pose, prior_cov) = (p.pose, p.pose_cov);
         let (mut mean, mut cov) = (prior_pose, prior_cov);
         let mut marginal = 0.0;
         let mut failures = 0;
-        for (z, slot) in &self.associated.known {
+        for (z, slot) in &assoc.known {
             match ekf::update_pose_proposal(
                 self.sensor,
                 &mut mean,
@@ -622,7 +701,7 @@ impl ParticleUpdate<'_> {
             }
         }
         let sample = sample_pose(&mean, &cov, rng);
-        let log_likelihood = self.log_likelihood(&p.map, &sample);
+        let log_likelihood = self.log_likelihood(&p.map, &sample, assoc);
         let mut proposed = Proposed {
             prior_pose,
             prior_cov,
@@ -657,14 +736,15 @@ impl ParticleUpdate<'_> {
         log_likelihood + prior - proposal
     }
 
-    /// Steps 4-5 at the final pose: weight, landmark EKF updates, new landmarks. Returns the
-    /// EKF steps skipped.
+    /// Steps 4-6 at the final pose: weight, landmark EKF updates, new landmarks, feature
+    /// management. Returns the EKF steps skipped.
     pub(crate) fn finish(
         &self,
         p: &mut Particle,
         log_w: &mut f64,
         pose: Pose,
         increment: f64,
+        assoc: &Associated,
     ) -> u64 {
         let r = self.observation_cov;
         let mut failures = 0;
@@ -672,42 +752,69 @@ impl ParticleUpdate<'_> {
         p.pose = pose;
         p.pose_cov = Matrix3::zeros();
         let map = Arc::make_mut(&mut p.map);
-        for (z, slot) in &self.associated.known {
+        for (z, slot) in &assoc.known {
             if ekf::update_landmark(self.sensor, &mut map[*slot], &pose, z, r).is_none() {
                 failures += 1;
             }
         }
-        self.add_new_landmarks(p);
+        self.add_new_landmarks(p, log_w, assoc);
         failures
     }
 
-    fn add_new_landmarks(&self, p: &mut Particle) {
-        if !self.associated.new.is_empty() {
+    /// Initialises the new landmarks from the particle's pose (credited with the
+    /// new-landmark likelihood under maximum-likelihood association), then manages features.
+    fn add_new_landmarks(&self, p: &mut Particle, log_w: &mut f64, assoc: &Associated) {
+        let first_new = p.map.len();
+        if !assoc.new.is_empty() {
             let map = Arc::make_mut(&mut p.map);
             map.extend(
-                self.associated
+                assoc
                     .new
                     .iter()
                     .map(|z| ekf::init_landmark(self.sensor, &p.pose, z, self.observation_cov)),
+            );
+            if let Some(p0) = self.new_landmark_log_likelihood {
+                *log_w += p0 * assoc.new.len() as f64;
+            }
+        }
+        if let Some(fm) = &self.feature_management {
+            let seen: Vec<usize> = assoc.known.iter().map(|(_, slot)| *slot).collect();
+            let pose = p.pose;
+            fm.apply(
+                self.sensor,
+                Arc::make_mut(&mut p.map),
+                &pose,
+                &seen,
+                first_new,
             );
         }
     }
 
     /// The whole update of one particle when no swarm step runs; returns the EKF steps
     /// skipped.
-    fn apply(&self, p: &mut Particle, log_w: &mut f64, rng: &mut impl rand::Rng) -> u64 {
-        let known = &self.associated.known;
+    fn apply(
+        &self,
+        p: &mut Particle,
+        log_w: &mut f64,
+        rng: &mut impl rand::Rng,
+        assoc: &Associated,
+    ) -> u64 {
+        let known = &assoc.known;
         let r = self.observation_cov;
         match self.proposal {
             Proposal::Optimal if !known.is_empty() => {
-                let proposed = self.propose(p, rng);
-                proposed.failures + self.finish(p, log_w, proposed.sample, proposed.increment)
+                let proposed = self.propose(p, rng, assoc);
+                proposed.failures
+                    + self.finish(p, log_w, proposed.sample, proposed.increment, assoc)
             }
             Proposal::Optimal => {
-                // Only new landmarks: sample the pose from its prediction before mapping.
-                p.pose = sample_pose(&p.pose, &p.pose_cov, rng);
-                p.pose_cov = Matrix3::zeros();
-                self.add_new_landmarks(p);
+                // Nothing mapped observed: sample the pose from its prediction before mapping
+                // (and before feature management, which needs a pose).
+                if !assoc.new.is_empty() || self.feature_management.is_some() {
+                    p.pose = sample_pose(&p.pose, &p.pose_cov, rng);
+                    p.pose_cov = Matrix3::zeros();
+                }
+                self.add_new_landmarks(p, log_w, assoc);
                 0
             }
             Proposal::Motion => {
@@ -721,7 +828,7 @@ impl ParticleUpdate<'_> {
                         }
                     }
                 }
-                self.add_new_landmarks(p);
+                self.add_new_landmarks(p, log_w, assoc);
                 failures
             }
         }

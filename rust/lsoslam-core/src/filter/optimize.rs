@@ -6,7 +6,7 @@
 
 use nalgebra::Vector3;
 
-use super::{log_density3, pose_difference, Particle, ParticleUpdate, Proposed};
+use super::{log_density3, pose_difference, Associated, Particle, ParticleUpdate, Proposed};
 use crate::error::{Error, Result};
 use crate::rng::{keyed, mix64, Domain};
 use crate::swarm::gfa::GfaOptimizer;
@@ -68,13 +68,16 @@ impl std::str::FromStr for SwarmFitness {
 struct SlamObjective<'a, 'b> {
     step: &'a ParticleUpdate<'b>,
     particles: &'a [Particle],
+    associations: &'a [&'a Associated],
     proposals: &'a [Proposed],
     with_prior: bool,
 }
 
 impl SlamObjective<'_, '_> {
     fn fitness(&self, owner: usize, pose: &Pose) -> f64 {
-        let like = self.step.log_likelihood(&self.particles[owner].map, pose);
+        let like =
+            self.step
+                .log_likelihood(&self.particles[owner].map, pose, self.associations[owner]);
         if self.with_prior {
             let p = &self.proposals[owner];
             like + log_density3(&pose_difference(pose, &p.prior_pose), &p.prior_cov)
@@ -105,6 +108,7 @@ pub(super) fn move_particles(
     fitness_kind: SwarmFitness,
     step: &ParticleUpdate<'_>,
     particles: &[Particle],
+    associations: &[&Associated],
     log_weights: &[f64],
     proposals: &[Proposed],
     filter_seed: u64,
@@ -114,6 +118,7 @@ pub(super) fn move_particles(
     let mut objective = SlamObjective {
         step,
         particles,
+        associations,
         proposals,
         with_prior: fitness_kind == SwarmFitness::Posterior,
     };

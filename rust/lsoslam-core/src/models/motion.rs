@@ -16,6 +16,12 @@ pub struct MotionJacobians {
 /// A vehicle model `pose' = f(pose, control, dt)` with its Jacobians, used for the truth in the
 /// simulator and for prediction in the filters.
 pub trait MotionModel: Send + Sync {
+    /// Checks a finite control against the model's domain (e.g. a steer angle the car can
+    /// make); the filters call it before predicting. Default: every finite control.
+    fn validate_control(&self, _control: &Control) -> Result<()> {
+        Ok(())
+    }
+
     /// The pose after applying `control` for `dt` seconds; the heading is wrapped.
     fn predict(&self, pose: &Pose, control: &Control, dt: f64) -> Pose;
 

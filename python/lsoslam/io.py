@@ -1,0 +1,110 @@
+"""Trajectory files: the TUM format, for evaluation tools such as ``evo``.
+
+A TUM trajectory file has one pose per line, ``timestamp tx ty tz qx qy qz qw``, separated by
+spaces; lines starting with ``#`` are comments. The planar poses ``[x, y, heading]`` of this
+package are written with ``tz = 0`` and the rotation about z by the heading:
+``qx = qy = 0, qz = sin(heading / 2), qw = cos(heading / 2)``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ._validate import as_array
+
+__all__ = ["read_tum", "write_tum", "write_tum_result"]
+
+_HEADER = "# timestamp tx ty tz qx qy qz qw"
+
+
+def write_tum(path: str | os.PathLike, times, poses, *, header: bool = True) -> None:
+    """Write planar poses as a TUM trajectory.
+
+    Parameters
+    ----------
+    path : path
+        The file to write (overwritten).
+    times : array_like, shape (T,)
+        Timestamps (s).
+    poses : array_like, shape (T, 3)
+        Poses ``[x, y, heading]`` (m, m, rad).
+    header : bool
+        Write a ``# timestamp tx ty tz qx qy qz qw`` comment line first.
+    """
+    t = as_array(times, "times", (None,))
+    p = as_array(poses, "poses", (len(t), 3))
+    half = p[:, 2] / 2.0
+    table = np.column_stack(
+        [t, p[:, 0], p[:, 1], np.zeros(len(t)), np.zeros(len(t)), np.zeros(len(t)), np.sin(half), np.cos(half)]
+    )
+    with open(path, "w", encoding="utf-8", newline="\n") as fh:
+        if header:
+            fh.write(_HEADER + "\n")
+        for row in table:
+            fh.write(" ".join(repr(float(v)) for v in row) + "\n")
+
+
+def read_tum(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
+    """Read a TUM trajectory as planar poses.
+
+    Returns
+    -------
+    times : ndarray, shape (T,)
+    poses : ndarray, shape (T, 3)
+        ``[tx, ty, yaw]`` with the yaw of the quaternion (its rotation about z) in [-pi, pi);
+        ``tz`` and any roll/pitch are ignored.
+
+    Raises
+    ------
+    ValueError
+        ``"{path}:{line}: expected ..."`` for a line without 8 numbers or with a zero
+        quaternion.
+    """
+    path = Path(path)
+    rows = []
+    with open(path, encoding="utf-8") as fh:
+        for n, line in enumerate(fh, start=1):
+            s = line.strip()
+            if not s or s.startswith("#"):
+                continue
+            fields = s.replace(",", " ").split()
+            if len(fields) != 8:
+                raise ValueError(f"{path}:{n}: expected 8 columns (timestamp tx ty tz qx qy qz qw), got {len(fields)}")
+            try:
+                row = [float(f) for f in fields]
+            except ValueError:
+                bad = next(f for f in fields if not _is_float(f))
+                raise ValueError(f"{path}:{n}: expected a number, got {bad!r}") from None
+            if not all(math.isfinite(v) for v in row):
+                raise ValueError(f"{path}:{n}: expected finite numbers, got {s!r}")
+            if row[4] == row[5] == row[6] == row[7] == 0.0:
+                raise ValueError(f"{path}:{n}: expected a non-zero quaternion")
+            rows.append(row)
+    table = np.asarray(rows, dtype=float).reshape(-1, 8)
+    q = table[:, 4:8] / np.linalg.norm(table[:, 4:8], axis=1, keepdims=True)
+    qx, qy, qz, qw = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    yaw = np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    yaw = (yaw + np.pi) % (2 * np.pi) - np.pi
+    return table[:, 0].copy(), np.column_stack([table[:, 1], table[:, 2], yaw])
+
+
+def _is_float(s: str) -> bool:
+    try:
+        float(s)
+    except ValueError:
+        return False
+    return True
+
+
+def write_tum_result(path: str | os.PathLike, log, result, *, header: bool = True) -> None:
+    """Write a filter's estimates (``result.estimates``) at ``log.times`` as a TUM trajectory."""
+    estimates = np.asarray(result.estimates)
+    if estimates.shape != (len(log.times), 3):
+        raise ValueError(
+            f"result.estimates: expected shape ({len(log.times)}, 3) to match log.times, got {estimates.shape}"
+        )
+    write_tum(path, log.times, estimates, header=header)
