@@ -133,6 +133,11 @@ def main(argv: list[str] | None = None) -> int:
     w.add_argument("--seed", type=int, default=1)
     w.add_argument("--quiet", action="store_true", help="no progress line")
     w.set_defaults(func=_sweep)
+    from . import dataset_runs
+
+    d = sub.add_parser("dataset", help="run a filter on real data (MRCLAM, Victoria Park, Freiburg) and print its errors")
+    dataset_runs.add_arguments(d)
+    d.set_defaults(func=dataset_runs.run)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

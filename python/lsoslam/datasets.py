@@ -27,9 +27,13 @@ import numpy as np
 
 from .log import Log
 
+# Half-angle of the MRCLAM cameras' field of view (rad): bearings reach +-0.575 rad.
+MRCLAM_FIELD_OF_VIEW = 0.6
+
 __all__ = [
     "FREIBURG_MOTION_NOISE",
     "FREIBURG_OBSERVATION_NOISE",
+    "MRCLAM_FIELD_OF_VIEW",
     "MRCLAM_MOTION_NOISE",
     "MRCLAM_OBSERVATION_NOISE",
     "VICTORIA_PARK_MAX_RANGE",
@@ -434,6 +438,8 @@ def load_mrclam(
         motion_model="unicycle",
         motion_params={},
         reference=None,
+        # The camera sees about +-0.58 rad (README of the data); a little margin.
+        field_of_view=MRCLAM_FIELD_OF_VIEW,
     )
 
 
@@ -803,4 +809,6 @@ def load_freiburg(folder: str | os.PathLike, *, motion_noise=None, observation_n
         motion_model="unicycle",
         motion_params={},
         reference=None,
+        # The log's bearings cover the whole circle.
+        field_of_view=math.pi,
     )

@@ -102,8 +102,42 @@ def pose_nees(log: Log, result: RunResult) -> np.ndarray:
     return out
 
 
+def error_statistics(errors: np.ndarray) -> dict:
+    """evo's statistics of an error sequence: ``rmse, mean, median, std, min, max``."""
+    e = np.asarray(errors, dtype=float)
+    if not e.size:
+        return {k: math.nan for k in ("rmse", "mean", "median", "std", "min", "max")}
+    return {
+        "rmse": float(np.sqrt(np.mean(e**2))),
+        "mean": float(e.mean()),
+        "median": float(np.median(e)),
+        "std": float(e.std()),
+        "min": float(e.min()),
+        "max": float(e.max()),
+    }
+
+
+def ape(log: Log, result: RunResult) -> dict:
+    """Absolute position error against the log's true poses, with no alignment beyond the
+    shared start pose (evo's APE, translation part), as :func:`error_statistics`."""
+    return error_statistics(position_errors(log, result))
+
+
+def reference_errors(log: Log, result: RunResult) -> np.ndarray:
+    """Position error against ``log.reference`` (e.g. GPS) at its times within the run, the
+    estimate interpolated linearly between control steps; shape (R',)."""
+    if log.reference is None:
+        raise ValueError("log.reference: this log has no reference positions")
+    _check_lengths(log, result)
+    t, xy = log.reference["times"], log.reference["positions"]
+    inside = (t >= log.times[0]) & (t <= log.times[-1])
+    est = np.stack([np.interp(t[inside], log.times, result.estimates[:, i]) for i in (0, 1)], axis=1)
+    return np.hypot(*(est - xy[inside]).T)
+
+
 def evaluate(log: Log, result: RunResult) -> dict:
-    """The paper's metrics of one run, and a few more.
+    """The paper's metrics of one run, and a few more; NaN for what the log cannot tell
+    (no true poses, no landmarks).
 
     Returns
     -------
@@ -114,39 +148,59 @@ def evaluate(log: Log, result: RunResult) -> dict:
         map from the truth over mapped landmarks, matched by id (m, Tables 2 and 4);
         ``neff_mean``: mean effective sample size over weighted updates (Figure 4);
         ``rmse_position`` (m), ``rmse_heading`` (rad), ``max_localization_error`` (m),
-        ``final_localization_error`` (m), ``n_landmarks_mapped``, ``n_landmarks_matched`` (mapped landmarks matched to a true
-        one: by id, or with ``"ml"`` association one to one within 5 m), ``nees_mean`` and
-        ``nees_median`` (pose NEES, 3 for a consistent filter), ``nees_in_band`` (fraction of
-        steps inside the 95% chi-square(3) band), ``elapsed`` (s).
+        ``final_localization_error`` (m), ``n_landmarks_mapped``, ``n_landmarks_matched``
+        (mapped landmarks matched to a true one: by id, or with ``"ml"`` association one to
+        one within 5 m), ``nees_mean`` and ``nees_median`` (pose NEES, 3 for a consistent
+        filter), ``nees_in_band`` (fraction of steps inside the 95% chi-square(3) band),
+        ``reference_rmse`` and ``reference_mean`` (against ``log.reference``, e.g. GPS),
+        ``elapsed`` (s).
     """
-    err = position_errors(log, result)
-    dx, dy = (result.estimates[:, :2] - log.true_poses[:, :2]).T
-    dh = wrap_angles(np.ascontiguousarray(result.estimates[:, 2] - log.true_poses[:, 2]))
+    _check_lengths(log, result)
+    nan = math.nan
+    out: dict = dict.fromkeys(
+        ("mean_localization_error", "localization_error_variance", "rmse_x", "rmse_y", "rmse_position", "rmse_heading",
+         "max_localization_error", "final_localization_error", "nees_mean", "nees_median", "nees_in_band"), nan)
+    if log.true_poses is not None:
+        err = position_errors(log, result)
+        dx, dy = (result.estimates[:, :2] - log.true_poses[:, :2]).T
+        dh = wrap_angles(np.ascontiguousarray(result.estimates[:, 2] - log.true_poses[:, 2]))
+        nees = pose_nees(log, result)
+        finite = nees[np.isfinite(nees)]
+        lo, hi = nees_band(3)
+        out.update({
+            "mean_localization_error": float(err.mean()),
+            "localization_error_variance": float(err.var()),
+            "rmse_x": float(np.sqrt(np.mean(dx**2))),
+            "rmse_y": float(np.sqrt(np.mean(dy**2))),
+            "rmse_position": float(np.sqrt(np.mean(err**2))),
+            "rmse_heading": float(np.sqrt(np.mean(dh**2))),
+            "max_localization_error": float(err.max()),
+            "final_localization_error": float(err[-1]),
+            "nees_mean": float(finite.mean()) if finite.size else nan,
+            "nees_median": float(np.median(finite)) if finite.size else nan,
+            "nees_in_band": float(np.mean((finite >= lo) & (finite <= hi))) if finite.size else nan,
+        })
     _, lm_err = landmark_errors(log, result)
-    nees = pose_nees(log, result)
-    finite = nees[np.isfinite(nees)]
-    lo, hi = nees_band(3)
-    return {
-        "mean_localization_error": float(err.mean()),
-        "localization_error_variance": float(err.var()),
-        "rmse_x": float(np.sqrt(np.mean(dx**2))),
-        "rmse_y": float(np.sqrt(np.mean(dy**2))),
-        "rmse_landmarks": float(np.sqrt(np.mean(lm_err**2))) if lm_err.size else math.nan,
-        "neff_mean": float(result.neff.mean()) if result.neff.size else math.nan,
-        "rmse_position": float(np.sqrt(np.mean(err**2))),
-        "rmse_heading": float(np.sqrt(np.mean(dh**2))),
-        "max_localization_error": float(err.max()),
-        "final_localization_error": float(err[-1]),
+    ref = reference_errors(log, result) if log.reference is not None else np.zeros(0)
+    out.update({
+        "rmse_landmarks": float(np.sqrt(np.mean(lm_err**2))) if lm_err.size else nan,
+        "neff_mean": float(result.neff.mean()) if result.neff.size else nan,
         "n_landmarks_mapped": int(len(result.landmark_ids)),
         "n_landmarks_matched": int(len(lm_err)),
-        "nees_mean": float(finite.mean()) if finite.size else math.nan,
-        "nees_median": float(np.median(finite)) if finite.size else math.nan,
-        "nees_in_band": float(np.mean((finite >= lo) & (finite <= hi))) if finite.size else math.nan,
+        "reference_rmse": float(np.sqrt(np.mean(ref**2))) if ref.size else nan,
+        "reference_mean": float(ref.mean()) if ref.size else nan,
         "elapsed": float(result.elapsed),
-    }
+    })
+    return out
 
 
 def _check(log: Log, result: RunResult) -> None:
+    _check_lengths(log, result)
+    if log.true_poses is None:
+        raise ValueError("log.true_poses: this log has no pose ground truth")
+
+
+def _check_lengths(log: Log, result: RunResult) -> None:
     if not isinstance(log, Log) or not isinstance(result, RunResult):
         raise ValueError("expected (Log, RunResult)")
     if len(result) != len(log):
