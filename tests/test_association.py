@@ -166,3 +166,26 @@ def test_a_unicycle_log_runs_and_dead_reckons_with_its_own_model():
     drift = np.hypot(*(log.dead_reckoning()[:, :2] - truth[:, :2]).T).mean()
     assert np.isfinite(res.estimates).all()
     assert err < drift, (err, drift)
+
+
+def test_the_grid_index_finds_what_an_exhaustive_search_finds(seeds):
+    # A search radius covering the whole map makes the index return every landmark: the run
+    # must be the same as with the default 10 m radius on this map.
+    log = seeds[1]
+    a = lsoslam.FastSlam2(40, seed=2, data_association="ml", feature_management=True).run(log)
+    b = lsoslam.FastSlam2(40, seed=2, data_association="ml", feature_management=True, search_radius=1e6).run(log)
+    np.testing.assert_array_equal(a.estimates, b.estimates)
+    np.testing.assert_array_equal(a.landmarks, b.landmarks)
+    with pytest.raises(ValueError, match="search_radius"):
+        lsoslam.FastSlam2(10, search_radius=0.0)
+
+
+def test_association_cost_stays_low_on_a_map_of_thousands():
+    # Not a timing test: it checks the result on a dense generated map is sane (each true
+    # landmark seen is mapped about once) so the benchmark numbers mean something.
+    rng = np.random.default_rng(0)
+    lm = rng.uniform([-130, -100], [100, 90], size=(3000, 2))
+    log = lsoslam.Simulator(seed=1, landmarks=lm, max_range=10.0).run()
+    res = lsoslam.FastSlam2(10, seed=1, data_association="ml").run(log)
+    seen = len(np.unique(log.observations[:, 3]))
+    assert 0.8 * seen <= len(res.landmarks) <= 1.3 * seen

@@ -51,6 +51,7 @@ class _ParticleFilter:
         gate_augment: float = 25.0,
         new_landmark_log_likelihood: float | None = None,
         feature_management: bool | dict = False,
+        search_radius: float = 10.0,
     ) -> None:
         self.n_particles = as_int(n_particles, "n_particles", minimum=1, maximum=10_000_000)
         self.seed = as_seed(seed)
@@ -73,6 +74,7 @@ class _ParticleFilter:
             None if new_landmark_log_likelihood is None else as_float(new_landmark_log_likelihood, "new_landmark_log_likelihood")
         )
         self.feature_management = self._check_feature_management(feature_management)
+        self.search_radius = as_float(search_radius, "search_radius", low=0.0, low_open=True)
         self._core = self._build(None)
 
     @staticmethod
@@ -131,6 +133,7 @@ class _ParticleFilter:
             self.gate_augment,
             self.new_landmark_log_likelihood,
             management,
+            self.search_radius,
         )
 
     # -- whole runs -------------------------------------------------------------------
@@ -333,6 +336,11 @@ class FastSlam2(_ParticleFilter):
         The NIS gates of ``"ml"``; defaults 4.0 and 25.0.
     new_landmark_log_likelihood : float, optional
         Montemerlo's ``log p0`` for ``"ml"``.
+    search_radius : float
+        ``"ml"``: only landmarks within this distance (m) of an observation's implied
+        position are candidates, found through each particle's grid index, so association
+        costs do not grow with the map; a farther landmark counts as outside both gates.
+        Default 10 m.
     feature_management : bool or dict
         With ``"ml"``: per-landmark existence evidence, ``initial`` (1) when created, ``+seen``
         (1) when associated, ``-missed`` (1) when within ``max_range`` and ``field_of_view``

@@ -43,7 +43,7 @@ fn report_dict<'py>(py: Python<'py>, report: &UpdateReport) -> PyResult<Bound<'p
 #[pymethods]
 impl PyParticleFilter {
     #[new]
-    #[pyo3(signature = (algorithm, n_particles, seed, resampling, neff_threshold, motion_noise, observation_noise, wheelbase, start_pose, weighting, threads=None, optimizer=None, swarm_fitness="likelihood", motion_model="bicycle", motion_params=None, data_association="known", gate_reject=4.0, gate_augment=25.0, new_landmark_log_likelihood=None, feature_management=None))]
+    #[pyo3(signature = (algorithm, n_particles, seed, resampling, neff_threshold, motion_noise, observation_noise, wheelbase, start_pose, weighting, threads=None, optimizer=None, swarm_fitness="likelihood", motion_model="bicycle", motion_params=None, data_association="known", gate_reject=4.0, gate_augment=25.0, new_landmark_log_likelihood=None, feature_management=None, search_radius=10.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         algorithm: &str,
@@ -66,6 +66,7 @@ impl PyParticleFilter {
         gate_augment: f64,
         new_landmark_log_likelihood: Option<f64>,
         feature_management: Option<[f64; 6]>,
+        search_radius: f64,
     ) -> PyResult<Self> {
         let optimizer = match optimizer {
             Some(o) if !o.is_none() => Some(crate::optimizer::swarm_step(o)?),
@@ -89,6 +90,7 @@ impl PyParticleFilter {
             "ml" => config
                 .with_ml_association(MaximumLikelihood {
                     new_landmark_log_likelihood,
+                    search_radius,
                     ..MaximumLikelihood::new(gate_reject, gate_augment)
                 })
                 .py_err()?,

@@ -10,6 +10,7 @@ use std::collections::HashMap;
 use nalgebra::Matrix2;
 
 use super::ekf::Landmark;
+use super::grid::GridIndex;
 use super::particle::Particle;
 use crate::models::ObservationModel;
 use crate::{Measurement, Pose};
@@ -74,15 +75,24 @@ pub struct MaximumLikelihood {
     /// `None` (the default): the sensor Gaussian's log density at the augment gate,
     /// `-gate_augment / 2 - ln(2 pi sigma_range sigma_bearing)`.
     pub new_landmark_log_likelihood: Option<f64>,
+    /// Only landmarks within this distance (m) of the observation's implied position are
+    /// candidates (found through each particle's grid index); a farther landmark counts as
+    /// outside both gates. Default 10 m: with metre-level uncertainty such a landmark has a
+    /// NIS far above the augment gate.
+    pub search_radius: f64,
 }
 
+/// Default candidate radius of maximum-likelihood association (m).
+pub const DEFAULT_SEARCH_RADIUS: f64 = 10.0;
+
 impl MaximumLikelihood {
-    /// Bailey's gates (4 and 25) and the default new-landmark likelihood.
+    /// Bailey's gates (4 and 25), the default new-landmark likelihood and search radius.
     pub fn new(gate_reject: f64, gate_augment: f64) -> Self {
         Self {
             gate_reject,
             gate_augment,
             new_landmark_log_likelihood: None,
+            search_radius: DEFAULT_SEARCH_RADIUS,
         }
     }
 
@@ -93,7 +103,7 @@ impl MaximumLikelihood {
         })
     }
 
-    /// Splits `observations` for one particle. Every mapped landmark is a candidate.
+    /// Splits `observations` for one particle; candidates come from its grid index.
     pub(crate) fn associate<O: ObservationModel>(
         &self,
         sensor: &O,
@@ -103,10 +113,21 @@ impl MaximumLikelihood {
     ) -> Associated {
         let mut out = Associated::default();
         let pose = &particle.pose;
+        let mut candidates = Vec::new();
         for &(z, _) in observations {
             let mut best: Option<(f64, usize)> = None;
             let mut nearest = f64::INFINITY;
-            for (slot, lm) in particle.map.iter().enumerate() {
+            let (q, _) = sensor.inverse(pose, &z);
+            if particle.index.cell() > 0.0 {
+                particle
+                    .index
+                    .near(&particle.map, &q, self.search_radius, &mut candidates);
+            } else {
+                candidates.clear();
+                candidates.extend(0..particle.map.len());
+            }
+            for &slot in &candidates {
+                let lm = &particle.map[slot];
                 let jac = sensor.jacobians(pose, &lm.mean);
                 let s = jac.landmark * lm.cov * jac.landmark.transpose()
                     + jac.pose * particle.pose_cov * jac.pose.transpose()
@@ -159,26 +180,45 @@ impl FeatureManagement {
     /// Updates the evidence of every landmark of `map` from what was associated (`seen`
     /// slots) at `pose`, and deletes those below the threshold. New landmarks appended
     /// after `first_new` start at `initial`.
+    /// Only landmarks within `max_range` of the pose can be predicted visible; with an
+    /// index (`index.cell() > 0`) only those are visited. Returns true when it deleted any.
     pub(crate) fn apply<O: ObservationModel>(
         &self,
         sensor: &O,
         map: &mut Vec<Landmark>,
+        index: &GridIndex,
         pose: &Pose,
         seen: &[usize],
         first_new: usize,
-    ) {
-        for (slot, lm) in map.iter_mut().enumerate() {
-            if slot >= first_new {
-                lm.evidence = self.initial;
-            } else if seen.contains(&slot) {
-                lm.evidence += self.seen;
-            } else {
-                let z = sensor.predict(pose, &lm.mean);
-                if z[0] < self.max_range && z[1].abs() < self.field_of_view {
-                    lm.evidence -= self.missed;
-                }
+    ) -> bool {
+        let mut nearby = Vec::new();
+        if index.cell() > 0.0 {
+            index.near(map, &pose.xy(), self.max_range, &mut nearby);
+        } else {
+            nearby.extend(0..first_new);
+        }
+        let mut any_deleted = false;
+        for &slot in nearby
+            .iter()
+            .filter(|&&s| s < first_new && !seen.contains(&s))
+        {
+            let lm = &mut map[slot];
+            let z = sensor.predict(pose, &lm.mean);
+            if z[0] < self.max_range && z[1].abs() < self.field_of_view {
+                lm.evidence -= self.missed;
+                any_deleted |= lm.evidence < self.delete_below;
             }
         }
-        map.retain(|lm| lm.evidence >= self.delete_below);
+        for &slot in seen {
+            map[slot].evidence += self.seen;
+        }
+        for lm in &mut map[first_new..] {
+            lm.evidence = self.initial;
+            any_deleted |= lm.evidence < self.delete_below;
+        }
+        if any_deleted {
+            map.retain(|lm| lm.evidence >= self.delete_below);
+        }
+        any_deleted
     }
 }

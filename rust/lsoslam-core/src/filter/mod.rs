@@ -15,6 +15,7 @@ mod association;
 mod config;
 pub mod ekf;
 mod gaussian;
+pub mod grid;
 mod optimize;
 mod particle;
 
@@ -183,7 +184,11 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     /// weights, random streams restarted from the seed.
     pub fn reset(&mut self) {
         let n = self.config.n_particles;
-        self.particles = vec![Particle::new(self.config.start_pose); n];
+        let cell = match self.config.data_association {
+            DataAssociation::MaximumLikelihood(ml) => ml.search_radius,
+            DataAssociation::Known => 0.0,
+        };
+        self.particles = vec![Particle::with_index(self.config.start_pose, cell); n];
         self.log_weights = vec![0.0; n];
         self.weights = vec![1.0 / n as f64; n];
         self.association = KnownAssociation::default();
@@ -746,19 +751,34 @@ impl ParticleUpdate<'_> {
         increment: f64,
         assoc: &Associated,
     ) -> u64 {
-        let r = self.observation_cov;
         let mut failures = 0;
         *log_w += increment;
         p.pose = pose;
         p.pose_cov = Matrix3::zeros();
-        let map = Arc::make_mut(&mut p.map);
         for (z, slot) in &assoc.known {
-            if ekf::update_landmark(self.sensor, &mut map[*slot], &pose, z, r).is_none() {
+            if self.update_indexed(p, *slot, z).is_none() {
                 failures += 1;
             }
         }
         self.add_new_landmarks(p, log_w, assoc);
         failures
+    }
+
+    /// The landmark EKF update at the particle's pose, keeping its grid index in step.
+    fn update_indexed(&self, p: &mut Particle, slot: usize, z: &Measurement) -> Option<Innovation> {
+        let map = Arc::make_mut(&mut p.map);
+        let before = map[slot].mean;
+        let innovation = ekf::update_landmark(
+            self.sensor,
+            &mut map[slot],
+            &p.pose,
+            z,
+            self.observation_cov,
+        );
+        if p.index.cell() > 0.0 {
+            Arc::make_mut(&mut p.index).moved(slot, &before, &map[slot].mean);
+        }
+        innovation
     }
 
     /// Initialises the new landmarks from the particle's pose (credited with the
@@ -773,6 +793,12 @@ impl ParticleUpdate<'_> {
                     .iter()
                     .map(|z| ekf::init_landmark(self.sensor, &p.pose, z, self.observation_cov)),
             );
+            if p.index.cell() > 0.0 {
+                let index = Arc::make_mut(&mut p.index);
+                for (slot, lm) in map.iter().enumerate().skip(first_new) {
+                    index.insert(slot, &lm.mean);
+                }
+            }
             if let Some(p0) = self.new_landmark_log_likelihood {
                 *log_w += p0 * assoc.new.len() as f64;
             }
@@ -780,13 +806,17 @@ impl ParticleUpdate<'_> {
         if let Some(fm) = &self.feature_management {
             let seen: Vec<usize> = assoc.known.iter().map(|(_, slot)| *slot).collect();
             let pose = p.pose;
-            fm.apply(
+            let deleted = fm.apply(
                 self.sensor,
                 Arc::make_mut(&mut p.map),
+                &p.index,
                 &pose,
                 &seen,
                 first_new,
             );
+            if deleted && p.index.cell() > 0.0 {
+                Arc::make_mut(&mut p.index).rebuild(&p.map);
+            }
         }
     }
 
@@ -800,7 +830,6 @@ impl ParticleUpdate<'_> {
         assoc: &Associated,
     ) -> u64 {
         let known = &assoc.known;
-        let r = self.observation_cov;
         match self.proposal {
             Proposal::Optimal if !known.is_empty() => {
                 let proposed = self.propose(p, rng, assoc);
@@ -819,13 +848,10 @@ impl ParticleUpdate<'_> {
             }
             Proposal::Motion => {
                 let mut failures = 0;
-                if !known.is_empty() {
-                    let map = Arc::make_mut(&mut p.map);
-                    for (z, slot) in known {
-                        match ekf::update_landmark(self.sensor, &mut map[*slot], &p.pose, z, r) {
-                            Some(innovation) => *log_w += innovation.log_likelihood(),
-                            None => failures += 1,
-                        }
+                for (z, slot) in known {
+                    match self.update_indexed(p, *slot, z) {
+                        Some(innovation) => *log_w += innovation.log_likelihood(),
+                        None => failures += 1,
                     }
                 }
                 self.add_new_landmarks(p, log_w, assoc);

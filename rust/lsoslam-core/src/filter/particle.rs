@@ -6,6 +6,7 @@ use std::sync::Arc;
 use nalgebra::Matrix3;
 
 use super::ekf::Landmark;
+use super::grid::GridIndex;
 use crate::Pose;
 
 /// One particle.
@@ -22,15 +23,28 @@ pub struct Particle {
     pub pose_cov: Matrix3<f64>,
     /// Landmark EKFs, indexed by the filter's landmark slot.
     pub map: Arc<Vec<Landmark>>,
+    /// Spatial index of `map` (maximum-likelihood association only; empty, with cell size
+    /// 0, otherwise). Shared copy-on-write like the map.
+    pub index: Arc<GridIndex>,
 }
 
 impl Particle {
+    /// A particle at `pose` with an empty map and an index with cells of `cell` metres
+    /// (0: no index).
+    pub fn with_index(pose: Pose, cell: f64) -> Self {
+        Self {
+            index: Arc::new(GridIndex::new(cell)),
+            ..Self::new(pose)
+        }
+    }
+
     /// A particle at `pose` with an empty map.
     pub fn new(pose: Pose) -> Self {
         Self {
             pose,
             pose_cov: Matrix3::zeros(),
             map: Arc::new(Vec::new()),
+            index: Arc::new(GridIndex::default()),
         }
     }
 }
