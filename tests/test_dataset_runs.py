@@ -56,3 +56,23 @@ def test_cli_dataset_writes_a_tum_trajectory(tmp_path, capsys):
     assert "landmark_rmse" in text and "TUM" in text
     times, poses = io.read_tum(out)
     assert len(times) == 993 and poses.shape == (993, 3)
+
+
+def test_mrclam_dataset1_map_confirms_the_landmark_11_17_swap():
+    # Dataset 1 has no pose ground truth in shared, so the map is compared after a rigid
+    # alignment. Thirteen landmarks land within decimetres of Landmark_Groundtruth.dat;
+    # landmarks 11 and 17 are each metres off, where each other's coordinates would fit:
+    # the barcode swap that the data's README reports from another re-host.
+    log = datasets.load_mrclam(DATA / "utias_mrclam" / "MRCLAM_Dataset1", robot=1)
+    res = lsoslam.FastSlam2(50, seed=1).run(log)
+    errors = dict(zip(res.landmark_ids.tolist(), metrics.aligned_landmark_errors(log, res)))
+    assert len(errors) == 15
+    assert all(e < 0.5 for i, e in errors.items() if i not in (11, 17)), errors
+    assert errors[11] > 3.0 and errors[17] > 3.0
+    row = {int(i): k for k, i in enumerate(log.landmark_ids)}
+    truth = log.landmarks[[row[int(i)] for i in res.landmark_ids]]
+    ids = list(res.landmark_ids)
+    swapped = truth.copy()
+    swapped[[ids.index(11), ids.index(17)]] = swapped[[ids.index(17), ids.index(11)]]
+    rot, t = metrics.rigid_alignment(res.landmarks, swapped)
+    assert np.hypot(*((res.landmarks @ rot.T + t) - swapped).T).max() < 0.5

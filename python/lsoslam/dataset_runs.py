@@ -49,6 +49,11 @@ def run_dataset(log: Log, algorithm: str = "fastslam2", n_particles: int = 100, 
         if len(log.landmarks):
             _, lm = metrics.landmark_errors(log, res)
             row.update({"landmarks_matched": len(lm), **{f"landmark_{k}": v for k, v in metrics.error_statistics(lm).items()}})
+            if log.true_poses is None and res.data_association == "known" and len(res.landmarks) >= 2:
+                # The start pose is not in the ground truth's frame: compare shapes after a
+                # rigid alignment of the map.
+                aligned = metrics.aligned_landmark_errors(log, res)
+                row.update({f"aligned_landmark_{k}": v for k, v in metrics.error_statistics(aligned).items() if k in ("rmse", "mean", "max")})
         rows.append(row)
     return rows
 

@@ -80,6 +80,34 @@ def landmark_errors(log: Log, result: RunResult) -> tuple[np.ndarray, np.ndarray
     return ids, np.hypot(*(result.landmarks[keep] - truth).T) if len(ids) else np.zeros(0)
 
 
+def rigid_alignment(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rotation ``R`` (2, 2) and translation ``t`` (2,) minimising
+    ``sum |R source_i + t - target_i|^2`` (Kabsch / Umeyama without scale)."""
+    src = np.asarray(source, dtype=float).reshape(-1, 2)
+    dst = np.asarray(target, dtype=float).reshape(-1, 2)
+    if len(src) != len(dst) or len(src) < 2:
+        raise ValueError(f"expected two sets of at least 2 matching points, got {len(src)} and {len(dst)}")
+    mu_s, mu_d = src.mean(axis=0), dst.mean(axis=0)
+    u, _, vt = np.linalg.svd((dst - mu_d).T @ (src - mu_s))
+    d = np.sign(np.linalg.det(u @ vt))
+    rot = u @ np.diag([1.0, d]) @ vt
+    return rot, mu_d - rot @ mu_s
+
+
+def aligned_landmark_errors(log: Log, result: RunResult) -> np.ndarray:
+    """Landmark errors after the rigid alignment of the estimated map onto the true one
+    (landmarks matched by id; known association only). For logs whose start pose is not in
+    the frame of the landmark ground truth (e.g. MRCLAM without pose ground truth)."""
+    if result.data_association != "known":
+        raise ValueError("aligned_landmark_errors: needs known association (landmarks matched by id)")
+    row_of = {int(i): k for k, i in enumerate(log.landmark_ids)}
+    keep = [k for k, i in enumerate(result.landmark_ids) if int(i) in row_of]
+    est = result.landmarks[keep]
+    truth = log.landmarks[[row_of[int(result.landmark_ids[k])] for k in keep]]
+    rot, t = rigid_alignment(est, truth)
+    return np.hypot(*((est @ rot.T + t) - truth).T)
+
+
 def pose_nees(log: Log, result: RunResult) -> np.ndarray:
     """Normalised estimation error squared of the pose per step, shape (T,).
 
