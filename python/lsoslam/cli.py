@@ -20,16 +20,22 @@ _SHOWN = (
     "rmse_landmarks",
     "neff_mean",
     "nees_mean",
+    "n_landmarks_mapped",
     "elapsed",
 )
 
 
 def _run(args: argparse.Namespace) -> int:
     overrides = {} if args.loops is None else {"loops": args.loops}
+    if args.clutter_rate:
+        overrides["clutter_rate"] = args.clutter_rate
+    filter_kwargs = {"data_association": args.association} if args.association == "ml" else {}
+    if args.feature_management:
+        filter_kwargs["feature_management"] = True
     per_seed = []
     for seed in range(args.seed, args.seed + args.seeds):
         log = Simulator(preset=args.preset, seed=seed, **overrides).run()
-        res = FILTERS[args.algorithm](n_particles=args.particles, seed=seed).run(log)
+        res = FILTERS[args.algorithm](n_particles=args.particles, seed=seed, **filter_kwargs).run(log)
         per_seed.append(metrics.evaluate(log, res))
     print(f"{args.algorithm}, {args.particles} particles, preset {args.preset!r}, {len(log)} steps, seeds {args.seed}..{args.seed + args.seeds - 1}")
     if args.seeds == 1:
@@ -102,6 +108,9 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--loops", type=int, default=None, help="override the preset's number of loops")
     run.add_argument("--seed", type=int, default=1, help="first seed (simulator and filter)")
     run.add_argument("--seeds", type=int, default=1, help="number of seeds; > 1 prints mean and 95%% CI")
+    run.add_argument("--association", choices=("known", "ml"), default="known", help="data association")
+    run.add_argument("--feature-management", action="store_true", help="with --association ml")
+    run.add_argument("--clutter-rate", type=float, default=0.0, help="spurious detections per observation instant")
     run.set_defaults(func=_run)
     b = sub.add_parser("bench", help="time full runs and print a table")
     bench.add_arguments(b)
