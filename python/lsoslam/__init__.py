@@ -12,7 +12,9 @@ Quick start::
 """
 
 from . import kernels, metrics, scenarios
+from . import bounds
 from ._core import WaypointUnreachableError, __version__
+from .ekf_slam import EkfSlam
 from .filters import FastSlam1, FastSlam2
 from .log import Log
 from .optimizer import GfaOptimizer, LsoOptimizer, OptimizeResult
@@ -20,6 +22,8 @@ from .result import RunResult
 from .simulator import Simulator
 
 __all__ = [
+    "EkfSlam",
+    "bounds",
     "FastSlam1",
     "FastSlam2",
     "GfaOptimizer",

@@ -88,3 +88,46 @@ class LsoOptimizer:
 
 class GfaOptimizer:
     def __init__(self, iterations: int, attraction: float, rotation: float, min_radius: float, seed: int) -> None: ...
+
+class EkfSlam:
+    def __init__(
+        self,
+        motion_noise: list[float],
+        observation_noise: list[float],
+        wheelbase: float,
+        start_pose: list[float],
+        motion_model: str = "bicycle",
+        motion_params: dict[str, Any] | None = None,
+        data_association: str = "known",
+        gate_reject: float = 4.0,
+        gate_augment: float = 25.0,
+    ) -> None: ...
+    def predict(self, control: Array, dt: float) -> None: ...
+    def update(self, observations: Array) -> dict[str, int]: ...
+    def run(self, controls_: Array, dts: Array, observations: Array) -> dict[str, Any]: ...
+    def reset(self) -> None: ...
+    def set_state(self, state: Array, cov: Array, ids: npt.NDArray[np.int64]) -> None: ...
+    @property
+    def estimate(self) -> Array: ...
+    @property
+    def covariance(self) -> Array: ...
+    @property
+    def state(self) -> Array: ...
+    @property
+    def state_covariance(self) -> Array: ...
+    def map(self) -> tuple[npt.NDArray[np.int64], Array, Array]: ...
+
+def pcrb(
+    motion_model: str,
+    wheelbase: float,
+    motion_params: dict[str, Any] | None,
+    start_pose: list[float],
+    true_poses: Array,
+    true_controls: Array,
+    dts: Array,
+    observations: Array,
+    landmark_ids: npt.NDArray[np.int64],
+    landmarks: Array,
+    motion_noise: list[float],
+    observation_noise: list[float],
+) -> Array: ...

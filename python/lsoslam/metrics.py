@@ -122,8 +122,11 @@ def pose_nees(log: Log, result: RunResult) -> np.ndarray:
     out = np.full(len(err), np.nan)
     # Only numerically positive definite covariances: a depleted particle set (many copies
     # of few poses) gives a near-singular covariance whose inverse is round-off.
-    eig = np.linalg.eigvalsh(result.covariances)
-    ok = eig[:, 0] > _NEES_MIN_CONDITION * np.maximum(eig[:, -1], np.finfo(float).tiny)
+    # Non-finite covariances (a method that reports none) give NaN, like singular ones.
+    finite = np.isfinite(result.covariances).all(axis=(1, 2))
+    eig = np.zeros((len(err), 3))
+    eig[finite] = np.linalg.eigvalsh(result.covariances[finite])
+    ok = finite & (eig[:, 0] > _NEES_MIN_CONDITION * np.maximum(eig[:, -1], np.finfo(float).tiny))
     if ok.any():
         sol = np.linalg.solve(result.covariances[ok], err[ok][..., None])[..., 0]
         out[ok] = np.einsum("ij,ij->i", err[ok], sol)

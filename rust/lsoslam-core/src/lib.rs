@@ -13,6 +13,7 @@
 //! - noise is given as standard deviations of independent components ([`Noise2`]).
 
 pub mod angle;
+pub mod ekf_slam;
 pub mod error;
 pub mod filter;
 pub mod log;

@@ -2,6 +2,7 @@
 //! This crate only converts arrays and maps errors; every algorithm lives in the core.
 
 mod convert;
+mod ekf_slam;
 mod errors;
 mod filter;
 mod kernels;
@@ -19,6 +20,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m.py().get_type::<errors::WaypointUnreachableError>(),
     )?;
     m.add_class::<filter::PyParticleFilter>()?;
+    m.add_class::<ekf_slam::PyEkfSlam>()?;
+    m.add_function(wrap_pyfunction!(ekf_slam::pcrb, m)?)?;
     m.add_class::<optimizer::PyLsoOptimizer>()?;
     m.add_class::<optimizer::PyGfaOptimizer>()?;
     m.add_function(wrap_pyfunction!(simulator::simulate, m)?)?;

@@ -932,7 +932,7 @@ where
     }
 }
 
-fn validate_control(control: &Control, dt: f64) -> Result<()> {
+pub(crate) fn validate_control(control: &Control, dt: f64) -> Result<()> {
     finite("control", control.as_slice())?;
     if !(dt.is_finite() && dt > 0.0) {
         return Err(Error::input(
@@ -943,7 +943,7 @@ fn validate_control(control: &Control, dt: f64) -> Result<()> {
     Ok(())
 }
 
-fn validate_observations(name: &str, observations: &[(Measurement, u64)]) -> Result<()> {
+pub(crate) fn validate_observations(name: &str, observations: &[(Measurement, u64)]) -> Result<()> {
     for (k, (z, id)) in observations.iter().enumerate() {
         if !(z[0].is_finite() && z[0] > 0.0) {
             return Err(Error::input(
@@ -970,7 +970,11 @@ fn validate_observations(name: &str, observations: &[(Measurement, u64)]) -> Res
     Ok(())
 }
 
-fn validate_run(controls: &[Control], dts: &[f64], observations: &[Observation]) -> Result<()> {
+pub(crate) fn validate_run(
+    controls: &[Control],
+    dts: &[f64],
+    observations: &[Observation],
+) -> Result<()> {
     if controls.len() != dts.len() {
         return Err(Error::input(
             "dts",

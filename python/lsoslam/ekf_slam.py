@@ -1,0 +1,177 @@
+"""Joint-state EKF-SLAM (Probabilistic Robotics Table 10.1; Bailey's ``ekfslam`` code)."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from . import _core
+from ._validate import as_array, as_choice, as_float, as_noise, as_observations
+from .filters import _DEFAULT_MOTION_NOISE, _DEFAULT_OBSERVATION_NOISE, _DEFAULT_WHEELBASE
+from .log import Log
+from .result import RunResult
+
+__all__ = ["EkfSlam"]
+
+
+class EkfSlam:
+    """The classic EKF-SLAM: one Gaussian over ``[pose; landmarks]`` with a dense covariance.
+
+    Prediction touches only the pose rows and columns (``P_vv = G P_vv G' + Gu Q Gu'``,
+    ``P_vm = G P_vm``); observations update the joint state **sequentially**, one at a time,
+    with the Joseph-form covariance update followed by symmetrisation; a new landmark is
+    augmented with its full cross covariance (Bailey's ``augment``:
+    ``P_mm = Gv P_vv Gv' + Gz R Gz'``, ``P_mx = Gv P_v.``). The start pose is known
+    exactly (zero covariance).
+
+    Parameters
+    ----------
+    motion_noise, observation_noise : array_like, shape (2,), optional
+        Std. devs of the control noise ``[speed, steer]`` (>= 0) and of the sensor noise
+        ``[range, bearing]`` (> 0). Default: the log's.
+    wheelbase : float, optional
+        Bicycle wheelbase (m). Default: the log's.
+    start_pose : array_like, shape (3,), optional
+        Default: the log's.
+    data_association : {"known", "ml"}
+        ``"known"`` (default): by the id column. ``"ml"``: maximum likelihood against the
+        joint covariance with Bailey's gates: the landmark with the smallest
+        ``NIS + ln det S`` among those with ``NIS < gate_reject``, a new landmark if every
+        ``NIS > gate_augment``, otherwise discarded. Every observation of a set is associated
+        at the predicted state before any of the set's updates (as Bailey's code does).
+    gate_reject, gate_augment : float
+        Defaults 4.0 and 25.0.
+
+    Without a log the models default to the paper preset's (see :class:`FastSlam2`).
+    """
+
+    algorithm = "ekf-slam"
+    n_particles = 1
+    seed = 0
+
+    def __init__(
+        self,
+        *,
+        motion_noise: Any = None,
+        observation_noise: Any = None,
+        wheelbase: float | None = None,
+        start_pose: Any = None,
+        data_association: str = "known",
+        gate_reject: float = 4.0,
+        gate_augment: float = 25.0,
+    ) -> None:
+        self.motion_noise = None if motion_noise is None else as_noise(motion_noise, "motion_noise", positive=False)
+        self.observation_noise = None if observation_noise is None else as_noise(observation_noise, "observation_noise", positive=True)
+        self.wheelbase = None if wheelbase is None else as_float(wheelbase, "wheelbase", low=0.0, low_open=True)
+        self.start_pose = None if start_pose is None else as_array(start_pose, "start_pose", (3,))
+        self.data_association = as_choice(data_association, "data_association", ("known", "ml"))
+        self.gate_reject = as_float(gate_reject, "gate_reject", low=0.0, low_open=True)
+        self.gate_augment = as_float(gate_augment, "gate_augment", low=self.gate_reject)
+        self._core = self._build(None)
+
+    def _build(self, log: Log | None) -> Any:
+        def pick(explicit: Any, from_log: Any, default: Any) -> Any:
+            if explicit is not None:
+                return explicit
+            return from_log if log is not None else default
+
+        return _core.EkfSlam(
+            [float(v) for v in pick(self.motion_noise, log and log.motion_noise, _DEFAULT_MOTION_NOISE)],
+            [float(v) for v in pick(self.observation_noise, log and log.observation_noise, _DEFAULT_OBSERVATION_NOISE)],
+            float(pick(self.wheelbase, log and log.wheelbase, _DEFAULT_WHEELBASE)),
+            [float(v) for v in pick(self.start_pose, log and log.start_pose, np.zeros(3))],
+            log.motion_model if log is not None else "bicycle",
+            dict(log.motion_params) if log is not None else {},
+            self.data_association,
+            self.gate_reject,
+            self.gate_augment,
+        )
+
+    def run(self, log: Log) -> RunResult:
+        """Run over a whole log from its start pose; returns a :class:`RunResult`.
+
+        ``neff`` and its companions are empty (there are no particles); ``stats`` holds the
+        update totals (``n_updated``, ``n_new``, ``n_discarded``, ``n_skipped``) and the NIS
+        of every update (``nis``, ``nis_steps``).
+        """
+        if not isinstance(log, Log):
+            raise ValueError(f"log: expected an lsoslam.Log, got {type(log).__name__}")
+        core = self._build(log)
+        start = time.perf_counter()
+        out = core.run(log.controls, log.dts, log.observations)
+        elapsed = time.perf_counter() - start
+        self._core = core
+        stats = dict(out.pop("totals"))
+        stats["nis"] = out.pop("nis")
+        stats["nis_steps"] = out.pop("nis_steps")
+        return RunResult(
+            **out,
+            neff=np.zeros(0),
+            neff_steps=np.zeros(0, dtype=np.int64),
+            resampled=np.zeros(0, dtype=bool),
+            algorithm=self.algorithm,
+            n_particles=1,
+            seed=0,
+            elapsed=elapsed,
+            data_association=self.data_association,
+            stats=stats,
+        )
+
+    def reset(self, log: Log | None = None) -> None:
+        """Back to the start pose with an empty map (adopting ``log``'s models if given)."""
+        if log is not None and not isinstance(log, Log):
+            raise ValueError(f"log: expected an lsoslam.Log or None, got {type(log).__name__}")
+        self._core = self._build(log)
+
+    def predict(self, control: Any, dt: float) -> None:
+        """One control step ``[speed, steer]`` of ``dt`` seconds."""
+        self._core.predict(as_array(control, "control", (2,)), as_float(dt, "dt", low=0.0, low_open=True))
+
+    def update(self, observations: Any) -> dict:
+        """Incorporate rows ``[range, bearing, landmark_id]``; returns the update's counts."""
+        return self._core.update(as_observations(observations))
+
+    def set_state(self, state: Any, cov: Any, landmark_ids: Any) -> None:
+        """Replace the joint belief: ``state (3 + 2L,)``, ``cov (3 + 2L, 3 + 2L)``, ids (L,)."""
+        ids = np.asarray(landmark_ids, dtype=np.int64).reshape(-1)
+        n = 3 + 2 * len(ids)
+        self._core.set_state(as_array(state, "state", (n,)), as_array(cov, "cov", (n, n)), ids)
+
+    @property
+    def estimate(self) -> np.ndarray:
+        """Pose estimate (3,)."""
+        return self._core.estimate
+
+    x = estimate
+
+    @property
+    def P(self) -> np.ndarray:
+        """Pose covariance (3, 3)."""
+        return self._core.covariance
+
+    @property
+    def state(self) -> np.ndarray:
+        """Joint state ``[pose; landmarks]`` (3 + 2L,)."""
+        return self._core.state
+
+    @property
+    def state_covariance(self) -> np.ndarray:
+        """Joint covariance (3 + 2L, 3 + 2L)."""
+        return self._core.state_covariance
+
+    @property
+    def landmark_ids(self) -> np.ndarray:
+        return self._core.map()[0]
+
+    @property
+    def landmarks(self) -> np.ndarray:
+        return self._core.map()[1]
+
+    @property
+    def landmark_covariances(self) -> np.ndarray:
+        return self._core.map()[2]
+
+    def __repr__(self) -> str:
+        return f"EkfSlam(data_association={self.data_association!r})"

@@ -1,0 +1,908 @@
+//! Classic joint-state EKF-SLAM (Probabilistic Robotics Table 10.1; Tim Bailey's `ekfslam`
+//! code: `predict`, `update`, `augment`, `data_associate`) and the posterior Cramér-Rao bound
+//! of the pose (Tichavský, Muravchik and Nehorai 1998) computed with the same recursion.
+//!
+//! The state is `[x, y, heading, m1x, m1y, m2x, m2y, ...]` with one dense joint covariance.
+//!
+//! - **Prediction** touches only the pose rows and columns (Bailey's `predict`):
+//!   `P_vv = G P_vv G' + Gu Q Gu'`, `P_vm = G P_vm`, O(n) per step.
+//! - **Update**: observations are processed **sequentially**, one range-bearing measurement
+//!   at a time (the exact equivalent of Bailey's batch update for a linear model; with the
+//!   nonlinear sensor each later observation is linearised at the state already updated by
+//!   the earlier ones). `H` has two non-zero blocks (`Hv` on the pose, `Hf` on the landmark),
+//!   so `P H'` costs O(n); the covariance update is the Joseph form
+//!   `(I - K H) P (I - K H)' + K R K'`, evaluated exactly as
+//!   `P - K (P H')' - (P H') K' + K S K'` with `S = H P H' + R` (O(n^2)), then symmetrised.
+//! - **Augmentation** of a new landmark (Bailey's `augment`): `m = g(pose, z)`,
+//!   `P_mm = Gv P_vv Gv' + Gz R Gz'`, `P_mx = Gv P_v.` with `Gz = dg/dz` and
+//!   `Gv = dg/dpose = -Gz Hv` (differentiating `h(pose, g(pose, z)) = z`).
+//! - **Association**: known (an id -> slot table), or maximum likelihood with Bailey's gates
+//!   on the normalised innovation squared against the joint covariance
+//!   (`S = H P H' + R` with the pose-landmark cross terms): the landmark with the smallest
+//!   `NIS + ln det S` among those with `NIS < gate_reject`, else a new landmark if every
+//!   `NIS > gate_augment`, else discarded. As in Bailey's code, every observation of a set
+//!   is associated at the predicted state, before any of the set's updates; known landmarks
+//!   are then updated and new ones augmented.
+
+use std::collections::HashMap;
+
+use nalgebra::{DMatrix, DVector, Dyn, Matrix2, Matrix2x3, Matrix3, OMatrix, U2};
+
+use crate::angle::wrap_angle;
+use crate::error::{finite, Error, Result};
+use crate::filter::{validate_control, validate_observations, validate_run, MapEstimate};
+use crate::log::Observation;
+use crate::models::{MotionJacobians, MotionModel, Noise2, ObservationModel, RangeBearing};
+use crate::{Control, Measurement, Point, Pose};
+
+/// `P H'` of one observation: n x 2.
+type Pht = OMatrix<f64, Dyn, U2>;
+
+/// How EKF-SLAM decides which landmark an observation belongs to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EkfAssociation {
+    /// By the observation's landmark id.
+    Known,
+    /// Maximum likelihood with Bailey's two NIS gates (the id is never read).
+    MaximumLikelihood {
+        /// Associate below this NIS (Bailey: 4).
+        gate_reject: f64,
+        /// Create a landmark above this NIS (Bailey: 25).
+        gate_augment: f64,
+    },
+}
+
+/// What one observation update did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct EkfUpdateReport {
+    /// Observations that updated a mapped landmark.
+    pub n_updated: usize,
+    /// Landmarks added.
+    pub n_new: usize,
+    /// Observations between the ML gates (ignored).
+    pub n_discarded: usize,
+    /// Updates skipped because the innovation covariance was not invertible.
+    pub n_skipped: usize,
+}
+
+/// Everything [`EkfSlam::run`] records.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EkfRunOutput {
+    /// The pose estimate after each control step.
+    pub estimates: Vec<Pose>,
+    /// Its covariance (the pose block of the joint covariance) after each step.
+    pub covariances: Vec<Matrix3<f64>>,
+    /// The final map: ids (the log's ids with known association, slot numbers with ML),
+    /// means and the 2x2 diagonal blocks of the joint covariance.
+    pub map: MapEstimate,
+    /// The normalised innovation squared of every update, in order.
+    pub nis: Vec<f64>,
+    /// The control step of each `nis` entry.
+    pub nis_steps: Vec<usize>,
+    /// Totals over the run.
+    pub totals: EkfUpdateReport,
+}
+
+/// Joint-state EKF-SLAM over a motion model `M` and the range-bearing sensor.
+#[derive(Debug, Clone)]
+pub struct EkfSlam<M: MotionModel> {
+    motion: M,
+    sensor: RangeBearing,
+    motion_cov: Matrix2<f64>,
+    observation_cov: Matrix2<f64>,
+    start_pose: Pose,
+    association: EkfAssociation,
+    x: DVector<f64>,
+    p: DMatrix<f64>,
+    ids: Vec<u64>,
+    slot_of: HashMap<u64, usize>,
+}
+
+impl<M: MotionModel> EkfSlam<M> {
+    /// A filter at `start_pose` (known exactly: zero covariance) with an empty map.
+    ///
+    /// Errors: observation noise not > 0, a non-finite start pose, gates not finite with
+    /// `0 < gate_reject <= gate_augment`.
+    pub fn new(
+        motion: M,
+        motion_noise: Noise2,
+        observation_noise: Noise2,
+        start_pose: Pose,
+        association: EkfAssociation,
+    ) -> Result<Self> {
+        check_observation_noise(&observation_noise)?;
+        finite("start_pose", start_pose.as_slice())?;
+        if let EkfAssociation::MaximumLikelihood {
+            gate_reject,
+            gate_augment,
+        } = association
+        {
+            if !(gate_reject.is_finite() && gate_reject > 0.0) {
+                return Err(Error::param(
+                    "gate_reject",
+                    "a finite number > 0",
+                    gate_reject,
+                ));
+            }
+            if !(gate_augment.is_finite() && gate_augment >= gate_reject) {
+                return Err(Error::param(
+                    "gate_augment",
+                    "a finite number >= gate_reject",
+                    gate_augment,
+                ));
+            }
+        }
+        let start_pose = Pose::new(start_pose[0], start_pose[1], wrap_angle(start_pose[2]));
+        let mut filter = Self {
+            motion,
+            sensor: RangeBearing,
+            motion_cov: motion_noise.covariance(),
+            observation_cov: observation_noise.covariance(),
+            start_pose,
+            association,
+            x: DVector::zeros(3),
+            p: DMatrix::zeros(3, 3),
+            ids: Vec::new(),
+            slot_of: HashMap::new(),
+        };
+        filter.reset();
+        Ok(filter)
+    }
+
+    /// Back to the start pose with zero covariance and an empty map.
+    pub fn reset(&mut self) {
+        self.x = DVector::from_column_slice(self.start_pose.as_slice());
+        self.p = DMatrix::zeros(3, 3);
+        self.ids.clear();
+        self.slot_of.clear();
+    }
+
+    /// The motion model.
+    pub fn motion_model(&self) -> &M {
+        &self.motion
+    }
+
+    /// The pose estimate.
+    pub fn pose(&self) -> Pose {
+        Pose::new(self.x[0], self.x[1], self.x[2])
+    }
+
+    /// The pose block of the covariance.
+    pub fn pose_covariance(&self) -> Matrix3<f64> {
+        self.p.fixed_view::<3, 3>(0, 0).into_owned()
+    }
+
+    /// The joint state `[pose; landmarks]`.
+    pub fn state(&self) -> &DVector<f64> {
+        &self.x
+    }
+
+    /// The joint covariance.
+    pub fn covariance(&self) -> &DMatrix<f64> {
+        &self.p
+    }
+
+    /// Number of mapped landmarks.
+    pub fn n_landmarks(&self) -> usize {
+        self.ids.len()
+    }
+
+    /// The id of each landmark slot.
+    pub fn landmark_ids(&self) -> &[u64] {
+        &self.ids
+    }
+
+    /// The map: means and the diagonal 2x2 blocks of the covariance.
+    pub fn map(&self) -> MapEstimate {
+        let n = self.ids.len();
+        MapEstimate {
+            ids: self.ids.clone(),
+            means: (0..n)
+                .map(|i| Point::new(self.x[3 + 2 * i], self.x[4 + 2 * i]))
+                .collect(),
+            covariances: (0..n)
+                .map(|i| self.p.fixed_view::<2, 2>(3 + 2 * i, 3 + 2 * i).into_owned())
+                .collect(),
+        }
+    }
+
+    /// Replaces the joint state (for stepping from a given belief and for testing).
+    ///
+    /// Errors (state untouched): `state` not of length `3 + 2 * ids.len()`, `cov` not square
+    /// of that size, non-finite values, `cov` not symmetric (relative 1e-9), repeated ids.
+    pub fn set_state(
+        &mut self,
+        state: DVector<f64>,
+        cov: DMatrix<f64>,
+        ids: Vec<u64>,
+    ) -> Result<()> {
+        let n = 3 + 2 * ids.len();
+        if state.len() != n {
+            return Err(Error::input(
+                "state",
+                format!(
+                    "expected length 3 + 2 * {} = {n}, got {}",
+                    ids.len(),
+                    state.len()
+                ),
+            ));
+        }
+        if cov.nrows() != n || cov.ncols() != n {
+            return Err(Error::input(
+                "cov",
+                format!(
+                    "expected shape ({n}, {n}), got ({}, {})",
+                    cov.nrows(),
+                    cov.ncols()
+                ),
+            ));
+        }
+        finite("state", state.as_slice())?;
+        finite("cov", cov.as_slice())?;
+        let scale = cov.amax().max(f64::MIN_POSITIVE);
+        if (&cov - cov.transpose()).amax() > 1e-9 * scale {
+            return Err(Error::input("cov", "expected a symmetric matrix"));
+        }
+        let mut slot_of = HashMap::with_capacity(ids.len());
+        for (slot, &id) in ids.iter().enumerate() {
+            if slot_of.insert(id, slot).is_some() {
+                return Err(Error::input(
+                    "ids",
+                    format!("landmark id {id} appears twice"),
+                ));
+            }
+        }
+        self.x = state;
+        self.x[2] = wrap_angle(self.x[2]);
+        self.p = symmetrised_dyn(&cov);
+        self.ids = ids;
+        self.slot_of = slot_of;
+        Ok(())
+    }
+
+    /// Predicts through one control step.
+    ///
+    /// Errors (state untouched): a non-finite control or one the model cannot drive, or `dt`
+    /// not finite and > 0.
+    pub fn predict(&mut self, control: &Control, dt: f64) -> Result<()> {
+        validate_control(control, dt)?;
+        self.motion.validate_control(control)?;
+        self.predict_unchecked(control, dt);
+        Ok(())
+    }
+
+    fn predict_unchecked(&mut self, control: &Control, dt: f64) {
+        let (next, jac) = self
+            .motion
+            .predict_with_jacobians(&self.pose(), control, dt);
+        predict_covariance(&mut self.p, &jac, &self.motion_cov);
+        self.x[0] = next[0];
+        self.x[1] = next[1];
+        self.x[2] = next[2];
+    }
+
+    /// Incorporates one set of observations `(measurement, landmark id)` (the id is ignored
+    /// with ML association). Returns the report and appends each update's NIS to `nis`.
+    ///
+    /// Errors (state untouched): a non-finite value, a range <= 0, a bearing outside
+    /// `[-4 pi, 4 pi]`, or an id that appears twice.
+    pub fn update(&mut self, observations: &[(Measurement, u64)]) -> Result<EkfUpdateReport> {
+        validate_observations("observations", observations)?;
+        let wrapped: Vec<(Measurement, u64)> = observations
+            .iter()
+            .map(|(z, id)| (Measurement::new(z[0], wrap_angle(z[1])), *id))
+            .collect();
+        let mut nis = Vec::new();
+        Ok(self.update_unchecked(&wrapped, &mut nis))
+    }
+
+    fn update_unchecked(
+        &mut self,
+        observations: &[(Measurement, u64)],
+        nis: &mut Vec<f64>,
+    ) -> EkfUpdateReport {
+        let mut report = EkfUpdateReport::default();
+        let mut known: Vec<(Measurement, usize)> = Vec::new();
+        let mut new: Vec<(Measurement, Option<u64>)> = Vec::new();
+        match self.association {
+            EkfAssociation::Known => {
+                for &(z, id) in observations {
+                    match self.slot_of.get(&id) {
+                        Some(&slot) => known.push((z, slot)),
+                        None => new.push((z, Some(id))),
+                    }
+                }
+            }
+            EkfAssociation::MaximumLikelihood {
+                gate_reject,
+                gate_augment,
+            } => {
+                for &(z, _) in observations {
+                    match self.associate_ml(&z, gate_reject, gate_augment) {
+                        MlDecision::Known(slot) => known.push((z, slot)),
+                        MlDecision::New => new.push((z, None)),
+                        MlDecision::Discard => report.n_discarded += 1,
+                    }
+                }
+            }
+        }
+        for (z, slot) in known {
+            match self.update_slot(slot, &z) {
+                Some(d2) => {
+                    nis.push(d2);
+                    report.n_updated += 1;
+                }
+                None => report.n_skipped += 1,
+            }
+        }
+        for (z, id) in new {
+            let id = id.unwrap_or(self.ids.len() as u64);
+            self.augment(&z, id);
+            report.n_new += 1;
+        }
+        report
+    }
+
+    fn landmark(&self, slot: usize) -> Point {
+        Point::new(self.x[3 + 2 * slot], self.x[4 + 2 * slot])
+    }
+
+    fn associate_ml(&self, z: &Measurement, gate_reject: f64, gate_augment: f64) -> MlDecision {
+        let pose = self.pose();
+        let mut best: Option<(f64, usize)> = None;
+        let mut nearest = f64::INFINITY;
+        for slot in 0..self.ids.len() {
+            let jac = self.sensor.jacobians(&pose, &self.landmark(slot));
+            let s = innovation_covariance(
+                &self.p,
+                3 + 2 * slot,
+                &jac.pose,
+                &jac.landmark,
+                &self.observation_cov,
+            );
+            let Some(s_inv) = s.try_inverse() else {
+                continue;
+            };
+            let v = self.sensor.residual(z, &jac.predicted);
+            let d2 = (v.transpose() * s_inv * v)[(0, 0)];
+            nearest = nearest.min(d2);
+            if d2 < gate_reject {
+                let score = d2 + s.determinant().ln();
+                if best.is_none_or(|(b, _)| score < b) {
+                    best = Some((score, slot));
+                }
+            }
+        }
+        match best {
+            Some((_, slot)) => MlDecision::Known(slot),
+            None if nearest > gate_augment => MlDecision::New,
+            None => MlDecision::Discard,
+        }
+    }
+
+    /// EKF update by one observation of a mapped landmark; returns its NIS, or `None`
+    /// (state untouched) when `S` is not invertible.
+    fn update_slot(&mut self, slot: usize, z: &Measurement) -> Option<f64> {
+        let fm = 3 + 2 * slot;
+        let jac = self.sensor.jacobians(&self.pose(), &self.landmark(slot));
+        let residual = self.sensor.residual(z, &jac.predicted);
+        let (gain, s_inv) = update_covariance(
+            &mut self.p,
+            fm,
+            &jac.pose,
+            &jac.landmark,
+            &self.observation_cov,
+        )?;
+        self.x += &gain * residual;
+        self.x[2] = wrap_angle(self.x[2]);
+        Some((residual.transpose() * s_inv * residual)[(0, 0)])
+    }
+
+    /// Appends a landmark initialised from `z` at the current pose (Bailey's `augment`).
+    fn augment(&mut self, z: &Measurement, id: u64) {
+        let pose = self.pose();
+        let (m, gz) = self.sensor.inverse(&pose, z);
+        let hv = self.sensor.jacobians(&pose, &m).pose;
+        let gv = -(gz * hv);
+        augment_covariance(&mut self.p, &gv, &gz, &self.observation_cov);
+        let n = self.x.len();
+        let x = std::mem::replace(&mut self.x, DVector::zeros(0));
+        self.x = x.resize_vertically(n + 2, 0.0);
+        self.x[n] = m[0];
+        self.x[n + 1] = m[1];
+        self.slot_of.insert(id, self.ids.len());
+        self.ids.push(id);
+    }
+
+    /// Runs a whole log from the start pose: `controls[k]` for `dts[k]`, then the
+    /// observations whose `step` is `k`. Resets first; on return the filter holds the final
+    /// state.
+    ///
+    /// Errors (state untouched): as [`crate::ParticleFilter::run`].
+    pub fn run(
+        &mut self,
+        controls: &[Control],
+        dts: &[f64],
+        observations: &[Observation],
+    ) -> Result<EkfRunOutput> {
+        validate_run(controls, dts, observations)?;
+        validate_model_controls(&self.motion, controls)?;
+        self.reset();
+        let steps = controls.len();
+        let mut out = EkfRunOutput {
+            estimates: Vec::with_capacity(steps),
+            covariances: Vec::with_capacity(steps),
+            map: MapEstimate {
+                ids: Vec::new(),
+                means: Vec::new(),
+                covariances: Vec::new(),
+            },
+            nis: Vec::new(),
+            nis_steps: Vec::new(),
+            totals: EkfUpdateReport::default(),
+        };
+        let mut cursor = 0;
+        let mut batch: Vec<(Measurement, u64)> = Vec::new();
+        for (k, (control, &dt)) in controls.iter().zip(dts).enumerate() {
+            self.predict_unchecked(control, dt);
+            batch.clear();
+            while cursor < observations.len() && observations[cursor].step == k {
+                let o = &observations[cursor];
+                batch.push((
+                    Measurement::new(o.measurement[0], wrap_angle(o.measurement[1])),
+                    o.id,
+                ));
+                cursor += 1;
+            }
+            if !batch.is_empty() {
+                let before = out.nis.len();
+                let r = self.update_unchecked(&batch, &mut out.nis);
+                out.nis_steps
+                    .extend(std::iter::repeat_n(k, out.nis.len() - before));
+                out.totals.n_updated += r.n_updated;
+                out.totals.n_new += r.n_new;
+                out.totals.n_discarded += r.n_discarded;
+                out.totals.n_skipped += r.n_skipped;
+            }
+            out.estimates.push(self.pose());
+            out.covariances.push(self.pose_covariance());
+        }
+        out.map = self.map();
+        Ok(out)
+    }
+}
+
+enum MlDecision {
+    Known(usize),
+    New,
+    Discard,
+}
+
+fn check_observation_noise(noise: &Noise2) -> Result<()> {
+    if noise.is_positive() {
+        return Ok(());
+    }
+    let s = noise.sigma();
+    Err(Error::param(
+        "observation_noise",
+        "two finite standard deviations > 0",
+        format!("[{}, {}]", s[0], s[1]),
+    ))
+}
+
+fn validate_model_controls<M: MotionModel>(motion: &M, controls: &[Control]) -> Result<()> {
+    for (k, c) in controls.iter().enumerate() {
+        motion.validate_control(c).map_err(|e| match e {
+            Error::InvalidInput { name, reason } => {
+                Error::input(format!("{name} at step {k}"), reason)
+            }
+            other => other,
+        })?;
+    }
+    Ok(())
+}
+
+fn symmetrised_dyn(p: &DMatrix<f64>) -> DMatrix<f64> {
+    (p + p.transpose()) * 0.5
+}
+
+/// Bailey's `predict` on the covariance: `P_vv = G P_vv G' + Gu Q Gu'`, `P_vm = G P_vm`.
+fn predict_covariance(p: &mut DMatrix<f64>, jac: &MotionJacobians, q: &Matrix2<f64>) {
+    let g = jac.pose;
+    let pvv: Matrix3<f64> = p.fixed_view::<3, 3>(0, 0).into_owned();
+    let pvv = g * pvv * g.transpose() + jac.control * q * jac.control.transpose();
+    p.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&((pvv + pvv.transpose()) * 0.5));
+    let n = p.nrows();
+    if n > 3 {
+        let pvm = g * p.view((0, 3), (3, n - 3));
+        p.view_mut((0, 3), (3, n - 3)).copy_from(&pvm);
+        p.view_mut((3, 0), (n - 3, 3)).copy_from(&pvm.transpose());
+    }
+}
+
+/// `S = H P H' + R` for the landmark at row `fm`, with `H = [Hv 0 .. Hf .. 0]`.
+fn innovation_covariance(
+    p: &DMatrix<f64>,
+    fm: usize,
+    hv: &Matrix2x3<f64>,
+    hf: &Matrix2<f64>,
+    r: &Matrix2<f64>,
+) -> Matrix2<f64> {
+    let pvv: Matrix3<f64> = p.fixed_view::<3, 3>(0, 0).into_owned();
+    let pvm = p.fixed_view::<3, 2>(0, fm).into_owned();
+    let pmm: Matrix2<f64> = p.fixed_view::<2, 2>(fm, fm).into_owned();
+    let cross = hv * pvm * hf.transpose();
+    let s = hv * pvv * hv.transpose() + cross + cross.transpose() + hf * pmm * hf.transpose() + r;
+    (s + s.transpose()) * 0.5
+}
+
+/// The covariance part of one EKF update (Probabilistic Robotics Table 10.1 lines 17-19 for
+/// one feature), Joseph form: returns the gain `K` (n x 2) and `S^-1`, or `None` (untouched)
+/// when `S` is not invertible.
+fn update_covariance(
+    p: &mut DMatrix<f64>,
+    fm: usize,
+    hv: &Matrix2x3<f64>,
+    hf: &Matrix2<f64>,
+    r: &Matrix2<f64>,
+) -> Option<(Pht, Matrix2<f64>)> {
+    let pht: Pht = p.columns(0, 3) * hv.transpose() + p.columns(fm, 2) * hf.transpose();
+    let s = innovation_covariance(p, fm, hv, hf, r);
+    let s_inv = s.try_inverse()?;
+    let gain: Pht = &pht * s_inv;
+    // (I - K H) P (I - K H)' + K R K' = P - K (P H')' - (P H') K' + K S K'.
+    let kpt = &gain * pht.transpose();
+    let ksk = &gain * s * gain.transpose();
+    let updated = &*p - &kpt - kpt.transpose() + ksk;
+    *p = symmetrised_dyn(&updated);
+    Some((gain, s_inv))
+}
+
+/// Bailey's `augment` on the covariance: `P_mm = Gv P_vv Gv' + Gz R Gz'`, `P_mx = Gv P_v.`.
+fn augment_covariance(
+    p: &mut DMatrix<f64>,
+    gv: &Matrix2x3<f64>,
+    gz: &Matrix2<f64>,
+    r: &Matrix2<f64>,
+) {
+    let n = p.nrows();
+    let pvv: Matrix3<f64> = p.fixed_view::<3, 3>(0, 0).into_owned();
+    let pmm = gv * pvv * gv.transpose() + gz * r * gz.transpose();
+    let pmx = gv * p.rows(0, 3);
+    let old = std::mem::replace(p, DMatrix::zeros(0, 0));
+    *p = old.resize(n + 2, n + 2, 0.0);
+    p.view_mut((n, 0), (2, n)).copy_from(&pmx);
+    p.view_mut((0, n), (n, 2)).copy_from(&pmx.transpose());
+    p.fixed_view_mut::<2, 2>(n, n)
+        .copy_from(&((pmm + pmm.transpose()) * 0.5));
+}
+
+/// The inputs of [`pcrb`] that describe the truth.
+#[derive(Debug, Clone, Copy)]
+pub struct TrueRun<'a> {
+    /// The pose before the first step (known exactly).
+    pub start_pose: Pose,
+    /// The true pose after each step.
+    pub poses: &'a [Pose],
+    /// The noise-free controls of each step.
+    pub controls: &'a [Control],
+    /// The step durations.
+    pub dts: &'a [f64],
+    /// `(step, landmark id)` of every observation, ordered by step.
+    pub observations: &'a [(usize, u64)],
+    /// The id of each true landmark.
+    pub landmark_ids: &'a [u64],
+    /// The true landmarks.
+    pub landmarks: &'a [Point],
+}
+
+/// The filtering posterior Cramér-Rao bound of the pose for SLAM with static landmarks and
+/// known association (Tichavský, Muravchik and Nehorai 1998): the pose block of `J_k^-1`
+/// after every step.
+///
+/// For additive Gaussian noise and a deterministic true trajectory the PCRB's information
+/// recursion is `J_{k+1} = (F J_k^-1 F' + Q)^-1 + H' R^-1 H` with the Jacobians at the true
+/// state; it is computed here in covariance form, as the EKF-SLAM covariance recursion
+/// (prediction, Joseph update, augmentation) with every Jacobian evaluated at the **true**
+/// pose, true control and true landmark and no state update. The start pose is known (zero
+/// covariance). A landmark enters at its first observation with the augmentation covariance
+/// at the truth, which equals the limit of an uninformative prior updated by that
+/// observation. The motion noise enters as `Gu Q Gu'` (singular: the covariance form needs
+/// no inverse of it).
+///
+/// Errors: lengths that differ, non-finite poses or controls, `dt` <= 0, observation noise
+/// not > 0, observations not ordered by step, past the last step, repeated within a step or
+/// of an id without a true landmark, repeated landmark ids, a landmark at the true pose.
+pub fn pcrb<M: MotionModel>(
+    motion: &M,
+    truth: &TrueRun<'_>,
+    motion_noise: Noise2,
+    observation_noise: Noise2,
+) -> Result<Vec<Matrix3<f64>>> {
+    check_observation_noise(&observation_noise)?;
+    let t = truth.controls.len();
+    if truth.poses.len() != t {
+        return Err(Error::input(
+            "true_poses",
+            format!(
+                "expected one pose per control ({t}), got {}",
+                truth.poses.len()
+            ),
+        ));
+    }
+    if truth.landmark_ids.len() != truth.landmarks.len() {
+        return Err(Error::input(
+            "landmark_ids",
+            format!(
+                "expected one id per landmark ({}), got {}",
+                truth.landmarks.len(),
+                truth.landmark_ids.len()
+            ),
+        ));
+    }
+    finite("start_pose", truth.start_pose.as_slice())?;
+    for (k, p) in truth.poses.iter().enumerate() {
+        finite(&format!("true_poses at step {k}"), p.as_slice())?;
+    }
+    for (k, lm) in truth.landmarks.iter().enumerate() {
+        finite(&format!("landmarks row {k}"), lm.as_slice())?;
+    }
+    // Reuse the run validation (lengths, controls, dts, ordering) with dummy measurements.
+    let as_obs: Vec<Observation> = truth
+        .observations
+        .iter()
+        .map(|&(step, id)| Observation {
+            step,
+            measurement: Measurement::new(1.0, 0.0),
+            id,
+        })
+        .collect();
+    validate_run(truth.controls, truth.dts, &as_obs)?;
+    validate_model_controls(motion, truth.controls)?;
+    let mut landmark_of: HashMap<u64, Point> = HashMap::with_capacity(truth.landmarks.len());
+    for (&id, lm) in truth.landmark_ids.iter().zip(truth.landmarks) {
+        if landmark_of.insert(id, *lm).is_some() {
+            return Err(Error::input(
+                "landmark_ids",
+                format!("id {id} appears twice"),
+            ));
+        }
+    }
+    for (row, &(_, id)) in truth.observations.iter().enumerate() {
+        if !landmark_of.contains_key(&id) {
+            return Err(Error::input(
+                "observations",
+                format!("row {row}: landmark id {id} has no true landmark"),
+            ));
+        }
+    }
+
+    let sensor = RangeBearing;
+    let q = motion_noise.covariance();
+    let r = observation_noise.covariance();
+    let mut p = DMatrix::<f64>::zeros(3, 3);
+    let mut slot_of: HashMap<u64, usize> = HashMap::new();
+    let mut out = Vec::with_capacity(t);
+    let mut prior = truth.start_pose;
+    let mut cursor = 0;
+    for k in 0..t {
+        let jac = motion.jacobians(&prior, &truth.controls[k], truth.dts[k]);
+        predict_covariance(&mut p, &jac, &q);
+        let pose = truth.poses[k];
+        let mut new_ids = Vec::new();
+        while cursor < truth.observations.len() && truth.observations[cursor].0 == k {
+            let id = truth.observations[cursor].1;
+            let lm = landmark_of.get(&id).copied().unwrap_or_else(Point::zeros);
+            if (lm - pose.xy()).norm() <= 0.0 {
+                return Err(Error::input(
+                    "landmarks",
+                    format!("landmark {id} is at the true pose of step {k}"),
+                ));
+            }
+            match slot_of.get(&id) {
+                Some(&slot) => {
+                    let oj = sensor.jacobians(&pose, &lm);
+                    // S = H P H' + R >= R > 0: always invertible.
+                    let _ = update_covariance(&mut p, 3 + 2 * slot, &oj.pose, &oj.landmark, &r);
+                }
+                None => new_ids.push((id, lm)),
+            }
+            cursor += 1;
+        }
+        for (id, lm) in new_ids {
+            let oj = sensor.jacobians(&pose, &lm);
+            let (_, gz) = sensor.inverse(&pose, &oj.predicted);
+            let gv = -(gz * oj.pose);
+            slot_of.insert(id, slot_of.len());
+            augment_covariance(&mut p, &gv, &gz, &r);
+        }
+        out.push(p.fixed_view::<3, 3>(0, 0).into_owned());
+        prior = pose;
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::Bicycle;
+    use crate::scenario::Scenario;
+    use crate::simulator::{SimConfig, Simulator};
+    use approx::assert_relative_eq;
+
+    fn noise() -> Result<(Noise2, Noise2)> {
+        Ok((
+            Noise2::new("motion_noise", 0.3, 1.5f64.to_radians())?,
+            Noise2::new("observation_noise", 0.1, 1.0f64.to_radians())?,
+        ))
+    }
+
+    fn is_psd(p: &DMatrix<f64>) -> bool {
+        let scale = p.amax().max(1.0);
+        let eig = p.clone().symmetric_eigen();
+        eig.eigenvalues.iter().all(|&l| l >= -1e-9 * scale)
+    }
+
+    #[test]
+    fn augmentation_is_jacobian_consistent() -> Result<()> {
+        let (q, r) = noise()?;
+        let mut f = EkfSlam::new(
+            Bicycle::new(4.0)?,
+            q,
+            r,
+            Pose::new(1.0, 2.0, 0.3),
+            EkfAssociation::Known,
+        )?;
+        for _ in 0..20 {
+            f.predict(&Control::new(3.0, 0.1), 0.025)?;
+        }
+        let pose = f.pose();
+        let z = Measurement::new(12.0, 0.4);
+        f.update(&[(z, 7)])?;
+        // Gv and Gz by central differences of the inverse measurement.
+        let sensor = RangeBearing;
+        let h = 1e-6;
+        let mut gv = Matrix2x3::zeros();
+        for j in 0..3 {
+            let mut d = Pose::zeros();
+            d[j] = h;
+            let col =
+                (sensor.inverse(&(pose + d), &z).0 - sensor.inverse(&(pose - d), &z).0) / (2.0 * h);
+            gv.set_column(j, &col);
+        }
+        let mut gz = Matrix2::zeros();
+        for j in 0..2 {
+            let mut d = Measurement::zeros();
+            d[j] = h;
+            let col =
+                (sensor.inverse(&pose, &(z + d)).0 - sensor.inverse(&pose, &(z - d)).0) / (2.0 * h);
+            gz.set_column(j, &col);
+        }
+        let pvv = f.pose_covariance();
+        let p = f.covariance();
+        let rc = r.covariance();
+        let want_mm = gv * pvv * gv.transpose() + gz * rc * gz.transpose();
+        let want_mv = gv * pvv;
+        assert_relative_eq!(
+            p.fixed_view::<2, 2>(3, 3).into_owned(),
+            want_mm,
+            epsilon = 1e-7
+        );
+        assert_relative_eq!(
+            p.fixed_view::<2, 3>(3, 0).into_owned(),
+            want_mv,
+            epsilon = 1e-7
+        );
+        assert_relative_eq!(
+            f.map().means[0],
+            sensor.inverse(&pose, &z).0,
+            epsilon = 1e-12
+        );
+        assert!(is_psd(p));
+        Ok(())
+    }
+
+    #[test]
+    fn paper_log_known_association_stays_symmetric_psd_and_finite() -> Result<()> {
+        let log = Simulator::new(SimConfig::paper(), Scenario::webmap(), 1)?.run()?;
+        let mut f = EkfSlam::new(
+            Bicycle::new(log.wheelbase)?,
+            log.motion_noise,
+            log.observation_noise,
+            log.start_pose,
+            EkfAssociation::Known,
+        )?;
+        let t = 2000.min(log.len());
+        let obs: Vec<Observation> = log
+            .observations
+            .iter()
+            .filter(|o| o.step < t)
+            .copied()
+            .collect();
+        let out = f.run(&log.controls[..t], &log.dts[..t], &obs)?;
+        assert_eq!(out.estimates.len(), t);
+        for (e, c) in out.estimates.iter().zip(&out.covariances) {
+            assert!(e.iter().all(|v| v.is_finite()));
+            assert_relative_eq!(*c, c.transpose(), epsilon = 1e-12);
+        }
+        let p = f.covariance();
+        assert_relative_eq!(p.clone(), p.transpose(), epsilon = 1e-12);
+        assert!(is_psd(p));
+        assert!(out.totals.n_updated > 0 && out.totals.n_new > 0);
+        let err: f64 = out
+            .estimates
+            .iter()
+            .zip(&log.true_poses[..t])
+            .map(|(e, p)| (e.xy() - p.xy()).norm())
+            .sum::<f64>()
+            / t as f64;
+        assert!(err.is_finite() && err < 10.0, "mean error {err}");
+        Ok(())
+    }
+
+    #[test]
+    fn pcrb_is_finite_and_psd() -> Result<()> {
+        let log = Simulator::new(SimConfig::paper(), Scenario::webmap(), 2)?.run()?;
+        let t = 1500.min(log.len());
+        let obs: Vec<(usize, u64)> = log
+            .observations
+            .iter()
+            .filter(|o| o.step < t)
+            .map(|o| (o.step, o.id))
+            .collect();
+        let ids: Vec<u64> = (0..log.landmarks.len() as u64).collect();
+        let truth = TrueRun {
+            start_pose: log.start_pose,
+            poses: &log.true_poses[..t],
+            controls: &log.true_controls[..t],
+            dts: &log.dts[..t],
+            observations: &obs,
+            landmark_ids: &ids,
+            landmarks: &log.landmarks,
+        };
+        let bound = pcrb(
+            &Bicycle::new(log.wheelbase)?,
+            &truth,
+            log.motion_noise,
+            log.observation_noise,
+        )?;
+        assert_eq!(bound.len(), t);
+        for b in &bound[1..] {
+            assert!(b.iter().all(|v| v.is_finite()));
+            assert!(b.cholesky().is_some() || b.symmetric_eigen().eigenvalues.min() >= -1e-12);
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn rejects_bad_inputs() -> Result<()> {
+        let (q, _) = noise()?;
+        let zero = Noise2::new("observation_noise", 0.0, 0.1)?;
+        assert!(EkfSlam::new(
+            Bicycle::new(4.0)?,
+            q,
+            zero,
+            Pose::zeros(),
+            EkfAssociation::Known
+        )
+        .is_err());
+        let (q, r) = noise()?;
+        let ml = EkfAssociation::MaximumLikelihood {
+            gate_reject: 5.0,
+            gate_augment: 4.0,
+        };
+        assert!(EkfSlam::new(Bicycle::new(4.0)?, q, r, Pose::zeros(), ml).is_err());
+        let mut f = EkfSlam::new(
+            Bicycle::new(4.0)?,
+            q,
+            r,
+            Pose::zeros(),
+            EkfAssociation::Known,
+        )?;
+        assert!(f.predict(&Control::new(f64::NAN, 0.0), 0.1).is_err());
+        assert!(f.update(&[(Measurement::new(-1.0, 0.0), 0)]).is_err());
+        assert_eq!(f.n_landmarks(), 0);
+        Ok(())
+    }
+}

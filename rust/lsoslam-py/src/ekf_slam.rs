@@ -1,0 +1,256 @@
+//! `EkfSlam`: joint-state EKF-SLAM, and `pcrb`, the posterior Cramér-Rao bound of the pose.
+
+use lsoslam_core::ekf_slam::{
+    pcrb as core_pcrb, EkfAssociation, EkfSlam, EkfUpdateReport, TrueRun,
+};
+use lsoslam_core::{Control, Noise2, Pose, VehicleModel};
+use nalgebra::{DMatrix, DVector};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{
+    array1, controls, cov2_array, cov3_array, matrix, observation_log, observation_set,
+    point_array, points, pose_array, rows, vector,
+};
+use crate::errors::{value_error, IntoPyResult};
+
+fn association(name: &str, gate_reject: f64, gate_augment: f64) -> PyResult<EkfAssociation> {
+    match name {
+        "known" => Ok(EkfAssociation::Known),
+        "ml" => Ok(EkfAssociation::MaximumLikelihood {
+            gate_reject,
+            gate_augment,
+        }),
+        other => Err(value_error(format!(
+            "data_association: expected \"known\" or \"ml\", got {other:?}"
+        ))),
+    }
+}
+
+fn noise(name: &'static str, s: [f64; 2]) -> PyResult<Noise2> {
+    Noise2::new(name, s[0], s[1]).py_err()
+}
+
+fn dmatrix_array<'py>(py: Python<'py>, p: &DMatrix<f64>) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_fn((p.nrows(), p.ncols()), |(i, j)| p[(i, j)]).into_pyarray(py)
+}
+
+fn ids_array<'py>(py: Python<'py>, ids: &[u64]) -> Bound<'py, PyArray1<i64>> {
+    PyArray1::from_vec(py, ids.iter().map(|&i| i as i64).collect())
+}
+
+fn report_dict<'py>(py: Python<'py>, r: &EkfUpdateReport) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("n_updated", r.n_updated)?;
+    d.set_item("n_new", r.n_new)?;
+    d.set_item("n_discarded", r.n_discarded)?;
+    d.set_item("n_skipped", r.n_skipped)?;
+    Ok(d)
+}
+
+fn parse_ids(a: &PyReadonlyArray1<'_, i64>, name: &str) -> PyResult<Vec<u64>> {
+    a.as_array()
+        .iter()
+        .enumerate()
+        .map(|(k, &id)| {
+            u64::try_from(id)
+                .map_err(|_| value_error(format!("{name}: row {k}: expected an id >= 0, got {id}")))
+        })
+        .collect()
+}
+
+/// Joint-state EKF-SLAM. Every method validates all its input before changing any state.
+#[pyclass(name = "EkfSlam", module = "lsoslam._core")]
+pub struct PyEkfSlam {
+    inner: EkfSlam<VehicleModel>,
+}
+
+#[pymethods]
+impl PyEkfSlam {
+    #[new]
+    #[pyo3(signature = (motion_noise, observation_noise, wheelbase, start_pose, motion_model="bicycle", motion_params=None, data_association="known", gate_reject=4.0, gate_augment=25.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        motion_noise: [f64; 2],
+        observation_noise: [f64; 2],
+        wheelbase: f64,
+        start_pose: [f64; 3],
+        motion_model: &str,
+        motion_params: Option<&Bound<'_, PyDict>>,
+        data_association: &str,
+        gate_reject: f64,
+        gate_augment: f64,
+    ) -> PyResult<Self> {
+        let model = crate::models::vehicle_model(motion_model, wheelbase, motion_params)?;
+        let inner = EkfSlam::new(
+            model,
+            noise("motion_noise", motion_noise)?,
+            noise("observation_noise", observation_noise)?,
+            Pose::new(start_pose[0], start_pose[1], start_pose[2]),
+            association(data_association, gate_reject, gate_augment)?,
+        )
+        .py_err()?;
+        Ok(Self { inner })
+    }
+
+    /// Predicts through one control step of `dt` seconds.
+    fn predict(&mut self, control: PyReadonlyArray1<'_, f64>, dt: f64) -> PyResult<()> {
+        let [v, g] = vector::<2>(&control, "control")?;
+        self.inner.predict(&Control::new(v, g), dt).py_err()
+    }
+
+    /// Incorporates observations `(K, 3)` rows `[range, bearing, id]`; returns a report.
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        observations: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let set = observation_set(&observations, "observations")?;
+        let report = self.inner.update(&set).py_err()?;
+        report_dict(py, &report)
+    }
+
+    /// Runs a whole log (resets first); returns the per-step outputs as a dict. Runs without
+    /// the GIL.
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        controls_: PyReadonlyArray2<'py, f64>,
+        dts: PyReadonlyArray1<'py, f64>,
+        observations: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let controls = controls(&controls_, "controls")?;
+        let dts: Vec<f64> = dts.as_array().to_vec();
+        let observations = observation_log(&observations, "observations")?;
+        let inner = &mut self.inner;
+        let out = py
+            .detach(|| inner.run(&controls, &dts, &observations))
+            .py_err()?;
+        let d = PyDict::new(py);
+        d.set_item("estimates", pose_array(py, &out.estimates)?)?;
+        d.set_item("covariances", cov3_array(py, &out.covariances)?)?;
+        d.set_item("landmark_ids", ids_array(py, &out.map.ids))?;
+        d.set_item("landmarks", point_array(py, &out.map.means)?)?;
+        d.set_item(
+            "landmark_covariances",
+            cov2_array(py, &out.map.covariances)?,
+        )?;
+        d.set_item("nis", array1(py, out.nis))?;
+        d.set_item(
+            "nis_steps",
+            PyArray1::from_vec(py, out.nis_steps.iter().map(|&s| s as i64).collect()),
+        )?;
+        d.set_item("totals", report_dict(py, &out.totals)?)?;
+        Ok(d)
+    }
+
+    /// Back to the start pose with zero covariance and an empty map.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// Replaces the joint state: `state (3 + 2L,)`, `cov (3 + 2L, 3 + 2L)`, `ids (L,)`.
+    fn set_state(
+        &mut self,
+        state: PyReadonlyArray1<'_, f64>,
+        cov: PyReadonlyArray2<'_, f64>,
+        ids: PyReadonlyArray1<'_, i64>,
+    ) -> PyResult<()> {
+        let x = DVector::from_iterator(state.as_array().len(), state.as_array().iter().copied());
+        let c = cov.as_array();
+        let p = DMatrix::from_fn(c.nrows(), c.ncols(), |i, j| c[(i, j)]);
+        let ids = parse_ids(&ids, "ids")?;
+        self.inner.set_state(x, p, ids).py_err()
+    }
+
+    /// The pose estimate (3,).
+    #[getter]
+    fn estimate<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        array1(py, self.inner.pose().as_slice().to_vec())
+    }
+
+    /// The pose covariance (3, 3).
+    #[getter]
+    fn covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        matrix(py, &self.inner.pose_covariance())
+    }
+
+    /// The joint state (3 + 2L,).
+    #[getter]
+    fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        array1(py, self.inner.state().as_slice().to_vec())
+    }
+
+    /// The joint covariance (3 + 2L, 3 + 2L).
+    #[getter]
+    fn state_covariance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        dmatrix_array(py, self.inner.covariance())
+    }
+
+    /// The map as `(ids (L,), means (L, 2), covariances (L, 2, 2))`.
+    #[allow(clippy::type_complexity)]
+    fn map<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(
+        Bound<'py, PyArray1<i64>>,
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray3<f64>>,
+    )> {
+        let m = self.inner.map();
+        Ok((
+            ids_array(py, &m.ids),
+            point_array(py, &m.means)?,
+            cov2_array(py, &m.covariances)?,
+        ))
+    }
+}
+
+/// The posterior Cramér-Rao bound of the pose after every step, `(T, 3, 3)`.
+#[pyfunction]
+#[pyo3(signature = (motion_model, wheelbase, motion_params, start_pose, true_poses, true_controls, dts, observations, landmark_ids, landmarks, motion_noise, observation_noise))]
+#[allow(clippy::too_many_arguments)]
+pub fn pcrb<'py>(
+    py: Python<'py>,
+    motion_model: &str,
+    wheelbase: f64,
+    motion_params: Option<&Bound<'py, PyDict>>,
+    start_pose: [f64; 3],
+    true_poses: PyReadonlyArray2<'py, f64>,
+    true_controls: PyReadonlyArray2<'py, f64>,
+    dts: PyReadonlyArray1<'py, f64>,
+    observations: PyReadonlyArray2<'py, f64>,
+    landmark_ids: PyReadonlyArray1<'py, i64>,
+    landmarks: PyReadonlyArray2<'py, f64>,
+    motion_noise: [f64; 2],
+    observation_noise: [f64; 2],
+) -> PyResult<Bound<'py, PyArray3<f64>>> {
+    let model = crate::models::vehicle_model(motion_model, wheelbase, motion_params)?;
+    let poses: Vec<Pose> = rows::<3>(&true_poses, "true_poses")?
+        .into_iter()
+        .map(|[x, y, h]| Pose::new(x, y, h))
+        .collect();
+    let controls = controls(&true_controls, "true_controls")?;
+    let dts: Vec<f64> = dts.as_array().to_vec();
+    let obs: Vec<(usize, u64)> = observation_log(&observations, "observations")?
+        .into_iter()
+        .map(|o| (o.step, o.id))
+        .collect();
+    let ids = parse_ids(&landmark_ids, "landmark_ids")?;
+    let lms = points(&landmarks, "landmarks")?;
+    let q = noise("motion_noise", motion_noise)?;
+    let r = noise("observation_noise", observation_noise)?;
+    let truth = TrueRun {
+        start_pose: Pose::new(start_pose[0], start_pose[1], start_pose[2]),
+        poses: &poses,
+        controls: &controls,
+        dts: &dts,
+        observations: &obs,
+        landmark_ids: &ids,
+        landmarks: &lms,
+    };
+    let bound = py.detach(|| core_pcrb(&model, &truth, q, r)).py_err()?;
+    cov3_array(py, &bound)
+}
