@@ -80,7 +80,7 @@ def test_custom_executor_and_subset_match():
             return Done()
 
     ex = Inline()
-    small = run_experiment(particles=(10,), runs=2, algorithms=("fastslam2",), executor=ex, progress=False)
+    small = run_experiment(particles=(10,), runs=2, algorithms=("fastslam2",), executor=ex, progress=False, references=())
     assert ex.calls == 2
     full = run_experiment(particles=(10,), runs=2, algorithms=("lso-fastslam2", "fastslam2"), workers=2, progress=False)
     assert _same(small.runs, [r for r in full.runs if r["algorithm"] == "fastslam2"])
@@ -195,3 +195,25 @@ def test_a_dask_local_cluster_gives_the_local_numbers():
     local = run_experiment(particles=(10,), runs=2, workers=1, progress=False)
     assert remote.runs == local.runs
     np.testing.assert_array_equal(remote.traces["error"]["lso-fastslam2"], local.traces["error"]["lso-fastslam2"])
+
+
+def test_references_beside_the_filters():
+    from lsoslam import bounds
+    from lsoslam.ekf_slam import EkfSlam
+
+    res = run_experiment(particles=(10,), runs=2, algorithms=("fastslam2",), progress=False)
+    names = [r["reference"] for r in res.references]
+    assert names == ["pcrb", "pcrb", "ekf-slam", "ekf-slam", "smoother", "smoother"]
+    log = lsoslam.Simulator(seed=2).run()
+    p = bounds.pcrb(log)
+    pcrb = next(r for r in res.references if r["reference"] == "pcrb" and r["run"] == 1)
+    assert pcrb["mean_square_position"] == pytest.approx(float(np.mean(p[:, 0, 0] + p[:, 1, 1])), rel=1e-12)
+    ekf = next(r for r in res.references if r["reference"] == "ekf-slam" and r["run"] == 1)
+    m = metrics.evaluate(log, EkfSlam().run(log))
+    assert ekf["mean_localization_error"] == m["mean_localization_error"]
+    table = {r["method"]: r for r in res.reference_table()}
+    assert table["pcrb"]["ratio_to_bound"] == pytest.approx(1.0)
+    assert set(table) == {"fastslam2", "pcrb", "ekf-slam", "smoother"}
+    assert "Errors and their limits" in res.format_tables()
+    with pytest.raises(ValueError, match="references"):
+        run_experiment(particles=(10,), runs=1, references=("kalman",), progress=False)

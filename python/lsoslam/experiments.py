@@ -119,6 +119,35 @@ def run_task(
     return {"row": row, "elapsed": float(m["elapsed"]), "traces": traces}
 
 
+#: The references run beside the filters on every run (``references=`` of run_experiment).
+REFERENCES = ("pcrb", "ekf-slam", "smoother")
+_REFERENCE_LABELS = {"pcrb": "PCRB (bound)", "ekf-slam": "EKF-SLAM", "smoother": "batch smoother"}
+
+
+def run_reference(name: str, run: int, seed: int, preset: str) -> dict:
+    """One reference on one run's log: the posterior Cramer-Rao bound, EKF-SLAM or the batch
+    smoother. Returns the mean square position error over steps (for the bound: the mean trace
+    of its position block), the mean localization error (for the bound: the mean of
+    ``sqrt(trace)``), and for the bound its per-step ``sqrt(trace)`` when ``run == 0``."""
+    from . import bounds, smoother
+    from .ekf_slam import EkfSlam
+
+    log = Simulator(preset=preset, seed=seed).run()
+    row: dict[str, Any] = {"reference": name, "run": int(run), "seed": int(seed)}
+    trace = None
+    if name == "pcrb":
+        p = bounds.pcrb(log)
+        t = p[:, 0, 0] + p[:, 1, 1]
+        row.update(mean_square_position=float(t.mean()), mean_localization_error=float(np.sqrt(t).mean()), rmse_landmarks=math.nan)
+        trace = np.sqrt(t) if run == 0 else None
+    else:
+        res = EkfSlam().run(log) if name == "ekf-slam" else smoother.smooth(log)
+        m = metrics.evaluate(log, res)
+        row.update(mean_square_position=m["rmse_position"] ** 2, mean_localization_error=m["mean_localization_error"], rmse_landmarks=m["rmse_landmarks"])
+        trace = metrics.position_errors(log, res) if run == 0 else None
+    return {"row": row, "trace": trace}
+
+
 @dataclass
 class ExperimentResult:
     """The outcome of :func:`run_experiment`.
@@ -148,6 +177,7 @@ class ExperimentResult:
     traces: dict = field(default_factory=dict)
     elapsed: dict = field(default_factory=dict)
     settings: dict = field(default_factory=dict)
+    references: list = field(default_factory=list)
 
     # -- helpers ----------------------------------------------------------------------
 
@@ -262,6 +292,31 @@ class ExperimentResult:
                             "paper_neff_mean": PAPER_NEFF_N20.get(alg) if n == 20 else None})
         return out
 
+    def reference_table(self) -> list[dict]:
+        """Errors beside their limits, as RMS over every step of every run (the bound's
+        trace bounds each step's mean square error, so this is the comparison it allows):
+        the algorithms per N, EKF-SLAM, the batch smoother (all data, past and future) and
+        the filtering PCRB; with the mean localization error for reference."""
+        out = []
+        bound = [r for r in self.references if r["reference"] == "pcrb"]
+        bound_rms = math.sqrt(np.mean([r["mean_square_position"] for r in bound])) if bound else math.nan
+        for n in self.particles:
+            for alg in self.algorithms:
+                sq = self._values(alg, n, "rmse_position") ** 2
+                out.append({"method": alg, "particles": n, "rms_position_error": float(math.sqrt(sq.mean())),
+                            "rms_ci95": _rms_interval(sq),
+                            "mean_localization_error": float(self._values(alg, n, "mean_localization_error").mean()),
+                            "ratio_to_bound": float(math.sqrt(sq.mean()) / bound_rms) if bound else math.nan})
+        for name in REFERENCES:
+            rows = [r for r in self.references if r["reference"] == name]
+            if rows:
+                sq = np.array([r["mean_square_position"] for r in rows])
+                rms = math.sqrt(sq.mean())
+                out.append({"method": name, "particles": None, "rms_position_error": rms, "rms_ci95": _rms_interval(sq),
+                            "mean_localization_error": float(np.mean([r["mean_localization_error"] for r in rows])),
+                            "ratio_to_bound": rms / bound_rms if bound else math.nan})
+        return out
+
     def tables(self) -> dict:
         """Every table, by name."""
         out = {
@@ -273,6 +328,8 @@ class ExperimentResult:
         }
         if "fastslam2" in self.algorithms:
             out["paired_differences"] = self.paired_differences("fastslam2")
+        if self.references:
+            out["references"] = self.reference_table()
         return out
 
     def format_tables(self) -> str:
@@ -306,6 +363,13 @@ class ExperimentResult:
                 ["N", "algorithm", "mean difference", "runs", "CI excludes 0"],
                 [[r["particles"], lab(r["algorithm"], r["algorithm"]), _pm(r["mean_difference"], r["ci95"]), r["n_runs"],
                   "yes" if r["significant"] else "no"] for r in self.paired_differences()]))
+        if self.references:
+            parts.append(_text_table(
+                "Errors and their limits: RMS position error over all steps and runs (m), its ratio to the PCRB, and the mean localization error",
+                ["method", "N", "RMS error", "95% interval", "/ PCRB", "mean loc. error"],
+                [[_REFERENCE_LABELS.get(r["method"], lab(r["method"], r["method"])), r["particles"] or "-", _num(r["rms_position_error"]),
+                  f"{_num(r['rms_ci95'][0], 2)} to {_num(r['rms_ci95'][1], 2)}",
+                  _num(r["ratio_to_bound"], 2), _num(r["mean_localization_error"])] for r in self.reference_table()]))
         lo, hi = nees_band(3)
         parts.append(_text_table(
             f"Pose NEES (3 if consistent) and fraction of steps in the 95% chi-square(3) band [{lo:.3f}, {hi:.3f}]",
@@ -369,8 +433,11 @@ class ExperimentResult:
             ax = plot.plot_map(truth["true_poses"], truth["landmarks"], estimates, title=f"Figure 5: trajectories and maps, N = {self.largest}, run 1")
             out.append(plot.save(ax, folder / "figure5_trajectories.png"))
         if self.traces.get("error"):
-            ax = plot.plot_error({label[a]: err for a, err in self.traces["error"].items()},
-                                 title=f"Figure 6: localization error, N = {self.largest}, run 1")
+            errors = {label[a]: err for a, err in self.traces["error"].items()}
+            refs = self.traces.get("reference_error", {})
+            errors.update({_REFERENCE_LABELS[k]: v for k, v in refs.items() if k != "pcrb"})
+            ax = plot.plot_error(errors, bound=refs.get("pcrb"), bound_label="PCRB (RMS bound)", title=f"Figure 6: localization error, N = {self.largest}, run 1; "
+                                 "dashed: PCRB, sqrt(trace) of its position block")
             out.append(plot.save(ax, folder / "figure6_error.png"))
         if len(self.particles) > 1:
             rows = [{**r, "algorithm": label[r["algorithm"]]} for r in self.table2()]
@@ -391,6 +458,7 @@ def run_experiment(
     lso_kwargs: dict | None = None,
     gfa_kwargs: dict | None = None,
     progress: bool = True,
+    references: Sequence[str] = REFERENCES,
 ) -> ExperimentResult:
     """Run every (algorithm, N, run) and collect the results.
 
@@ -415,6 +483,9 @@ def run_experiment(
         Arguments of :class:`LsoOptimizer` / :class:`GfaOptimizer` (``seed`` is set per run).
     progress : bool
         Print ``done/total runs`` to stderr.
+    references : sequence of str
+        Among ``"pcrb"``, ``"ekf-slam"``, ``"smoother"``: run on each run's log beside the
+        algorithms (once per run, not per N). Default all; ``()`` for none.
     """
     particles = tuple(int(n) for n in particles)
     algorithms = tuple(algorithms)
@@ -422,6 +493,9 @@ def run_experiment(
         raise ValueError(f"particles: expected distinct counts >= 1, got {particles}")
     if not algorithms or len(set(algorithms)) != len(algorithms) or any(a not in ALGORITHMS for a in algorithms):
         raise ValueError(f"algorithms: expected distinct names among {ALGORITHMS}, got {algorithms}")
+    references = tuple(references)
+    if any(r not in REFERENCES for r in references) or len(set(references)) != len(references):
+        raise ValueError(f"references: expected distinct names among {REFERENCES}, got {references}")
     runs = int(runs)
     if runs < 1:
         raise ValueError(f"runs: expected >= 1, got {runs}")
@@ -459,12 +533,20 @@ def run_experiment(
 
         executor = ThreadPoolExecutor(max_workers=int(workers) if workers else (os.cpu_count() or 1))
     outputs: list[Any] = [None] * len(tasks)
+    reference_tasks = [(name, r, first_seed + r, preset) for name in references for r in range(runs)]
+    total = len(tasks) + len(reference_tasks)
     try:
         futures = [(i, executor.submit(run_task, *tasks[i])) for i in order]
+        reference_futures = [executor.submit(run_reference, *t) for t in reference_tasks]
         for done, (i, fut) in enumerate(futures, 1):
             outputs[i] = fut.result()
             if progress:
-                print(f"\r  {done}/{len(tasks)} runs", end="", file=sys.stderr, flush=True)
+                print(f"\r  {done}/{total} runs", end="", file=sys.stderr, flush=True)
+        reference_outputs = []
+        for done, fut in enumerate(reference_futures, len(tasks) + 1):
+            reference_outputs.append(fut.result())
+            if progress:
+                print(f"\r  {done}/{total} runs", end="", file=sys.stderr, flush=True)
         if progress:
             print(file=sys.stderr, flush=True)
     finally:
@@ -485,10 +567,21 @@ def run_experiment(
             traces["error"][alg] = tr["error"]
         if "estimates" in tr:
             traces["map"][alg] = {k: tr[k] for k in ("estimates", "landmarks", "landmark_ids", "landmark_covariances")}
+    result.references = [out["row"] for out in reference_outputs]
+    traces["reference_error"] = {out["row"]["reference"]: out["trace"] for out in reference_outputs if out["trace"] is not None}
     truth_log = Simulator(preset=preset, seed=first_seed).run()
     traces["truth"] = {"true_poses": truth_log.true_poses, "landmarks": truth_log.landmarks}
     result.traces = traces
     return result
+
+
+def _rms_interval(mean_squares: np.ndarray) -> tuple[float, float]:
+    """95% interval of an RMS over runs: the t-interval of the runs' mean square errors,
+    square-rooted (clipped at 0)."""
+    mean, half = mean_ci(np.asarray(mean_squares, dtype=float))
+    if not math.isfinite(half):
+        return (math.nan, math.nan)
+    return (math.sqrt(max(mean - half, 0.0)), math.sqrt(mean + half))
 
 
 # -- formatting helpers ------------------------------------------------------------------

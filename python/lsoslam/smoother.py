@@ -8,7 +8,6 @@ filters are measured against: the best any estimator can do with the log's data 
 
 from __future__ import annotations
 
-import math
 import time
 from typing import Any
 

@@ -126,7 +126,7 @@ def plot_neff(neff: Mapping[str, Any], *, ax: Any = None, n_particles: int | Non
     return ax
 
 
-def plot_error(errors: Mapping[str, Any], *, times: Any = None, ax: Any = None, bound: Any = None, ylabel: str = "position error (m)", title: str | None = None) -> Any:
+def plot_error(errors: Mapping[str, Any], *, times: Any = None, ax: Any = None, bound: Any = None, bound_label: str = "bound", ylabel: str = "position error (m)", title: str | None = None) -> Any:
     """Error per control step (or against ``times``) for each label; ``bound`` (T,) draws a
     reference such as a lower bound."""
     ax = _axes(ax, (8, 4))
@@ -137,7 +137,7 @@ def plot_error(errors: Mapping[str, Any], *, times: Any = None, ax: Any = None, 
     if bound is not None:
         b = np.asarray(bound, dtype=float)
         x = np.arange(len(b)) if times is None else np.asarray(times, dtype=float)
-        ax.plot(x, b, "k--", lw=1.0, label="bound")
+        ax.plot(x, b, "k--", lw=1.0, label=bound_label)
     ax.set(xlabel="control step" if times is None else "time (s)", ylabel=ylabel, title=title or "error over time")
     ax.legend()
     return ax
