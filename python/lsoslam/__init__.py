@@ -13,7 +13,7 @@ Quick start::
 
 from . import kernels, metrics, scenarios
 from . import bounds
-from ._core import WaypointUnreachableError, __version__
+from ._core import DegenerateWeightsError, WaypointUnreachableError, __version__
 from .ekf_slam import EkfSlam
 from .filters import FastSlam1, FastSlam2
 from .log import Log
@@ -24,6 +24,7 @@ from .simulator import Simulator
 __all__ = [
     "EkfSlam",
     "bounds",
+    "DegenerateWeightsError",
     "FastSlam1",
     "FastSlam2",
     "GfaOptimizer",

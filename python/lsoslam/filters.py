@@ -52,6 +52,7 @@ class _ParticleFilter:
         new_landmark_log_likelihood: float | None = None,
         feature_management: bool | dict = False,
         search_radius: float = 10.0,
+        on_degenerate: str = "reset",
     ) -> None:
         self.n_particles = as_int(n_particles, "n_particles", minimum=1, maximum=10_000_000)
         self.seed = as_seed(seed)
@@ -75,6 +76,7 @@ class _ParticleFilter:
         )
         self.feature_management = self._check_feature_management(feature_management)
         self.search_radius = as_float(search_radius, "search_radius", low=0.0, low_open=True)
+        self.on_degenerate = as_choice(on_degenerate, "on_degenerate", ("reset", "raise"))
         self._core = self._build(None)
 
     @staticmethod
@@ -107,7 +109,10 @@ class _ParticleFilter:
         }
 
     def _build(self, log: Log | None) -> Any:
-        m = self._models(log)
+        return self._core_from_models(self._models(log))
+
+    def _core_from_models(self, m: dict) -> Any:
+        self._models_in_force = m
         management = None
         if self.feature_management is not None:
             fm = {**_FEATURE_MANAGEMENT, "max_range": m["max_range"], "field_of_view": m["field_of_view"], **self.feature_management}
@@ -134,7 +139,23 @@ class _ParticleFilter:
             self.new_landmark_log_likelihood,
             management,
             self.search_radius,
+            self.on_degenerate,
         )
+
+    # -- pickling and copying ------------------------------------------------------------
+
+    def __getstate__(self) -> dict:
+        """Constructor arguments, the models in force and the core's state: an unpickled
+        (or deep-copied) filter continues exactly where this one is."""
+        state = {k: v for k, v in self.__dict__.items() if k != "_core"}
+        state["_core_state"] = self._core.get_state()
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        core_state = state.pop("_core_state")
+        self.__dict__.update(state)
+        self._core = self._core_from_models(state["_models_in_force"])
+        self._core.set_state(**core_state)
 
     # -- whole runs -------------------------------------------------------------------
 
@@ -336,6 +357,10 @@ class FastSlam2(_ParticleFilter):
         The NIS gates of ``"ml"``; defaults 4.0 and 25.0.
     new_landmark_log_likelihood : float, optional
         Montemerlo's ``log p0`` for ``"ml"``.
+    on_degenerate : {"reset", "raise"}
+        When every weight underflows at an update (observations that no particle explains):
+        ``"reset"`` (default) resets the weights to uniform and counts it in ``stats``;
+        ``"raise"`` undoes the update and raises :class:`DegenerateWeightsError`.
     search_radius : float
         ``"ml"``: only landmarks within this distance (m) of an observation's implied
         position are candidates, found through each particle's grid index, so association

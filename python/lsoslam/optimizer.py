@@ -159,6 +159,12 @@ class LsoOptimizer:
         history = {k: out[k] for k in ("best", "mean", "diversity")}
         return OptimizeResult(x=out["x"], fun=float(out["fun"]), history=history, evaluations=int(out["evaluations"]))
 
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k != "_core"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state.pop("n_lions"), state.pop("iterations"), **state)
+
     def __repr__(self) -> str:
         return f"LsoOptimizer(n_lions={self.n_lions}, iterations={self.iterations}, mode={self.mode!r}, variant={self.variant!r}, seed={self.seed})"
 
@@ -193,6 +199,12 @@ class GfaOptimizer:
         self.min_radius = as_float(min_radius, "min_radius", low=0.0)
         self.seed = as_seed(seed)
         self._core = _core.GfaOptimizer(self.iterations, self.attraction, self.rotation, self.min_radius, self.seed)
+
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k != "_core"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state.pop("iterations"), **state)
 
     def __repr__(self) -> str:
         return f"GfaOptimizer(iterations={self.iterations}, attraction={self.attraction}, rotation={self.rotation}, min_radius={self.min_radius}, seed={self.seed})"

@@ -24,6 +24,16 @@ pub enum Error {
         /// What is wrong and what was expected.
         reason: String,
     },
+    /// Every particle weight underflowed (or was NaN) at an update and the filter is set to
+    /// raise rather than reset the weights; the update was undone.
+    #[error(
+        "every particle weight underflowed at update {update} (observations far outside what any particle predicts); \
+         the update was undone. Set on_degenerate=\"reset\" to reset the weights to uniform and go on"
+    )]
+    DegenerateWeights {
+        /// 1-based index of the weighted update.
+        update: u64,
+    },
     /// The simulated vehicle could not reach a waypoint within the step budget.
     #[error(
         "waypoint {index} at ({x:.3}, {y:.3}) was not reached within {steps} control steps; \
@@ -39,6 +49,13 @@ pub enum Error {
         /// The budget that ran out.
         steps: usize,
     },
+}
+
+impl Error {
+    /// True for [`Error::DegenerateWeights`].
+    pub fn is_degenerate(&self) -> bool {
+        matches!(self, Self::DegenerateWeights { .. })
+    }
 }
 
 /// The crate's result type.

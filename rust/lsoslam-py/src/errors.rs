@@ -11,11 +11,20 @@ create_exception!(
     "The simulated vehicle could not reach a waypoint within the step budget."
 );
 
+create_exception!(
+    _core,
+    DegenerateWeightsError,
+    PyRuntimeError,
+    "Every particle weight underflowed and the filter was set to raise; the update was undone."
+);
+
 /// Maps a core error to its Python exception: bad parameters and inputs are `ValueError`,
-/// an undrivable scenario is `WaypointUnreachableError` (a `RuntimeError`).
+/// an undrivable scenario is `WaypointUnreachableError` and degenerate weights (when set to
+/// raise) `DegenerateWeightsError`, both `RuntimeError`s.
 pub fn to_py(err: Error) -> PyErr {
     match err {
         Error::WaypointUnreachable { .. } => WaypointUnreachableError::new_err(err.to_string()),
+        Error::DegenerateWeights { .. } => DegenerateWeightsError::new_err(err.to_string()),
         Error::InvalidParameter { .. } | Error::InvalidInput { .. } => {
             PyValueError::new_err(err.to_string())
         }

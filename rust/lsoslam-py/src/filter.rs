@@ -1,6 +1,9 @@
 //! `ParticleFilter`: FastSLAM 1.0 / 2.0 over the bicycle model.
 
-use lsoslam_core::filter::{FeatureManagement, MaximumLikelihood, UpdateReport, Weighting};
+use lsoslam_core::filter::{
+    FeatureManagement, FilterState, FilterStats, Landmark, MaximumLikelihood, OnDegenerate,
+    Particle, UpdateReport, Weighting,
+};
 use lsoslam_core::{
     Control, FilterConfig, ParticleFilter, Pose, Proposal, ResamplingScheme, VehicleModel,
 };
@@ -43,7 +46,7 @@ fn report_dict<'py>(py: Python<'py>, report: &UpdateReport) -> PyResult<Bound<'p
 #[pymethods]
 impl PyParticleFilter {
     #[new]
-    #[pyo3(signature = (algorithm, n_particles, seed, resampling, neff_threshold, motion_noise, observation_noise, wheelbase, start_pose, weighting, threads=None, optimizer=None, swarm_fitness="likelihood", motion_model="bicycle", motion_params=None, data_association="known", gate_reject=4.0, gate_augment=25.0, new_landmark_log_likelihood=None, feature_management=None, search_radius=10.0))]
+    #[pyo3(signature = (algorithm, n_particles, seed, resampling, neff_threshold, motion_noise, observation_noise, wheelbase, start_pose, weighting, threads=None, optimizer=None, swarm_fitness="likelihood", motion_model="bicycle", motion_params=None, data_association="known", gate_reject=4.0, gate_augment=25.0, new_landmark_log_likelihood=None, feature_management=None, search_radius=10.0, on_degenerate="reset"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         algorithm: &str,
@@ -67,6 +70,7 @@ impl PyParticleFilter {
         new_landmark_log_likelihood: Option<f64>,
         feature_management: Option<[f64; 6]>,
         search_radius: f64,
+        on_degenerate: &str,
     ) -> PyResult<Self> {
         let optimizer = match optimizer {
             Some(o) if !o.is_none() => Some(crate::optimizer::swarm_step(o)?),
@@ -110,7 +114,19 @@ impl PyParticleFilter {
                 delete_below,
             },
         );
-        let config = config.with_feature_management(management).py_err()?;
+        let on_degenerate = match on_degenerate {
+            "reset" => OnDegenerate::Reset,
+            "raise" => OnDegenerate::Raise,
+            other => {
+                return Err(value_error(format!(
+                    "on_degenerate: expected \"reset\" or \"raise\", got {other:?}"
+                )))
+            }
+        };
+        let config = config
+            .with_feature_management(management)
+            .py_err()?
+            .with_on_degenerate(on_degenerate);
         let model = crate::models::vehicle_model(motion_model, wheelbase, motion_params)?;
         let inner = ParticleFilter::new(config, model).py_err()?;
         Ok(Self { inner })
@@ -187,6 +203,124 @@ impl PyParticleFilter {
         d.set_item("degenerate_resets", out.stats.degenerate_resets)?;
         d.set_item("skipped_ekf_steps", out.stats.skipped_ekf_steps)?;
         Ok(d)
+    }
+
+    /// The filter's mutable state as a dict of arrays (for pickling).
+    fn get_state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let st = self.inner.state();
+        let d = PyDict::new(py);
+        let poses: Vec<Pose> = st.particles.iter().map(|p| p.pose).collect();
+        d.set_item("poses", pose_array(py, &poses)?)?;
+        d.set_item(
+            "pose_covs",
+            cov3_array(
+                py,
+                &st.particles.iter().map(|p| p.pose_cov).collect::<Vec<_>>(),
+            )?,
+        )?;
+        d.set_item(
+            "map_sizes",
+            PyArray1::from_vec(
+                py,
+                st.particles.iter().map(|p| p.map.len() as i64).collect(),
+            ),
+        )?;
+        let landmarks: Vec<&Landmark> = st.particles.iter().flat_map(|p| p.map.iter()).collect();
+        d.set_item(
+            "landmark_means",
+            point_array(py, &landmarks.iter().map(|l| l.mean).collect::<Vec<_>>())?,
+        )?;
+        d.set_item(
+            "landmark_covs",
+            cov2_array(py, &landmarks.iter().map(|l| l.cov).collect::<Vec<_>>())?,
+        )?;
+        d.set_item(
+            "landmark_evidence",
+            array1(py, landmarks.iter().map(|l| l.evidence).collect()),
+        )?;
+        d.set_item("log_weights", array1(py, st.log_weights.clone()))?;
+        d.set_item(
+            "association_ids",
+            PyArray1::from_vec(py, st.association_ids.clone()),
+        )?;
+        d.set_item("draws", st.draws)?;
+        d.set_item("resample_draws", st.resample_draws)?;
+        let s = st.stats;
+        d.set_item(
+            "stats",
+            (
+                s.weighted_updates,
+                s.resamples,
+                s.degenerate_resets,
+                s.skipped_ekf_steps,
+            ),
+        )?;
+        Ok(d)
+    }
+
+    /// Restores a state from [`get_state`].
+    #[allow(clippy::too_many_arguments)]
+    fn set_state(
+        &mut self,
+        poses: PyReadonlyArray2<'_, f64>,
+        pose_covs: numpy::PyReadonlyArray3<'_, f64>,
+        map_sizes: PyReadonlyArray1<'_, i64>,
+        landmark_means: PyReadonlyArray2<'_, f64>,
+        landmark_covs: numpy::PyReadonlyArray3<'_, f64>,
+        landmark_evidence: PyReadonlyArray1<'_, f64>,
+        log_weights: PyReadonlyArray1<'_, f64>,
+        association_ids: PyReadonlyArray1<'_, u64>,
+        draws: u64,
+        resample_draws: u64,
+        stats: (u64, u64, u64, u64),
+    ) -> PyResult<()> {
+        let poses = crate::convert::rows::<3>(&poses, "poses")?;
+        let covs = pose_covs.as_array();
+        let sizes = map_sizes.as_array();
+        let means = crate::convert::rows::<2>(&landmark_means, "landmark_means")?;
+        let lcovs = landmark_covs.as_array();
+        let evidence = landmark_evidence.as_array();
+        let n = poses.len();
+        let total: i64 = sizes.iter().sum();
+        if covs.shape() != [n, 3, 3]
+            || sizes.len() != n
+            || sizes.iter().any(|&s| s < 0)
+            || total as usize != means.len()
+            || lcovs.shape() != [means.len(), 2, 2]
+            || evidence.len() != means.len()
+        {
+            return Err(value_error("state: inconsistent array shapes"));
+        }
+        let mut particles = Vec::with_capacity(n);
+        let mut k = 0usize;
+        for (i, [x, y, h]) in poses.into_iter().enumerate() {
+            let mut p = Particle::new(Pose::new(x, y, h));
+            p.pose_cov = nalgebra::Matrix3::from_fn(|r, c| covs[[i, r, c]]);
+            let map: Vec<Landmark> = (k..k + sizes[i] as usize)
+                .map(|j| Landmark {
+                    mean: lsoslam_core::Point::new(means[j][0], means[j][1]),
+                    cov: nalgebra::Matrix2::from_fn(|r, c| lcovs[[j, r, c]]),
+                    evidence: evidence[j],
+                })
+                .collect();
+            k += sizes[i] as usize;
+            p.map = std::sync::Arc::new(map);
+            particles.push(p);
+        }
+        let state = FilterState {
+            particles,
+            log_weights: log_weights.as_array().to_vec(),
+            association_ids: association_ids.as_array().to_vec(),
+            draws,
+            resample_draws,
+            stats: FilterStats {
+                weighted_updates: stats.0,
+                resamples: stats.1,
+                degenerate_resets: stats.2,
+                skipped_ekf_steps: stats.3,
+            },
+        };
+        self.inner.set_state(state).py_err()
     }
 
     /// Back to the start pose with empty maps and restarted random streams.

@@ -19,6 +19,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "WaypointUnreachableError",
         m.py().get_type::<errors::WaypointUnreachableError>(),
     )?;
+    m.add(
+        "DegenerateWeightsError",
+        m.py().get_type::<errors::DegenerateWeightsError>(),
+    )?;
     m.add_class::<filter::PyParticleFilter>()?;
     m.add_class::<ekf_slam::PyEkfSlam>()?;
     m.add_function(wrap_pyfunction!(ekf_slam::pcrb, m)?)?;

@@ -44,6 +44,15 @@ impl std::str::FromStr for Weighting {
     }
 }
 
+/// What an update does when every weight underflows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OnDegenerate {
+    /// Reset the weights to uniform, count it in the stats, go on. The default.
+    Reset,
+    /// Undo the update and return [`crate::Error::DegenerateWeights`].
+    Raise,
+}
+
 /// How observations are matched to mapped landmarks.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum DataAssociation {
@@ -90,6 +99,8 @@ pub struct FilterConfig {
     pub data_association: DataAssociation,
     /// Feature management (with maximum-likelihood association only). Default none.
     pub feature_management: Option<FeatureManagement>,
+    /// Degenerate weights: reset or raise. Default [`OnDegenerate::Reset`].
+    pub on_degenerate: OnDegenerate,
 }
 
 impl FilterConfig {
@@ -110,7 +121,14 @@ impl FilterConfig {
             swarm_fitness: SwarmFitness::Likelihood,
             data_association: DataAssociation::Known,
             feature_management: None,
+            on_degenerate: OnDegenerate::Reset,
         }
+    }
+
+    /// Sets the degenerate-weights behaviour.
+    pub fn with_on_degenerate(mut self, on_degenerate: OnDegenerate) -> Self {
+        self.on_degenerate = on_degenerate;
+        self
     }
 
     /// Maximum-likelihood association (`0 < gate_reject <= gate_augment`, finite; a

@@ -28,7 +28,7 @@ use rand_pcg::Pcg64;
 use rayon::prelude::*;
 
 pub use association::{Associated, FeatureManagement, KnownAssociation, MaximumLikelihood};
-pub use config::{DataAssociation, FilterConfig, Proposal, Weighting};
+pub use config::{DataAssociation, FilterConfig, OnDegenerate, Proposal, Weighting};
 pub use ekf::{Innovation, Landmark};
 pub use gaussian::{log_density2, log_density3, sqrt_psd3};
 pub use optimize::{SwarmFitness, SwarmStep};
@@ -46,6 +46,10 @@ use crate::{Control, Measurement, Point, Pose};
 /// than the work. Results are the same either way.
 const PARALLEL_MIN_PREDICT: usize = 4096;
 const PARALLEL_MIN_UPDATE: usize = 256;
+
+/// Largest accepted magnitude of a range (m), a control component and a time step (s):
+/// beyond it squares overflow and a filter's state would turn into inf and NaN.
+const MAX_MAGNITUDE: f64 = 1e6;
 
 /// Largest accepted bearing magnitude (rad); bearings are wrapped on input.
 const MAX_BEARING: f64 = 2.0 * std::f64::consts::TAU;
@@ -76,6 +80,23 @@ pub struct FilterStats {
     pub degenerate_resets: u64,
     /// Per-particle EKF steps skipped because a covariance was not invertible.
     pub skipped_ekf_steps: u64,
+}
+
+/// The mutable state of a [`ParticleFilter`] (see [`ParticleFilter::state`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FilterState {
+    /// The particles (poses, pose covariances, maps).
+    pub particles: Vec<Particle>,
+    /// Log weights.
+    pub log_weights: Vec<f64>,
+    /// Known association: the landmark id of each map slot.
+    pub association_ids: Vec<u64>,
+    /// Random draws made (per-particle streams are keyed by it).
+    pub draws: u64,
+    /// Uniforms drawn for resampling.
+    pub resample_draws: u64,
+    /// Counters.
+    pub stats: FilterStats,
 }
 
 /// The map estimate: one entry per mapped landmark.
@@ -126,6 +147,8 @@ pub struct ParticleFilter<M: MotionModel = Bicycle> {
     weights: Vec<f64>,
     association: KnownAssociation,
     resample_rng: Pcg64,
+    /// Uniforms drawn from `resample_rng` since the reset (so a saved state can restore it).
+    resample_draws: u64,
     draws: u64,
     stats: FilterStats,
     /// The swarm's iterations at the last update (empty without a swarm step).
@@ -167,6 +190,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             weights: Vec::new(),
             association: KnownAssociation::default(),
             resample_rng: stream(config.seed, Domain::Filter),
+            resample_draws: 0,
             draws: 0,
             stats: FilterStats::default(),
             swarm_history: Vec::new(),
@@ -193,6 +217,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         self.weights = vec![1.0 / n as f64; n];
         self.association = KnownAssociation::default();
         self.resample_rng = stream(self.config.seed, Domain::Filter);
+        self.resample_draws = 0;
         self.draws = 0;
         self.stats = FilterStats::default();
         self.swarm_history.clear();
@@ -369,10 +394,13 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             .iter()
             .map(|(z, id)| (Measurement::new(z[0], wrap_angle(z[1])), *id))
             .collect();
-        Ok(self.update_unchecked(&wrapped))
+        self.update_unchecked(&wrapped)
     }
 
-    fn update_unchecked(&mut self, observations: &[(Measurement, u64)]) -> UpdateReport {
+    fn update_unchecked(&mut self, observations: &[(Measurement, u64)]) -> Result<UpdateReport> {
+        // Raising on degenerate weights undoes the update: keep the state to return to
+        // (cheap: maps are shared, not copied).
+        let snapshot = (self.config.on_degenerate == OnDegenerate::Raise).then(|| self.state());
         let mut report = UpdateReport {
             n_known: 0,
             n_new: 0,
@@ -381,7 +409,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             degenerate: false,
         };
         if observations.is_empty() {
-            return report;
+            return Ok(report);
         }
         let parallel = self.particles.len() >= PARALLEL_MIN_UPDATE;
         // Known association: one table for every particle. Maximum likelihood: each particle
@@ -493,17 +521,126 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         }
         self.stats.skipped_ekf_steps += skipped.into_inner();
         if !weights_change {
-            return report;
+            return Ok(report);
         }
         self.stats.weighted_updates += 1;
         report.degenerate = self.normalise();
+        if let (true, Some(before)) = (report.degenerate, snapshot) {
+            let update = self.stats.weighted_updates;
+            self.set_state(before)?;
+            return Err(Error::DegenerateWeights { update });
+        }
         let neff = self.neff();
         report.neff = Some(neff);
         if neff < self.config.neff_threshold * self.particles.len() as f64 {
             self.resample();
             report.resampled = true;
         }
-        report
+        Ok(report)
+    }
+
+    /// Everything that changes as the filter runs, for saving and restoring it (pickling):
+    /// restoring a state into a filter built from the same configuration continues the run
+    /// bit for bit.
+    pub fn state(&self) -> FilterState {
+        FilterState {
+            particles: self.particles.clone(),
+            log_weights: self.log_weights.clone(),
+            association_ids: self.association.ids().to_vec(),
+            draws: self.draws,
+            resample_draws: self.resample_draws,
+            stats: self.stats,
+        }
+    }
+
+    /// Restores a [`FilterState`]: particle count as configured, finite poses and weights,
+    /// landmark maps of the size the association table implies (known association).
+    pub fn set_state(&mut self, state: FilterState) -> Result<()> {
+        let n = self.config.n_particles;
+        if state.particles.len() != n || state.log_weights.len() != n {
+            return Err(Error::input(
+                "state",
+                format!(
+                    "expected {n} particles and weights, got {} and {}",
+                    state.particles.len(),
+                    state.log_weights.len()
+                ),
+            ));
+        }
+        for (i, p) in state.particles.iter().enumerate() {
+            let ok = p
+                .pose
+                .iter()
+                .chain(p.pose_cov.iter())
+                .all(|v| v.is_finite())
+                && p.map
+                    .iter()
+                    .all(|lm| lm.mean.iter().chain(lm.cov.iter()).all(|v| v.is_finite()));
+            if !ok {
+                return Err(Error::input(
+                    "state",
+                    format!("particle {i}: expected finite poses, covariances and landmarks"),
+                ));
+            }
+            if self.config.data_association == DataAssociation::Known
+                && p.map.len() != state.association_ids.len()
+            {
+                return Err(Error::input(
+                    "state",
+                    format!(
+                        "particle {i}: {} landmarks for {} known ids",
+                        p.map.len(),
+                        state.association_ids.len()
+                    ),
+                ));
+            }
+        }
+        if state
+            .log_weights
+            .iter()
+            .any(|w| w.is_nan() || *w == f64::INFINITY)
+        {
+            return Err(Error::input(
+                "state",
+                "expected log weights that are finite or -inf",
+            ));
+        }
+        let mut association = KnownAssociation::default();
+        let ids: Vec<(Measurement, u64)> = state
+            .association_ids
+            .iter()
+            .map(|&id| (Measurement::zeros(), id))
+            .collect();
+        association.associate(&ids);
+        if association.ids() != state.association_ids.as_slice() {
+            return Err(Error::input("state", "expected distinct landmark ids"));
+        }
+        let cell = match self.config.data_association {
+            DataAssociation::MaximumLikelihood(ml) => ml.search_radius,
+            DataAssociation::Known => 0.0,
+        };
+        self.particles = state.particles;
+        for p in &mut self.particles {
+            let mut index = grid::GridIndex::new(cell);
+            if cell > 0.0 {
+                index.rebuild(&p.map);
+            }
+            p.index = Arc::new(index);
+        }
+        self.log_weights = state.log_weights;
+        self.association = association;
+        self.draws = state.draws;
+        self.resample_rng = stream(self.config.seed, Domain::Filter);
+        self.resample_rng.advance(u128::from(state.resample_draws));
+        self.resample_draws = state.resample_draws;
+        self.stats = state.stats;
+        self.swarm_history.clear();
+        let degenerate_before = self.stats.degenerate_resets;
+        if self.normalise() {
+            // All -inf: restore the counters as saved.
+            self.stats.degenerate_resets = degenerate_before;
+        }
+        Ok(())
     }
 
     /// Index of the particle with the largest weight (the lowest index among ties).
@@ -568,7 +705,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                 cursor += 1;
             }
             if !batch.is_empty() {
-                let report = self.update_unchecked(&batch);
+                let report = self.update_unchecked(&batch)?;
                 out.swarm.extend(self.swarm_history.iter().map(|s| (k, *s)));
                 if let Some(neff) = report.neff {
                     out.neff.push(neff);
@@ -621,11 +758,12 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     }
 
     fn resample(&mut self) {
-        let rng = &mut self.resample_rng;
-        let indices = self
-            .config
-            .resampling
-            .resample(&self.weights, || rng.random::<f64>());
+        let (rng, count) = (&mut self.resample_rng, &mut self.resample_draws);
+        // One u64 per uniform: `count` lets a restored state advance a fresh stream to here.
+        let indices = self.config.resampling.resample(&self.weights, || {
+            *count += 1;
+            rng.random::<f64>()
+        });
         self.particles = indices.iter().map(|&i| self.particles[i].clone()).collect();
         let n = self.particles.len() as f64;
         self.log_weights.iter_mut().for_each(|w| *w = 0.0);
@@ -934,10 +1072,19 @@ where
 
 pub(crate) fn validate_control(control: &Control, dt: f64) -> Result<()> {
     finite("control", control.as_slice())?;
-    if !(dt.is_finite() && dt > 0.0) {
+    if control.iter().any(|c| c.abs() > MAX_MAGNITUDE) {
+        return Err(Error::input(
+            "control",
+            format!(
+                "expected components within +-{MAX_MAGNITUDE:e}, got [{}, {}]",
+                control[0], control[1]
+            ),
+        ));
+    }
+    if !(dt.is_finite() && dt > 0.0 && dt <= MAX_MAGNITUDE) {
         return Err(Error::input(
             "dt",
-            format!("expected a finite time step > 0 s, got {dt}"),
+            format!("expected a finite time step > 0 s and <= {MAX_MAGNITUDE:e} s, got {dt}"),
         ));
     }
     Ok(())
@@ -945,10 +1092,13 @@ pub(crate) fn validate_control(control: &Control, dt: f64) -> Result<()> {
 
 pub(crate) fn validate_observations(name: &str, observations: &[(Measurement, u64)]) -> Result<()> {
     for (k, (z, id)) in observations.iter().enumerate() {
-        if !(z[0].is_finite() && z[0] > 0.0) {
+        if !(z[0].is_finite() && z[0] > 0.0 && z[0] <= MAX_MAGNITUDE) {
             return Err(Error::input(
                 name,
-                format!("row {k}: expected a finite range > 0 m, got {}", z[0]),
+                format!(
+                    "row {k}: expected a finite range > 0 m and <= {MAX_MAGNITUDE:e} m, got {}",
+                    z[0]
+                ),
             ));
         }
         if !(z[1].is_finite() && z[1].abs() <= MAX_BEARING) {
@@ -1031,4 +1181,81 @@ pub(crate) fn validate_run(
         start = end;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A filter that has mapped landmark 0 and moved on, with every weight forced to zero.
+    fn degenerate(on: OnDegenerate) -> Result<ParticleFilter> {
+        let config = FilterConfig::new(Proposal::Optimal)
+            .with_n_particles(8)?
+            .with_seed(1)
+            .with_on_degenerate(on);
+        let mut f = ParticleFilter::new(config, Bicycle::new(4.0)?)?;
+        f.predict(&Control::new(3.0, 0.0), 0.025)?;
+        f.update(&[(Measurement::new(10.0, 0.1), 0)])?;
+        f.predict(&Control::new(3.0, 0.0), 0.025)?;
+        f.log_weights
+            .iter_mut()
+            .for_each(|w| *w = f64::NEG_INFINITY);
+        Ok(f)
+    }
+
+    #[test]
+    fn degenerate_weights_reset_to_uniform_and_are_counted() -> Result<()> {
+        let mut f = degenerate(OnDegenerate::Reset)?;
+        let report = f.update(&[(Measurement::new(9.9, 0.1), 0)])?;
+        assert!(report.degenerate);
+        assert_eq!(f.stats().degenerate_resets, 1);
+        assert!(f.weights().iter().all(|&w| w == 1.0 / 8.0));
+        assert!(f.estimate().iter().all(|v| v.is_finite()));
+        Ok(())
+    }
+
+    #[test]
+    fn degenerate_weights_raise_and_undo_the_update() -> Result<()> {
+        let mut f = degenerate(OnDegenerate::Raise)?;
+        let before = f.state();
+        let outcome = f.update(&[(Measurement::new(9.9, 0.1), 0)]);
+        assert!(
+            matches!(outcome, Err(Error::DegenerateWeights { .. })),
+            "{outcome:?}"
+        );
+        let after = f.state();
+        assert_eq!(after.particles, before.particles);
+        assert_eq!(after.draws, before.draws);
+        assert_eq!(after.stats, before.stats);
+        Ok(())
+    }
+
+    #[test]
+    fn a_restored_state_continues_bit_for_bit() -> Result<()> {
+        let config = FilterConfig::new(Proposal::Optimal)
+            .with_n_particles(30)?
+            .with_seed(5)
+            .with_neff_threshold(1.0)?;
+        let mut a = ParticleFilter::new(config.clone(), Bicycle::new(4.0)?)?;
+        let mut b = ParticleFilter::new(config, Bicycle::new(4.0)?)?;
+        let steps = |f: &mut ParticleFilter, k0: usize, k1: usize| -> Result<()> {
+            for k in k0..k1 {
+                f.predict(&Control::new(3.0, 0.05), 0.025)?;
+                if k % 9 == 8 {
+                    f.update(&[
+                        (Measurement::new(10.0 - 0.01 * k as f64, 0.2), 0),
+                        (Measurement::new(20.0, -0.4), 1),
+                    ])?;
+                }
+            }
+            Ok(())
+        };
+        steps(&mut a, 0, 100)?;
+        b.set_state(a.state())?;
+        steps(&mut a, 100, 200)?;
+        steps(&mut b, 100, 200)?;
+        assert!(a.stats().resamples > 0);
+        assert_eq!(a.state(), b.state());
+        Ok(())
+    }
 }
