@@ -830,13 +830,6 @@ def test_lso_minimize_rejects_bad_objectives(f, name):
     expect_reject(lambda: opt.minimize(f, [0.0, 0.0], [1.0, 1.0]), name)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: the values returned by a callable objective are converted leniently: complex "
-    "(imaginary part silently dropped, only a ComplexWarning), bool, numeric strings, object "
-    "arrays and None (-> NaN -> fitness inf) are accepted, unlike every other entry point, which "
-    "rejects complex/bool/str/object with a ValueError",
-)
 @pytest.mark.parametrize("dtype", [complex, bool, str, object, "none"])
 def test_lso_minimize_rejects_non_real_objective_values(dtype):
     opt = lsoslam.LsoOptimizer(n_lions=6, iterations=2, seed=1)
@@ -875,11 +868,6 @@ def test_lso_minimize_stays_in_box(center, log_width, d, f):
     assert np.isfinite(res.fun) or f == "rosenbrock"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: LsoOptimizer.minimize returns x outside the finite box (inf) when upper - lower "
-    "overflows to inf (e.g. lower=-1e308, upper=1e308): the step is step_fraction * (high - low) = inf",
-)
 @pytest.mark.parametrize("f", ["sphere", "callable"])
 def test_lso_minimize_huge_finite_box(f):
     lo, hi = np.array([-1e308, 0.0]), np.array([1e308, 1.0])
@@ -913,21 +901,8 @@ HUGE_CASES = [(k, a, i) for k, a in KERNEL_ARRAY_ARGS for i in range(np.asarray(
     (k, a, None) for k, a in KERNEL_SCALAR_ARGS
 ]
 # Observed failing (inf/NaN output, no error) when this file was written.
-HUGE_BUGS = {
-    ("range_bearing_jacobians", "pose", 0), ("range_bearing_jacobians", "pose", 1),
-    ("range_bearing_jacobians", "landmark", 0), ("range_bearing_jacobians", "landmark", 1),
-    ("landmark_update", "mean", 0), ("landmark_update", "mean", 1),
-    ("landmark_update", "cov", 0), ("landmark_update", "cov", 3),
-    ("landmark_update", "pose", 0), ("landmark_update", "pose", 1),
-    ("landmark_update", "observation_noise", 0), ("landmark_update", "observation_noise", 1),
-    ("pose_proposal_update", "pose", 0), ("pose_proposal_update", "pose", 1),
-    ("pose_proposal_update", "pose_cov", 0), ("pose_proposal_update", "pose_cov", 4),
-    ("pose_proposal_update", "landmark_mean", 0), ("pose_proposal_update", "landmark_mean", 1),
-    ("pose_proposal_update", "landmark_cov", 0), ("pose_proposal_update", "landmark_cov", 3),
-    ("pose_proposal_update", "observation_noise", 0), ("pose_proposal_update", "observation_noise", 1),
-    ("new_landmark", "z", 0),
-    ("new_landmark", "observation_noise", 0), ("new_landmark", "observation_noise", 1),
-}
+# Fixed: the kernels bound their inputs as the filters do (see lsoslam.kernels).
+HUGE_BUGS: set = set()
 HUGE_XFAIL = pytest.mark.xfail(
     strict=True,
     reason="BUG: kernels accept a finite 1e300 component (the filters reject > 1e6) and return "
@@ -955,11 +930,6 @@ def test_kernels_huge_finite_inputs(kernel, arg, index):
 Z_KERNELS = ("landmark_update", "pose_proposal_update", "new_landmark")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: kernels.landmark_update / pose_proposal_update / new_landmark accept a measurement "
-    "z with range <= 0 or |bearing| > 4 pi (FastSlam*.update rejects both with a ValueError)",
-)
 @pytest.mark.parametrize("kernel", Z_KERNELS)
 @pytest.mark.parametrize("z", [[0.0, 0.3], [-1.0, 0.3], [4.8, 4 * math.pi + 0.1], [4.8, -100.0]])
 def test_kernels_reject_bad_measurements(kernel, z):

@@ -121,13 +121,18 @@ def _read_lines(path: Path) -> list[tuple[int, list[str]]]:
     return out
 
 
+# Largest magnitude accepted for any number in a data file: epoch times are about 1e9 s and
+# coordinates metres; beyond this differences and squares would overflow downstream.
+_MAX_VALUE = 1e12
+
+
 def _parse_float(path: Path, line: int, token: str, what: str) -> float:
     try:
         value = float(token)
     except ValueError:
         raise ValueError(f"{path}:{line}: expected a number for {what}, got {token!r}") from None
-    if not math.isfinite(value):
-        raise ValueError(f"{path}:{line}: expected a finite number for {what}, got {token!r}")
+    if not math.isfinite(value) or abs(value) > _MAX_VALUE:
+        raise ValueError(f"{path}:{line}: expected a finite number within +-{_MAX_VALUE:g} for {what}, got {token!r}")
     return value
 
 
@@ -157,9 +162,10 @@ def _read_table(path: Path, columns: tuple[str, ...]) -> tuple[np.ndarray, np.nd
             for f, name in zip(fields, columns):
                 _parse_float(path, n, f, name)  # raises with the offending field
             raise  # pragma: no cover
-        if not np.isfinite(values[i]).all():
-            k = int(np.argmax(~np.isfinite(values[i])))
-            raise ValueError(f"{path}:{n}: expected a finite number for {columns[k]}, got {fields[k]!r}")
+        bad = ~np.isfinite(values[i]) | (np.abs(values[i]) > _MAX_VALUE)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise ValueError(f"{path}:{n}: expected a finite number within +-{_MAX_VALUE:g} for {columns[k]}, got {fields[k]!r}")
         lines[i] = n
     return values, lines
 
@@ -291,6 +297,8 @@ def load_mrclam(
 
     # Landmarks: subject x y x_std y_std.
     lm, lm_lines = _read_table(p_lm, ("subject", "x", "y", "x_std", "y_std"))
+    if len(lm) == 0:
+        raise ValueError(f"{p_lm}: expected at least one landmark row, found none")
     lm_ids = _check_integral(p_lm, lm, lm_lines, 0, "subject")
     for i, (s, n) in enumerate(zip(lm_ids.tolist(), lm_lines.tolist())):
         if s not in seen_subjects or s in _MRCLAM_ROBOT_SUBJECTS:
@@ -476,10 +484,10 @@ def _mat_vector(path: Path, d: dict, name: str, n: int | None = None) -> np.ndar
     v = a.ravel().astype(float)
     if n is not None and len(v) != n:
         raise ValueError(f"{path}: {name}: expected {n} samples, got {len(v)}")
-    bad = ~np.isfinite(v)
+    bad = ~np.isfinite(v) | (np.abs(v) > _MAX_VALUE)
     if bad.any():
         i = int(np.argmax(bad))
-        raise ValueError(f"{path}: {name}[{i + 1}]: expected a finite number, got {v[i]!r}")
+        raise ValueError(f"{path}: {name}[{i + 1}]: expected a finite number within +-{_MAX_VALUE:g}, got {v[i]!r}")
     return v
 
 

@@ -2,7 +2,8 @@
 building your own filters. Each validates its arguments like the classes do.
 
 Noise is given as standard deviations ``[range (m), bearing (rad)]``; poses are
-``[x, y, heading]``.
+``[x, y, heading]``. As in the filters, positions, controls, ranges and noise beyond 1e6 (and
+covariances beyond 1e12) are rejected, and a measurement needs 0 < range and |bearing| <= 4 pi.
 """
 
 from __future__ import annotations
@@ -27,6 +28,33 @@ __all__ = [
 ]
 
 
+# The magnitudes the filters accept (their validation): beyond them squares overflow.
+_MAX = 1e6
+_MAX_COV = 1e12
+
+
+def _bounded(value: Any, name: str, shape: tuple, limit: float = _MAX) -> np.ndarray:
+    arr = as_array(value, name, shape)
+    if (np.abs(arr) > limit).any():
+        raise ValueError(f"{name}: expected values within +-{limit:g}, got {arr.tolist()}")
+    return arr
+
+
+def _measurement(z: Any) -> np.ndarray:
+    """``[range, bearing]`` as the filters accept it: 0 < range <= 1e6 m, |bearing| <= 4 pi."""
+    arr = as_array(z, "z", (2,))
+    if not (0.0 < arr[0] <= _MAX) or abs(arr[1]) > 4 * np.pi:
+        raise ValueError(f"z: expected a range in (0, 1e6] m and a bearing within +-4 pi rad, got {arr.tolist()}")
+    return arr
+
+
+def _noise(value: Any) -> np.ndarray:
+    arr = as_noise(value, "observation_noise", positive=True)
+    if (arr > _MAX).any():
+        raise ValueError(f"observation_noise: expected standard deviations <= {_MAX:g}, got {arr.tolist()}")
+    return arr
+
+
 def wrap_angle(angle: Any) -> Any:
     """Wrap angles (scalar or any array) into [-pi, pi); the library's one wrap function."""
     arr = as_array(angle, "angle", (None,) * np.ndim(angle), finite=False)
@@ -36,22 +64,22 @@ def wrap_angle(angle: Any) -> Any:
 
 def bicycle_predict(pose: Any, control: Any, dt: float, wheelbase: float) -> np.ndarray:
     """Next pose of the bicycle model (paper eq. 14)."""
-    return _core.bicycle_predict(as_array(pose, "pose", (3,)), as_array(control, "control", (2,)), _dt(dt), _wb(wheelbase))
+    return _core.bicycle_predict(_bounded(pose, "pose", (3,)), _bounded(control, "control", (2,)), _dt(dt), _wb(wheelbase))
 
 
 def bicycle_jacobians(pose: Any, control: Any, dt: float, wheelbase: float) -> tuple[np.ndarray, np.ndarray]:
     """Jacobians of :func:`bicycle_predict`: ``(d/d pose (3, 3), d/d control (3, 2))``."""
-    return _core.bicycle_jacobians(as_array(pose, "pose", (3,)), as_array(control, "control", (2,)), _dt(dt), _wb(wheelbase))
+    return _core.bicycle_jacobians(_bounded(pose, "pose", (3,)), _bounded(control, "control", (2,)), _dt(dt), _wb(wheelbase))
 
 
 def range_bearing(pose: Any, landmark: Any) -> np.ndarray:
     """Noise-free ``[range, bearing]`` of ``landmark`` from ``pose`` (paper eq. 15)."""
-    return _core.range_bearing(as_array(pose, "pose", (3,)), as_array(landmark, "landmark", (2,)))
+    return _core.range_bearing(_bounded(pose, "pose", (3,)), _bounded(landmark, "landmark", (2,)))
 
 
 def range_bearing_jacobians(pose: Any, landmark: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(z (2,), dz/d pose (2, 3), dz/d landmark (2, 2))``."""
-    return _core.range_bearing_jacobians(as_array(pose, "pose", (3,)), as_array(landmark, "landmark", (2,)))
+    return _core.range_bearing_jacobians(_bounded(pose, "pose", (3,)), _bounded(landmark, "landmark", (2,)))
 
 
 def landmark_update(mean: Any, cov: Any, pose: Any, z: Any, observation_noise: Any) -> tuple[np.ndarray, ...]:
@@ -60,11 +88,11 @@ def landmark_update(mean: Any, cov: Any, pose: Any, z: Any, observation_noise: A
     Returns ``(mean (2,), cov (2, 2), residual (2,), innovation_cov (2, 2))``.
     """
     return _core.landmark_update(
-        as_array(mean, "mean", (2,)),
-        as_array(cov, "cov", (2, 2)),
-        as_array(pose, "pose", (3,)),
-        as_array(z, "z", (2,)),
-        as_noise(observation_noise, "observation_noise", positive=True),
+        _bounded(mean, "mean", (2,)),
+        _bounded(cov, "cov", (2, 2), _MAX_COV),
+        _bounded(pose, "pose", (3,)),
+        _measurement(z),
+        _noise(observation_noise),
     )
 
 
@@ -72,19 +100,19 @@ def pose_proposal_update(pose: Any, pose_cov: Any, landmark_mean: Any, landmark_
     """One FastSLAM 2.0 proposal step: EKF update of the pose by one mapped landmark with
     measurement covariance ``Hf Pf Hf' + R``. Returns ``(pose (3,), pose_cov (3, 3))``."""
     return _core.pose_proposal_update(
-        as_array(pose, "pose", (3,)),
-        as_array(pose_cov, "pose_cov", (3, 3)),
-        as_array(landmark_mean, "landmark_mean", (2,)),
-        as_array(landmark_cov, "landmark_cov", (2, 2)),
-        as_array(z, "z", (2,)),
-        as_noise(observation_noise, "observation_noise", positive=True),
+        _bounded(pose, "pose", (3,)),
+        _bounded(pose_cov, "pose_cov", (3, 3), _MAX_COV),
+        _bounded(landmark_mean, "landmark_mean", (2,)),
+        _bounded(landmark_cov, "landmark_cov", (2, 2), _MAX_COV),
+        _measurement(z),
+        _noise(observation_noise),
     )
 
 
 def new_landmark(pose: Any, z: Any, observation_noise: Any) -> tuple[np.ndarray, np.ndarray]:
     """A new landmark from a measurement: ``(mean (2,), cov (2, 2))`` with
     ``cov = G R G'``, ``G = Hf^-1`` (Probabilistic Robotics Table 13.2)."""
-    return _core.new_landmark(as_array(pose, "pose", (3,)), as_array(z, "z", (2,)), as_noise(observation_noise, "observation_noise", positive=True))
+    return _core.new_landmark(_bounded(pose, "pose", (3,)), _measurement(z), _noise(observation_noise))
 
 
 def resample(weights: Any, scheme: str, uniforms: Any) -> np.ndarray:

@@ -147,13 +147,16 @@ class LsoOptimizer:
         hi = as_array(upper, "upper", (lo.shape[0],))
         if lo.shape[0] == 0 or (lo >= hi).any():
             raise ValueError("lower, upper: expected at least one dimension and lower < upper in each")
+        with np.errstate(over="ignore"):
+            if not np.isfinite(hi - lo).all():
+                raise ValueError("lower, upper: expected a box whose width upper - lower is finite in each dimension")
         if isinstance(f, str):
             as_choice(f, "f", BUILTIN_OBJECTIVES)
             if observer is not None:
                 raise ValueError("observer: only supported with a Python callable objective")
             out = self._core.minimize_builtin(f, lo, hi)
         elif callable(f):
-            out = self._core.minimize_callable(f, lo, hi, observer)
+            out = self._core.minimize_callable(_checked_objective(f), lo, hi, observer)
         else:
             raise ValueError(f"f: expected a callable or one of {BUILTIN_OBJECTIVES}, got {f!r}")
         history = {k: out[k] for k in ("best", "mean", "diversity")}
@@ -167,6 +170,20 @@ class LsoOptimizer:
 
     def __repr__(self) -> str:
         return f"LsoOptimizer(n_lions={self.n_lions}, iterations={self.iterations}, mode={self.mode!r}, variant={self.variant!r}, seed={self.seed})"
+
+
+def _checked_objective(f: Callable[[np.ndarray], Any]) -> Callable[[np.ndarray], np.ndarray]:
+    """``f`` with its values checked like every other input: real numbers, shape (n,)."""
+
+    def checked(x: np.ndarray) -> np.ndarray:
+        values = np.asarray(f(x))
+        if values.dtype.kind not in "fiu":
+            raise ValueError(f"f: expected it to return real numbers of shape ({len(x)},), got dtype {values.dtype}")
+        if values.shape != (len(x),):
+            raise ValueError(f"f: expected it to return shape ({len(x)},), got {values.shape}")
+        return values.astype(np.float64, copy=False)
+
+    return checked
 
 
 class GfaOptimizer:
