@@ -1,9 +1,8 @@
-use nalgebra::{Matrix3, Matrix3x2};
+use nalgebra::{Matrix3x2, Vector3};
 
-use super::motion::{MotionJacobians, MotionModel};
-use crate::angle::wrap_angle;
+use super::motion::{BodyMotion, MotionModel};
 use crate::error::{finite, positive, Error, Result};
-use crate::{Control, Pose};
+use crate::Control;
 
 /// A car with Ackermann steering whose pose is that of a sensor mounted off the rear axle:
 /// the Victoria Park model of Guivant and Nebot (2001), control `[v_e, alpha]` with `v_e`
@@ -63,22 +62,7 @@ impl MotionModel for Ackermann {
         Ok(())
     }
 
-    #[inline]
-    fn predict(&self, pose: &Pose, control: &Control, dt: f64) -> Pose {
-        self.predict_with_jacobians(pose, control, dt).0
-    }
-
-    #[inline]
-    fn jacobians(&self, pose: &Pose, control: &Control, dt: f64) -> MotionJacobians {
-        self.predict_with_jacobians(pose, control, dt).1
-    }
-
-    fn predict_with_jacobians(
-        &self,
-        pose: &Pose,
-        control: &Control,
-        dt: f64,
-    ) -> (Pose, MotionJacobians) {
+    fn body_motion(&self, control: &Control, dt: f64) -> BodyMotion {
         let (ve, alpha) = (control[0], control[1]);
         let (l, h, a, b) = (
             self.wheelbase,
@@ -91,36 +75,20 @@ impl MotionModel for Ackermann {
         let k = self.speed_factor(alpha);
         let v = ve / k;
         let w = v * t / l;
-        let (s, c) = pose[2].sin_cos();
-        let lever_x = a * s + b * c; // d(lever_x)/d phi = lever_y
-        let lever_y = a * c - b * s; // d(lever_y)/d phi = -lever_x
-        let next = Pose::new(
-            pose[0] + dt * (v * c - w * lever_x),
-            pose[1] + dt * (v * s + w * lever_y),
-            wrap_angle(pose[2] + dt * w),
-        );
-        #[rustfmt::skip]
-        let pose_jac = Matrix3::new(
-            1.0, 0.0, dt * (-v * s - w * lever_y),
-            0.0, 1.0, dt * (v * c - w * lever_x),
-            0.0, 0.0, 1.0,
-        );
-        // d/d v_e and d/d alpha through v and w.
+        // In the body frame the sensor moves forward by v - w b and left by w a.
+        // d/d v_e and d/d alpha through v and w:
         let (dv_dve, dw_dve) = (1.0 / k, t / (l * k));
         let dv_dalpha = ve * sec2 * h / (l * k * k);
         let dw_dalpha = (dv_dalpha * t + v * sec2) / l;
         #[rustfmt::skip]
         let control_jac = Matrix3x2::new(
-            dt * (dv_dve * c - dw_dve * lever_x), dt * (dv_dalpha * c - dw_dalpha * lever_x),
-            dt * (dv_dve * s + dw_dve * lever_y), dt * (dv_dalpha * s + dw_dalpha * lever_y),
-            dt * dw_dve,                          dt * dw_dalpha,
+            dt * (dv_dve - dw_dve * b), dt * (dv_dalpha - dw_dalpha * b),
+            dt * dw_dve * a,            dt * dw_dalpha * a,
+            dt * dw_dve,                dt * dw_dalpha,
         );
-        (
-            next,
-            MotionJacobians {
-                pose: pose_jac,
-                control: control_jac,
-            },
-        )
+        BodyMotion {
+            delta: Vector3::new(dt * (v - w * b), dt * w * a, dt * w),
+            control_jac,
+        }
     }
 }

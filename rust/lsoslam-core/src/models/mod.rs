@@ -9,7 +9,7 @@ mod unicycle;
 mod vehicle;
 
 pub use ackermann::Ackermann;
-pub use motion::{Bicycle, MotionJacobians, MotionModel};
+pub use motion::{Bicycle, BodyMotion, MotionJacobians, MotionModel};
 pub use noise::Noise2;
 pub use observation::{ObservationJacobians, ObservationModel, RangeBearing};
 pub use unicycle::Unicycle;

@@ -1,4 +1,4 @@
-use nalgebra::{Matrix3, Matrix3x2};
+use nalgebra::{Matrix3, Matrix3x2, Vector3};
 
 use crate::angle::wrap_angle;
 use crate::error::{positive, Result};
@@ -13,8 +13,60 @@ pub struct MotionJacobians {
     pub control: Matrix3x2<f64>,
 }
 
+/// One control step as a motion of the vehicle in its own frame at the start of the step:
+/// `[forward, left, turn]`, and its derivative with respect to the control.
+///
+/// Every model here is invariant to the pose it starts from (a step drives the same way
+/// wherever the vehicle stands), so a step is `pose' = pose (+) delta`: the body motion
+/// rotated by the heading and added. The filters use this to predict many particles through
+/// the same control with the step's trigonometry computed once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyMotion {
+    /// `[forward (m), left (m), turn (rad)]`.
+    pub delta: Vector3<f64>,
+    /// d delta / d control (3x2).
+    pub control_jac: Matrix3x2<f64>,
+}
+
+impl BodyMotion {
+    /// `pose (+) delta` for a pose whose heading has sine `sin` and cosine `cos`: the
+    /// compounding of Smith, Self and Cheeseman; the heading is wrapped.
+    #[inline]
+    pub fn apply(&self, pose: &Pose, sin: f64, cos: f64) -> Pose {
+        let d = &self.delta;
+        Pose::new(
+            pose[0] + cos * d[0] - sin * d[1],
+            pose[1] + sin * d[0] + cos * d[1],
+            wrap_angle(pose[2] + d[2]),
+        )
+    }
+
+    /// The Jacobians of [`BodyMotion::apply`]: `d pose'/d pose = [I, J R delta_xy; 0, 1]` and
+    /// `d pose'/d control = blockdiag(R, 1) d delta/d control`, with `R` the heading's rotation.
+    #[inline]
+    pub fn jacobians(&self, sin: f64, cos: f64) -> MotionJacobians {
+        let d = &self.delta;
+        let (wx, wy) = (cos * d[0] - sin * d[1], sin * d[0] + cos * d[1]);
+        #[rustfmt::skip]
+        let pose = Matrix3::new(
+            1.0, 0.0, -wy,
+            0.0, 1.0,  wx,
+            0.0, 0.0,  1.0,
+        );
+        let b = &self.control_jac;
+        #[rustfmt::skip]
+        let control = Matrix3x2::new(
+            cos * b[(0, 0)] - sin * b[(1, 0)], cos * b[(0, 1)] - sin * b[(1, 1)],
+            sin * b[(0, 0)] + cos * b[(1, 0)], sin * b[(0, 1)] + cos * b[(1, 1)],
+            b[(2, 0)],                         b[(2, 1)],
+        );
+        MotionJacobians { pose, control }
+    }
+}
+
 /// A vehicle model `pose' = f(pose, control, dt)` with its Jacobians, used for the truth in the
-/// simulator and for prediction in the filters.
+/// simulator and for prediction in the filters. A model defines its step once, as a
+/// [`BodyMotion`]; prediction and Jacobians follow from it.
 pub trait MotionModel: Send + Sync {
     /// Checks a finite control against the model's domain (e.g. a steer angle the car can
     /// make); the filters call it before predicting. Default: every finite control.
@@ -22,30 +74,42 @@ pub trait MotionModel: Send + Sync {
         Ok(())
     }
 
+    /// The step of `control` applied for `dt` seconds, in the vehicle's frame.
+    fn body_motion(&self, control: &Control, dt: f64) -> BodyMotion;
+
     /// The pose after applying `control` for `dt` seconds; the heading is wrapped.
-    fn predict(&self, pose: &Pose, control: &Control, dt: f64) -> Pose;
+    #[inline]
+    fn predict(&self, pose: &Pose, control: &Control, dt: f64) -> Pose {
+        let (s, c) = pose[2].sin_cos();
+        self.body_motion(control, dt).apply(pose, s, c)
+    }
 
     /// The Jacobians of [`MotionModel::predict`] at `(pose, control, dt)`.
-    fn jacobians(&self, pose: &Pose, control: &Control, dt: f64) -> MotionJacobians;
+    #[inline]
+    fn jacobians(&self, pose: &Pose, control: &Control, dt: f64) -> MotionJacobians {
+        let (s, c) = pose[2].sin_cos();
+        self.body_motion(control, dt).jacobians(s, c)
+    }
 
-    /// Both at once; models override it to share the trigonometry.
+    /// Both at once, sharing the trigonometry.
+    #[inline]
     fn predict_with_jacobians(
         &self,
         pose: &Pose,
         control: &Control,
         dt: f64,
     ) -> (Pose, MotionJacobians) {
-        (
-            self.predict(pose, control, dt),
-            self.jacobians(pose, control, dt),
-        )
+        let (s, c) = pose[2].sin_cos();
+        let step = self.body_motion(control, dt);
+        (step.apply(pose, s, c), step.jacobians(s, c))
     }
 }
 
 /// Bailey's bicycle ("ACFR") vehicle, the paper's eq. (14): control `[V, G]`, with G the steer
 /// angle relative to the body and `wheelbase` the distance between the axles.
 ///
-/// `x += V dt cos(phi + G)`, `y += V dt sin(phi + G)`, `phi += V dt sin(G) / wheelbase`.
+/// `x += V dt cos(phi + G)`, `y += V dt sin(phi + G)`, `phi += V dt sin(G) / wheelbase`;
+/// in the body frame `delta = V dt [cos G, sin G, sin(G) / wheelbase]`.
 /// (Note `sin(G) / wheelbase`, not `sin(G / wheelbase)`.)
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Bicycle {
@@ -68,57 +132,21 @@ impl Bicycle {
 
 impl MotionModel for Bicycle {
     #[inline]
-    fn predict(&self, pose: &Pose, control: &Control, dt: f64) -> Pose {
+    fn body_motion(&self, control: &Control, dt: f64) -> BodyMotion {
         let (speed, steer) = (control[0], control[1]);
         let distance = speed * dt;
-        let course = pose[2] + steer;
-        Pose::new(
-            pose[0] + distance * course.cos(),
-            pose[1] + distance * course.sin(),
-            wrap_angle(pose[2] + distance * steer.sin() / self.wheelbase),
-        )
-    }
-
-    #[inline]
-    fn jacobians(&self, pose: &Pose, control: &Control, dt: f64) -> MotionJacobians {
-        self.predict_with_jacobians(pose, control, dt).1
-    }
-
-    #[inline]
-    fn predict_with_jacobians(
-        &self,
-        pose: &Pose,
-        control: &Control,
-        dt: f64,
-    ) -> (Pose, MotionJacobians) {
-        let (speed, steer) = (control[0], control[1]);
-        let distance = speed * dt;
-        let (s, c) = (pose[2] + steer).sin_cos();
         let (sg, cg) = steer.sin_cos();
-        let next = Pose::new(
-            pose[0] + distance * c,
-            pose[1] + distance * s,
-            wrap_angle(pose[2] + distance * sg / self.wheelbase),
-        );
-        #[rustfmt::skip]
-        let pose_jac = Matrix3::new(
-            1.0, 0.0, -distance * s,
-            0.0, 1.0,  distance * c,
-            0.0, 0.0,  1.0,
-        );
+        let l = self.wheelbase;
         #[rustfmt::skip]
         let control_jac = Matrix3x2::new(
-            dt * c,                   -distance * s,
-            dt * s,                    distance * c,
-            dt * sg / self.wheelbase,  distance * cg / self.wheelbase,
+            dt * cg,      -distance * sg,
+            dt * sg,       distance * cg,
+            dt * sg / l,   distance * cg / l,
         );
-        (
-            next,
-            MotionJacobians {
-                pose: pose_jac,
-                control: control_jac,
-            },
-        )
+        BodyMotion {
+            delta: Vector3::new(distance * cg, distance * sg, distance * sg / l),
+            control_jac,
+        }
     }
 }
 
@@ -165,6 +193,21 @@ mod tests {
         let (next, jac) = model.predict_with_jacobians(&pose, &control, 0.025);
         assert_eq!(next, model.predict(&pose, &control, 0.025));
         assert_eq!(jac, model.jacobians(&pose, &control, 0.025));
+        Ok(())
+    }
+
+    #[test]
+    fn bicycle_step_is_the_papers_equation_14() -> crate::Result<()> {
+        let model = Bicycle::new(4.0)?;
+        for (phi, steer) in [(0.7, 0.2), (3.1, -0.5), (-3.0, 0.52), (-1.2, 0.0)] {
+            let (pose, control, dt) = (Pose::new(1.0, -2.0, phi), Control::new(3.0, steer), 0.025);
+            let next = model.predict(&pose, &control, dt);
+            let d = 3.0 * dt;
+            assert_relative_eq!(next[0], 1.0 + d * (phi + steer).cos(), epsilon = 1e-14);
+            assert_relative_eq!(next[1], -2.0 + d * (phi + steer).sin(), epsilon = 1e-14);
+            let turn = wrap_angle(phi + d * steer.sin() / 4.0);
+            assert_relative_eq!(next[2], turn, epsilon = 1e-14);
+        }
         Ok(())
     }
 

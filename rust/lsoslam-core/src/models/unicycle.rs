@@ -1,8 +1,7 @@
-use nalgebra::{Matrix3, Matrix3x2};
+use nalgebra::{Matrix3x2, Vector3};
 
-use super::motion::{MotionJacobians, MotionModel};
-use crate::angle::wrap_angle;
-use crate::{Control, Pose};
+use super::motion::{BodyMotion, MotionModel};
+use crate::Control;
 
 /// A unicycle driven by odometry commands `[v, omega]` (m/s, rad/s), integrated at the
 /// midpoint heading: `x += v dt cos(phi + omega dt / 2)`, `y += v dt sin(phi + omega dt / 2)`,
@@ -13,48 +12,20 @@ pub struct Unicycle;
 
 impl MotionModel for Unicycle {
     #[inline]
-    fn predict(&self, pose: &Pose, control: &Control, dt: f64) -> Pose {
-        self.predict_with_jacobians(pose, control, dt).0
-    }
-
-    #[inline]
-    fn jacobians(&self, pose: &Pose, control: &Control, dt: f64) -> MotionJacobians {
-        self.predict_with_jacobians(pose, control, dt).1
-    }
-
-    #[inline]
-    fn predict_with_jacobians(
-        &self,
-        pose: &Pose,
-        control: &Control,
-        dt: f64,
-    ) -> (Pose, MotionJacobians) {
+    fn body_motion(&self, control: &Control, dt: f64) -> BodyMotion {
         let (v, omega) = (control[0], control[1]);
-        let (s, c) = (pose[2] + 0.5 * omega * dt).sin_cos();
         let d = v * dt;
-        let next = Pose::new(
-            pose[0] + d * c,
-            pose[1] + d * s,
-            wrap_angle(pose[2] + omega * dt),
-        );
-        #[rustfmt::skip]
-        let pose_jac = Matrix3::new(
-            1.0, 0.0, -d * s,
-            0.0, 1.0,  d * c,
-            0.0, 0.0,  1.0,
-        );
+        // The chord of the step leaves at half the turn: [d cos(w dt/2), d sin(w dt/2)].
+        let (s, c) = (0.5 * omega * dt).sin_cos();
         #[rustfmt::skip]
         let control_jac = Matrix3x2::new(
             dt * c, -0.5 * d * dt * s,
             dt * s,  0.5 * d * dt * c,
             0.0,     dt,
         );
-        (
-            next,
-            MotionJacobians {
-                pose: pose_jac,
-                control: control_jac,
-            },
-        )
+        BodyMotion {
+            delta: Vector3::new(d * c, d * s, omega * dt),
+            control_jac,
+        }
     }
 }

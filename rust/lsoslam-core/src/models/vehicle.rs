@@ -1,8 +1,8 @@
 use super::ackermann::Ackermann;
-use super::motion::{Bicycle, MotionJacobians, MotionModel};
+use super::motion::{Bicycle, BodyMotion, MotionModel};
 use super::unicycle::Unicycle;
 use crate::error::Result;
-use crate::{Control, Pose};
+use crate::Control;
 
 /// One of the vehicle models, chosen at run time (the Python binding and the dataset logs
 /// name theirs). Dispatches to the model; filters and the simulator are generic over
@@ -28,34 +28,11 @@ impl MotionModel for VehicleModel {
     }
 
     #[inline]
-    fn predict(&self, pose: &Pose, control: &Control, dt: f64) -> Pose {
+    fn body_motion(&self, control: &Control, dt: f64) -> BodyMotion {
         match self {
-            Self::Bicycle(m) => m.predict(pose, control, dt),
-            Self::Unicycle(m) => m.predict(pose, control, dt),
-            Self::Ackermann(m) => m.predict(pose, control, dt),
-        }
-    }
-
-    #[inline]
-    fn jacobians(&self, pose: &Pose, control: &Control, dt: f64) -> MotionJacobians {
-        match self {
-            Self::Bicycle(m) => m.jacobians(pose, control, dt),
-            Self::Unicycle(m) => m.jacobians(pose, control, dt),
-            Self::Ackermann(m) => m.jacobians(pose, control, dt),
-        }
-    }
-
-    #[inline]
-    fn predict_with_jacobians(
-        &self,
-        pose: &Pose,
-        control: &Control,
-        dt: f64,
-    ) -> (Pose, MotionJacobians) {
-        match self {
-            Self::Bicycle(m) => m.predict_with_jacobians(pose, control, dt),
-            Self::Unicycle(m) => m.predict_with_jacobians(pose, control, dt),
-            Self::Ackermann(m) => m.predict_with_jacobians(pose, control, dt),
+            Self::Bicycle(m) => m.body_motion(control, dt),
+            Self::Unicycle(m) => m.body_motion(control, dt),
+            Self::Ackermann(m) => m.body_motion(control, dt),
         }
     }
 }
@@ -63,6 +40,7 @@ impl MotionModel for VehicleModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Pose;
     use approx::assert_relative_eq;
 
     fn check_jacobians(model: &VehicleModel, pose: Pose, control: Control, dt: f64) {
