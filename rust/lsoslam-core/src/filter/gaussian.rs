@@ -49,12 +49,26 @@ pub fn log_density3(d: &Vector3<f64>, p: &Matrix3<f64>) -> f64 {
 /// A matrix `L` with `L L' = p` for a symmetric positive semi-definite `p` (Cholesky when it
 /// succeeds, otherwise an eigen square root with negative round-off clamped to zero).
 pub fn sqrt_psd3(p: &Matrix3<f64>) -> Matrix3<f64> {
+    sqrt_psd3_log_det(p).0
+}
+
+/// [`sqrt_psd3`] and, when `p` is positive definite (its Cholesky factor exists), `log det p`.
+pub fn sqrt_psd3_log_det(p: &Matrix3<f64>) -> (Matrix3<f64>, Option<f64>) {
     if let Some(chol) = p.cholesky() {
-        return chol.l();
+        let l = chol.l();
+        let log_det = 2.0 * (l[(0, 0)] * l[(1, 1)] * l[(2, 2)]).ln();
+        return (l, log_det.is_finite().then_some(log_det));
     }
     let eig = SymmetricEigen::new(symmetrised(p));
     let roots = eig.eigenvalues.map(|l| l.max(0.0).sqrt());
-    eig.eigenvectors * Matrix3::from_diagonal(&roots)
+    (eig.eigenvectors * Matrix3::from_diagonal(&roots), None)
+}
+
+/// `log N(x; mean, L L')` at a draw `x = mean + L n`, from the standard normal `n` and
+/// `log det(L L')`: no solve needed.
+#[inline]
+pub fn log_density3_of_draw(n: &Vector3<f64>, log_det: f64) -> f64 {
+    -0.5 * n.norm_squared() - 0.5 * (3.0 * (2.0 * PI).ln() + log_det)
 }
 
 /// `(p + p') / 2`.

@@ -18,6 +18,7 @@ mod gaussian;
 pub mod grid;
 mod optimize;
 mod particle;
+mod shared_prediction;
 
 use std::sync::Arc;
 
@@ -33,6 +34,8 @@ pub use ekf::{Innovation, Landmark};
 pub use gaussian::{log_density2, log_density3, sqrt_psd3};
 pub use optimize::{SwarmFitness, SwarmStep};
 pub use particle::Particle;
+use shared_prediction::SegmentMoments;
+pub use shared_prediction::SharedPrediction;
 
 use crate::angle::wrap_angle;
 use crate::error::{finite, Error, Result};
@@ -85,8 +88,11 @@ pub struct FilterStats {
 /// The mutable state of a [`ParticleFilter`] (see [`ParticleFilter::state`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FilterState {
-    /// The particles (poses, pose covariances, maps).
+    /// The particles (poses, pose covariances, maps) as the last update left them, before
+    /// `pending`.
     pub particles: Vec<Particle>,
+    /// FastSLAM 2.0: the prediction since the last update, not yet applied to `particles`.
+    pub pending: SharedPrediction,
     /// Log weights.
     pub log_weights: Vec<f64>,
     /// Known association: the landmark id of each map slot.
@@ -154,6 +160,14 @@ pub struct ParticleFilter<M: MotionModel = Bicycle> {
     /// The swarm's iterations at the last update (empty without a swarm step).
     swarm_history: Vec<IterationState>,
     pool: Option<Arc<rayon::ThreadPool>>,
+    /// FastSLAM 2.0: the prediction since the last update (see [`SharedPrediction`]); the
+    /// particles are materialised from it at the next update. Always empty in FastSLAM 1.0.
+    pending: SharedPrediction,
+    /// `(sin, cos)` of each particle's stored heading, or empty when not computed: a pure
+    /// function of `particles`, so it never needs saving.
+    heading_trig: Vec<(f64, f64)>,
+    /// FastSLAM 2.0: moments of the particles and weights as the last update left them.
+    moments: Option<SegmentMoments>,
 }
 
 impl<M: MotionModel + Clone> ParticleFilter<M> {
@@ -195,6 +209,9 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             stats: FilterStats::default(),
             swarm_history: Vec::new(),
             pool,
+            pending: SharedPrediction::default(),
+            heading_trig: Vec::new(),
+            moments: None,
             motion,
             sensor: RangeBearing,
             config,
@@ -221,6 +238,41 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         self.draws = 0;
         self.stats = FilterStats::default();
         self.swarm_history.clear();
+        self.pending = SharedPrediction::default();
+        self.heading_trig.clear();
+        self.begin_segment();
+    }
+
+    /// After the particles or weights changed (an update, a reset, a restore): the heading
+    /// trigonometry and, for FastSLAM 2.0, the moments the per-step estimate comes from.
+    fn begin_segment(&mut self) {
+        if self.heading_trig.len() != self.particles.len() {
+            self.heading_trig = self.particles.iter().map(|p| p.pose[2].sin_cos()).collect();
+        }
+        self.moments = (self.config.proposal == Proposal::Optimal)
+            .then(|| SegmentMoments::new(&self.particles, &self.weights, &self.heading_trig));
+    }
+
+    /// FastSLAM 2.0: applies the pending prediction to every particle.
+    fn materialise(&mut self) {
+        if self.pending.is_empty() {
+            return;
+        }
+        let pending = self.pending;
+        let trig = &self.heading_trig;
+        let parallel = self.particles.len() >= PARALLEL_MIN_PREDICT;
+        for_each_particle(
+            self.pool.as_deref(),
+            parallel,
+            &mut self.particles,
+            &mut self.log_weights,
+            |i, p, _| {
+                let (s, c) = trig[i];
+                (p.pose, p.pose_cov) = pending.apply(&p.pose, &p.pose_cov, s, c);
+            },
+        );
+        self.pending = SharedPrediction::default();
+        self.heading_trig.clear();
     }
 
     /// The configuration.
@@ -233,9 +285,15 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         &self.motion
     }
 
-    /// The particles.
-    pub fn particles(&self) -> &[Particle] {
-        &self.particles
+    /// The particles, with any pending FastSLAM 2.0 prediction applied.
+    pub fn particles(&self) -> Vec<Particle> {
+        let mut out = self.particles.clone();
+        if !self.pending.is_empty() {
+            for (p, &(s, c)) in out.iter_mut().zip(&self.heading_trig) {
+                (p.pose, p.pose_cov) = self.pending.apply(&p.pose, &p.pose_cov, s, c);
+            }
+        }
+        out
     }
 
     /// Normalised weights (sum to one).
@@ -265,23 +323,43 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
 
     /// The pose estimate: weighted mean position and circular weighted mean heading.
     pub fn estimate(&self) -> Pose {
-        let (mut x, mut y, mut s, mut c) = (0.0, 0.0, 0.0, 0.0);
-        for (p, &w) in self.particles.iter().zip(&self.weights) {
-            x += w * p.pose[0];
-            y += w * p.pose[1];
-            let (sin, cos) = p.pose[2].sin_cos();
-            s += w * sin;
-            c += w * cos;
-        }
-        Pose::new(x, y, s.atan2(c))
+        self.estimate_with_covariance().0
     }
 
     /// The covariance of the estimate: `sum w_i (P_i + d_i d_i')` with `d_i` the particle's
     /// offset from [`ParticleFilter::estimate`] (heading wrapped) and `P_i` its predicted
     /// pose covariance (FastSLAM 2.0 between observations; zero otherwise).
     pub fn covariance(&self) -> Matrix3<f64> {
-        let mean = self.estimate();
-        self.covariance_about(&mean)
+        self.estimate_with_covariance().1
+    }
+
+    /// [`ParticleFilter::estimate`] and [`ParticleFilter::covariance`] together. FastSLAM
+    /// 2.0 takes both from the moments of the last update and the pending prediction, in
+    /// O(1); FastSLAM 1.0 sums over the particles.
+    pub fn estimate_with_covariance(&self) -> (Pose, Matrix3<f64>) {
+        if let Some(moments) = &self.moments {
+            return moments.estimate(&self.pending);
+        }
+        let (mut x, mut y, mut s, mut c) = (0.0, 0.0, 0.0, 0.0);
+        let fresh;
+        let trig = if self.heading_trig.len() == self.particles.len() {
+            &self.heading_trig
+        } else {
+            fresh = self
+                .particles
+                .iter()
+                .map(|p| p.pose[2].sin_cos())
+                .collect::<Vec<_>>();
+            &fresh
+        };
+        for ((p, &w), &(sin, cos)) in self.particles.iter().zip(&self.weights).zip(trig) {
+            x += w * p.pose[0];
+            y += w * p.pose[1];
+            s += w * sin;
+            c += w * cos;
+        }
+        let mean = Pose::new(x, y, s.atan2(c));
+        (mean, self.covariance_about(&mean))
     }
 
     fn covariance_about(&self, mean: &Pose) -> Matrix3<f64> {
@@ -346,38 +424,31 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         let parallel = self.particles.len() >= PARALLEL_MIN_PREDICT;
         match self.config.proposal {
             Proposal::Optimal => {
-                let q = self.motion_cov;
-                for_each_particle(
-                    self.pool.as_deref(),
-                    parallel,
-                    &mut self.particles,
-                    &mut self.log_weights,
-                    |_, p, _| {
-                        // Bailey's predict: Pv = Gv Pv Gv' + Gu Q Gu', Jacobians at the prior pose.
-                        let (next, jac) = motion.predict_with_jacobians(&p.pose, control, dt);
-                        p.pose_cov = gaussian::symmetrised(
-                            &(jac.pose * p.pose_cov * jac.pose.transpose()
-                                + jac.control * q * jac.control.transpose()),
-                        );
-                        p.pose = next;
-                    },
-                );
+                // Bailey's predict, Pv = Gv Pv Gv' + Gu Q Gu', once for every particle.
+                let step = motion.body_motion(control, dt);
+                self.pending.advance(&step, &self.motion_cov);
             }
             Proposal::Motion => {
                 let sigma = self.config.motion_noise.sigma();
                 let seed = self.config.seed;
+                if self.heading_trig.len() != self.particles.len() {
+                    self.heading_trig =
+                        self.particles.iter().map(|p| p.pose[2].sin_cos()).collect();
+                }
                 for_each_particle(
                     self.pool.as_deref(),
                     parallel,
                     &mut self.particles,
-                    &mut self.log_weights,
-                    |i, p, _| {
+                    &mut self.heading_trig,
+                    |i, p, trig| {
                         let mut rng = keyed(seed, Domain::Particle, draw, i as u64);
                         let nv: f64 = rng.sample(StandardNormal);
                         let ng: f64 = rng.sample(StandardNormal);
                         let noisy =
                             Control::new(control[0] + sigma[0] * nv, control[1] + sigma[1] * ng);
-                        p.pose = motion.predict(&p.pose, &noisy, dt);
+                        let (s, c) = *trig;
+                        p.pose = motion.body_motion(&noisy, dt).apply(&p.pose, s, c);
+                        *trig = p.pose[2].sin_cos();
                     },
                 );
             }
@@ -398,9 +469,33 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     }
 
     fn update_unchecked(&mut self, observations: &[(Measurement, u64)]) -> Result<UpdateReport> {
+        if observations.is_empty() {
+            return Ok(UpdateReport {
+                n_known: 0,
+                n_new: 0,
+                neff: None,
+                resampled: false,
+                degenerate: false,
+            });
+        }
         // Raising on degenerate weights undoes the update: keep the state to return to
         // (cheap: maps are shared, not copied).
         let snapshot = (self.config.on_degenerate == OnDegenerate::Raise).then(|| self.state());
+        self.materialise();
+        if self.config.proposal == Proposal::Optimal {
+            // The update samples new poses.
+            self.heading_trig.clear();
+        }
+        let outcome = self.update_particles(observations, snapshot);
+        self.begin_segment();
+        outcome
+    }
+
+    fn update_particles(
+        &mut self,
+        observations: &[(Measurement, u64)],
+        snapshot: Option<FilterState>,
+    ) -> Result<UpdateReport> {
         let mut report = UpdateReport {
             n_known: 0,
             n_new: 0,
@@ -408,9 +503,6 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             resampled: false,
             degenerate: false,
         };
-        if observations.is_empty() {
-            return Ok(report);
-        }
         let parallel = self.particles.len() >= PARALLEL_MIN_UPDATE;
         // Known association: one table for every particle. Maximum likelihood: each particle
         // decides at its own predicted pose, against its own map.
@@ -545,6 +637,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     pub fn state(&self) -> FilterState {
         FilterState {
             particles: self.particles.clone(),
+            pending: self.pending,
             log_weights: self.log_weights.clone(),
             association_ids: self.association.ids().to_vec(),
             draws: self.draws,
@@ -595,6 +688,19 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                 ));
             }
         }
+        let pending_ok = state
+            .pending
+            .offset
+            .iter()
+            .chain(state.pending.cov.iter())
+            .all(|v| v.is_finite())
+            && (self.config.proposal == Proposal::Optimal || state.pending.is_empty());
+        if !pending_ok {
+            return Err(Error::input(
+                "state",
+                "expected a finite pending prediction (FastSLAM 2.0 only)",
+            ));
+        }
         if state
             .log_weights
             .iter()
@@ -635,11 +741,14 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         self.resample_draws = state.resample_draws;
         self.stats = state.stats;
         self.swarm_history.clear();
+        self.pending = state.pending;
+        self.heading_trig.clear();
         let degenerate_before = self.stats.degenerate_resets;
         if self.normalise() {
             // All -inf: restore the counters as saved.
             self.stats.degenerate_resets = degenerate_before;
         }
+        self.begin_segment();
         Ok(())
     }
 
@@ -713,8 +822,8 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     out.resampled.push(report.resampled);
                 }
             }
-            let estimate = self.estimate();
-            out.covariances.push(self.covariance_about(&estimate));
+            let (estimate, covariance) = self.estimate_with_covariance();
+            out.covariances.push(covariance);
             out.estimates.push(estimate);
         }
         out.map = self.map();
@@ -765,6 +874,9 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             rng.random::<f64>()
         });
         self.particles = indices.iter().map(|&i| self.particles[i].clone()).collect();
+        if self.heading_trig.len() == indices.len() {
+            self.heading_trig = indices.iter().map(|&i| self.heading_trig[i]).collect();
+        }
         let n = self.particles.len() as f64;
         self.log_weights.iter_mut().for_each(|w| *w = 0.0);
         self.weights.iter_mut().for_each(|w| *w = 1.0 / n);
@@ -796,6 +908,8 @@ pub(crate) struct Proposed {
     pub cov: Matrix3<f64>,
     /// The draw from the proposal.
     pub sample: Pose,
+    /// `log q(sample)` when the proposal's covariance was positive definite.
+    pub sample_log_density: Option<f64>,
     /// Log-likelihood of the observations at the sample under the particle's map.
     pub log_likelihood: f64,
     /// The log-weight increment at the sample.
@@ -826,10 +940,29 @@ impl ParticleUpdate<'_> {
         rng: &mut impl rand::Rng,
         assoc: &Associated,
     ) -> Proposed {
+        let mut proposed = self.sample_proposal(p, rng, assoc);
+        let log_likelihood = self.log_likelihood(&p.map, &proposed.sample, assoc);
+        proposed.log_likelihood = log_likelihood;
+        if self.weighting == Weighting::Sample {
+            proposed.increment = self.sample_weight(&proposed, &proposed.sample, log_likelihood);
+        }
+        proposed
+    }
+
+    /// Steps 1-2: the proposal by sequential EKF updates of the pose, and one draw from it.
+    /// `log_likelihood` is left at 0 and `increment` is the marginal likelihood (Weighting::
+    /// Marginal's weight; computed only then).
+    fn sample_proposal(
+        &self,
+        p: &Particle,
+        rng: &mut impl rand::Rng,
+        assoc: &Associated,
+    ) -> Proposed {
         let (prior_pose, prior_cov) = (p.pose, p.pose_cov);
         let (mut mean, mut cov) = (prior_pose, prior_cov);
         let mut marginal = 0.0;
         let mut failures = 0;
+        let marginal_weight = self.weighting == Weighting::Marginal;
         for (z, slot) in &assoc.known {
             match ekf::update_pose_proposal(
                 self.sensor,
@@ -839,26 +972,23 @@ impl ParticleUpdate<'_> {
                 z,
                 self.observation_cov,
             ) {
-                Some(innovation) => marginal += innovation.log_likelihood(),
+                Some(innovation) if marginal_weight => marginal += innovation.log_likelihood(),
+                Some(_) => {}
                 None => failures += 1,
             }
         }
-        let sample = sample_pose(&mean, &cov, rng);
-        let log_likelihood = self.log_likelihood(&p.map, &sample, assoc);
-        let mut proposed = Proposed {
+        let (sample, sample_log_density) = sample_pose(&mean, &cov, rng);
+        Proposed {
             prior_pose,
             prior_cov,
             mean,
             cov,
             sample,
-            log_likelihood,
+            sample_log_density,
+            log_likelihood: 0.0,
             increment: marginal,
             failures,
-        };
-        if self.weighting == Weighting::Sample {
-            proposed.increment = self.sample_weight(&proposed, &sample, log_likelihood);
         }
-        proposed
     }
 
     /// The log weight increment of a pose: `likelihood * prior / proposal` there for
@@ -875,7 +1005,10 @@ impl ParticleUpdate<'_> {
             &pose_difference(pose, &proposed.prior_pose),
             &proposed.prior_cov,
         );
-        let proposal = log_density3(&pose_difference(pose, &proposed.mean), &proposed.cov);
+        let proposal = match proposed.sample_log_density {
+            Some(at_sample) if *pose == proposed.sample => at_sample,
+            _ => log_density3(&pose_difference(pose, &proposed.mean), &proposed.cov),
+        };
         log_likelihood + prior - proposal
     }
 
@@ -970,15 +1103,43 @@ impl ParticleUpdate<'_> {
         let known = &assoc.known;
         match self.proposal {
             Proposal::Optimal if !known.is_empty() => {
-                let proposed = self.propose(p, rng, assoc);
-                proposed.failures
-                    + self.finish(p, log_w, proposed.sample, proposed.increment, assoc)
+                // As propose + finish, with the likelihood at the sample taken from the
+                // landmark updates' innovations (same pose, same prior landmarks).
+                let mut proposed = self.sample_proposal(p, rng, assoc);
+                let mut failures = proposed.failures;
+                p.pose = proposed.sample;
+                p.pose_cov = Matrix3::zeros();
+                let mut log_likelihood = 0.0;
+                for (z, slot) in known {
+                    log_likelihood += match self.update_indexed(p, *slot, z) {
+                        Some(innovation) => innovation.log_likelihood(),
+                        None => {
+                            failures += 1;
+                            ekf::landmark_innovation(
+                                self.sensor,
+                                &p.map[*slot],
+                                &p.pose,
+                                z,
+                                self.observation_cov,
+                            )
+                            .log_likelihood()
+                        }
+                    };
+                }
+                proposed.log_likelihood = log_likelihood;
+                if self.weighting == Weighting::Sample {
+                    proposed.increment =
+                        self.sample_weight(&proposed, &proposed.sample, log_likelihood);
+                }
+                *log_w += proposed.increment;
+                self.add_new_landmarks(p, log_w, assoc);
+                failures
             }
             Proposal::Optimal => {
                 // Nothing mapped observed: sample the pose from its prediction before mapping
                 // (and before feature management, which needs a pose).
                 if !assoc.new.is_empty() || self.feature_management.is_some() {
-                    p.pose = sample_pose(&p.pose, &p.pose_cov, rng);
+                    p.pose = sample_pose(&p.pose, &p.pose_cov, rng).0;
                     p.pose_cov = Matrix3::zeros();
                 }
                 self.add_new_landmarks(p, log_w, assoc);
@@ -999,15 +1160,18 @@ impl ParticleUpdate<'_> {
     }
 }
 
-/// A draw from `N(mean, cov)`, heading wrapped.
-fn sample_pose(mean: &Pose, cov: &Matrix3<f64>, rng: &mut impl rand::Rng) -> Pose {
+/// A draw from `N(mean, cov)`, heading wrapped, and its log density when `cov` is positive
+/// definite.
+fn sample_pose(mean: &Pose, cov: &Matrix3<f64>, rng: &mut impl rand::Rng) -> (Pose, Option<f64>) {
     let n = Vector3::new(
         rng.sample(StandardNormal),
         rng.sample(StandardNormal),
         rng.sample(StandardNormal),
     );
-    let x = mean + sqrt_psd3(cov) * n;
-    Pose::new(x[0], x[1], wrap_angle(x[2]))
+    let (root, log_det) = gaussian::sqrt_psd3_log_det(cov);
+    let x = mean + root * n;
+    let density = log_det.map(|d| gaussian::log_density3_of_draw(&n, d));
+    (Pose::new(x[0], x[1], wrap_angle(x[2])), density)
 }
 
 /// `a - b` with the heading difference wrapped.
@@ -1016,14 +1180,17 @@ pub fn pose_difference(a: &Pose, b: &Pose) -> Vector3<f64> {
     Vector3::new(a[0] - b[0], a[1] - b[1], wrap_angle(a[2] - b[2]))
 }
 
-fn for_each_particle<F>(
+/// `f(i, particle, extra)` for every particle and its entry of `extra` (a log weight, a
+/// heading's trigonometry), on the pool when `parallel`.
+fn for_each_particle<T, F>(
     pool: Option<&rayon::ThreadPool>,
     parallel: bool,
     particles: &mut [Particle],
-    log_weights: &mut [f64],
+    log_weights: &mut [T],
     f: F,
 ) where
-    F: Fn(usize, &mut Particle, &mut f64) + Send + Sync,
+    T: Send,
+    F: Fn(usize, &mut Particle, &mut T) + Send + Sync,
 {
     if !parallel {
         for (i, (p, w)) in particles.iter_mut().zip(log_weights.iter_mut()).enumerate() {
