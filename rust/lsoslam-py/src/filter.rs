@@ -2,7 +2,7 @@
 
 use lsoslam_core::filter::{
     FeatureManagement, FilterState, FilterStats, Landmark, MaximumLikelihood, OnDegenerate,
-    Particle, UpdateReport, Weighting,
+    Particle, SharedPrediction, UpdateReport, Weighting,
 };
 use lsoslam_core::{
     Control, FilterConfig, ParticleFilter, Pose, Proposal, ResamplingScheme, VehicleModel,
@@ -243,6 +243,12 @@ impl PyParticleFilter {
             "association_ids",
             PyArray1::from_vec(py, st.association_ids.clone()),
         )?;
+        d.set_item(
+            "pending_offset",
+            array1(py, st.pending.offset.as_slice().to_vec()),
+        )?;
+        d.set_item("pending_cov", matrix(py, &st.pending.cov)?)?;
+        d.set_item("pending_steps", st.pending.steps)?;
         d.set_item("draws", st.draws)?;
         d.set_item("resample_draws", st.resample_draws)?;
         let s = st.stats;
@@ -270,6 +276,9 @@ impl PyParticleFilter {
         landmark_evidence: PyReadonlyArray1<'_, f64>,
         log_weights: PyReadonlyArray1<'_, f64>,
         association_ids: PyReadonlyArray1<'_, u64>,
+        pending_offset: PyReadonlyArray1<'_, f64>,
+        pending_cov: PyReadonlyArray2<'_, f64>,
+        pending_steps: u64,
         draws: u64,
         resample_draws: u64,
         stats: (u64, u64, u64, u64),
@@ -304,10 +313,23 @@ impl PyParticleFilter {
                 })
                 .collect();
             k += sizes[i] as usize;
-            p.map = std::sync::Arc::new(map);
+            p.map = map.into();
             particles.push(p);
         }
+        let offset = pending_offset.as_array();
+        let pcov = pending_cov.as_array();
+        if offset.len() != 3 || pcov.shape() != [3, 3] {
+            return Err(value_error(
+                "state: expected pending_offset of shape (3,) and pending_cov of shape (3, 3)",
+            ));
+        }
+        let pending = SharedPrediction {
+            offset: Pose::new(offset[0], offset[1], offset[2]),
+            cov: nalgebra::Matrix3::from_fn(|r, c| pcov[[r, c]]),
+            steps: pending_steps,
+        };
         let state = FilterState {
+            pending,
             particles,
             log_weights: log_weights.as_array().to_vec(),
             association_ids: association_ids.as_array().to_vec(),

@@ -9,8 +9,8 @@ use std::collections::HashMap;
 
 use nalgebra::Matrix2;
 
-use super::ekf::Landmark;
 use super::grid::GridIndex;
+use super::landmark_map::LandmarkMap;
 use super::particle::Particle;
 use crate::models::ObservationModel;
 use crate::{Measurement, Pose};
@@ -185,7 +185,7 @@ impl FeatureManagement {
     pub(crate) fn apply<O: ObservationModel>(
         &self,
         sensor: &O,
-        map: &mut Vec<Landmark>,
+        map: &mut LandmarkMap,
         index: &GridIndex,
         pose: &Pose,
         seen: &[usize],
@@ -202,7 +202,7 @@ impl FeatureManagement {
             .iter()
             .filter(|&&s| s < first_new && !seen.contains(&s))
         {
-            let lm = &mut map[slot];
+            let lm = map.get_mut(slot);
             let z = sensor.predict(pose, &lm.mean);
             if z[0] < self.max_range && z[1].abs() < self.field_of_view {
                 lm.evidence -= self.missed;
@@ -210,11 +210,11 @@ impl FeatureManagement {
             }
         }
         for &slot in seen {
-            map[slot].evidence += self.seen;
+            map.get_mut(slot).evidence += self.seen;
         }
-        for lm in &mut map[first_new..] {
-            lm.evidence = self.initial;
-            any_deleted |= lm.evidence < self.delete_below;
+        for slot in first_new..map.len() {
+            map.get_mut(slot).evidence = self.initial;
+            any_deleted |= self.initial < self.delete_below;
         }
         if any_deleted {
             map.retain(|lm| lm.evidence >= self.delete_below);

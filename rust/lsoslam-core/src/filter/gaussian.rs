@@ -25,12 +25,15 @@ pub fn log_density2(v: &Vector2<f64>, s: &Matrix2<f64>) -> Option<f64> {
 /// `log N(d; 0, p)` for a 3-D pose difference. A covariance that is only positive
 /// semi-definite is regularised by flooring its eigenvalues at `EIGEN_FLOOR * trace`.
 pub fn log_density3(d: &Vector3<f64>, p: &Matrix3<f64>) -> f64 {
-    if let Some(chol) = p.cholesky() {
-        let l = chol.l_dirty();
+    if let Some(l) = cholesky3(p) {
         let log_det = 2.0 * (l[(0, 0)] * l[(1, 1)] * l[(2, 2)]).ln();
         if log_det.is_finite() {
-            let y = chol.solve(d);
-            return -0.5 * d.dot(&y) - 0.5 * (3.0 * (2.0 * PI).ln() + log_det);
+            // |L^-1 d|^2 by forward substitution.
+            let y0 = d[0] / l[(0, 0)];
+            let y1 = (d[1] - l[(1, 0)] * y0) / l[(1, 1)];
+            let y2 = (d[2] - l[(2, 0)] * y0 - l[(2, 1)] * y1) / l[(2, 2)];
+            let quad = y0 * y0 + y1 * y1 + y2 * y2;
+            return -0.5 * quad - 0.5 * (3.0 * (2.0 * PI).ln() + log_det);
         }
     }
     let eig = SymmetricEigen::new(symmetrised(p));
@@ -54,8 +57,7 @@ pub fn sqrt_psd3(p: &Matrix3<f64>) -> Matrix3<f64> {
 
 /// [`sqrt_psd3`] and, when `p` is positive definite (its Cholesky factor exists), `log det p`.
 pub fn sqrt_psd3_log_det(p: &Matrix3<f64>) -> (Matrix3<f64>, Option<f64>) {
-    if let Some(chol) = p.cholesky() {
-        let l = chol.l();
+    if let Some(l) = cholesky3(p) {
         let log_det = 2.0 * (l[(0, 0)] * l[(1, 1)] * l[(2, 2)]).ln();
         return (l, log_det.is_finite().then_some(log_det));
     }
@@ -71,10 +73,77 @@ pub fn log_density3_of_draw(n: &Vector3<f64>, log_det: f64) -> f64 {
     -0.5 * n.norm_squared() - 0.5 * (3.0 * (2.0 * PI).ln() + log_det)
 }
 
+/// The lower Cholesky factor of a 3x3 matrix from its lower triangle, or `None` when a pivot
+/// is not > 0 (not positive definite, or NaN).
+#[inline]
+pub fn cholesky3(p: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    let d0 = p[(0, 0)];
+    if d0.is_nan() || d0 <= 0.0 {
+        return None;
+    }
+    let l00 = d0.sqrt();
+    let l10 = p[(1, 0)] / l00;
+    let l20 = p[(2, 0)] / l00;
+    let d1 = p[(1, 1)] - l10 * l10;
+    if d1.is_nan() || d1 <= 0.0 {
+        return None;
+    }
+    let l11 = d1.sqrt();
+    let l21 = (p[(2, 1)] - l20 * l10) / l11;
+    let d2 = p[(2, 2)] - l20 * l20 - l21 * l21;
+    if d2.is_nan() || d2 <= 0.0 {
+        return None;
+    }
+    #[rustfmt::skip]
+    let l = Matrix3::new(
+        l00, 0.0, 0.0,
+        l10, l11, 0.0,
+        l20, l21, d2.sqrt(),
+    );
+    Some(l)
+}
+
 /// `(p + p') / 2`.
 #[inline]
 pub fn symmetrised<const D: usize>(
     p: &nalgebra::SMatrix<f64, D, D>,
 ) -> nalgebra::SMatrix<f64, D, D> {
     (p + p.transpose()) * 0.5
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn cholesky3_matches_nalgebra_and_rejects_indefinite() {
+        let a = Matrix3::new(2.0, 0.3, -0.1, 0.3, 1.5, 0.2, -0.1, 0.2, 0.1);
+        let ours = cholesky3(&a).map(|l| l * l.transpose());
+        assert_relative_eq!(ours.unwrap_or_else(Matrix3::zeros), a, epsilon = 1e-14);
+        let reference = a.cholesky().map(|c| c.l());
+        assert_relative_eq!(
+            cholesky3(&a).unwrap_or_else(Matrix3::zeros),
+            reference.unwrap_or_else(Matrix3::zeros),
+            epsilon = 1e-14
+        );
+        let rank2 = Matrix3::new(1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0);
+        assert!(cholesky3(&rank2).is_none());
+        assert!(cholesky3(&(Matrix3::identity() * f64::NAN)).is_none());
+    }
+
+    #[test]
+    fn densities_agree_with_the_definition() {
+        let p = Matrix3::new(0.5, 0.1, 0.02, 0.1, 0.3, -0.01, 0.02, -0.01, 0.004);
+        let d = Vector3::new(0.2, -0.4, 0.03);
+        let inv = p.try_inverse().unwrap_or_else(Matrix3::zeros);
+        let direct = -0.5 * (d.transpose() * inv * d)[(0, 0)]
+            - 0.5 * ((2.0 * PI).powi(3) * p.determinant()).ln();
+        assert_relative_eq!(log_density3(&d, &p), direct, epsilon = 1e-12);
+        // At a draw x = L n the density follows from n alone.
+        let (l, log_det) = sqrt_psd3_log_det(&p);
+        let n = Vector3::new(0.3, -1.1, 0.7);
+        let from_draw = log_density3_of_draw(&n, log_det.unwrap_or(f64::NAN));
+        assert_relative_eq!(from_draw, log_density3(&(l * n), &p), epsilon = 1e-12);
+    }
 }

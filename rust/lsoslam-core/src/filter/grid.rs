@@ -57,16 +57,19 @@ impl GridIndex {
     }
 
     /// Re-indexes a whole map (after deletions renumbered its slots).
-    pub fn rebuild(&mut self, map: &[Landmark]) {
+    pub fn rebuild<'a>(&mut self, landmarks: impl IntoIterator<Item = &'a Landmark>) {
         self.buckets.clear();
-        for (slot, lm) in map.iter().enumerate() {
+        for (slot, lm) in landmarks.into_iter().enumerate() {
             self.insert(slot, &lm.mean);
         }
     }
 
     /// Every slot whose landmark lies within `radius` of `q` in the map (the landmarks are
     /// read from `map`), in increasing slot order so results do not depend on hashing.
-    pub fn near(&self, map: &[Landmark], q: &Point, radius: f64, out: &mut Vec<usize>) {
+    pub fn near<M>(&self, map: &M, q: &Point, radius: f64, out: &mut Vec<usize>)
+    where
+        M: std::ops::Index<usize, Output = Landmark> + ?Sized,
+    {
         out.clear();
         let (lo, hi) = (
             self.key(&(q - Point::new(radius, radius))),

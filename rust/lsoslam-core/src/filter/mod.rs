@@ -16,6 +16,7 @@ mod config;
 pub mod ekf;
 mod gaussian;
 pub mod grid;
+mod landmark_map;
 mod optimize;
 mod particle;
 mod shared_prediction;
@@ -32,6 +33,7 @@ pub use association::{Associated, FeatureManagement, KnownAssociation, MaximumLi
 pub use config::{DataAssociation, FilterConfig, OnDegenerate, Proposal, Weighting};
 pub use ekf::{Innovation, Landmark};
 pub use gaussian::{log_density2, log_density3, sqrt_psd3};
+pub use landmark_map::LandmarkMap;
 pub use optimize::{SwarmFitness, SwarmStep};
 pub use particle::Particle;
 use shared_prediction::SegmentMoments;
@@ -729,7 +731,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         for p in &mut self.particles {
             let mut index = grid::GridIndex::new(cell);
             if cell > 0.0 {
-                index.rebuild(&p.map);
+                index.rebuild(p.map.iter());
             }
             p.index = Arc::new(index);
         }
@@ -921,7 +923,7 @@ pub(crate) struct Proposed {
 impl ParticleUpdate<'_> {
     /// `sum log N(z - h(pose, m); 0, Hf Pf Hf' + R)` over the particle's associated
     /// observations (Bailey's `likelihood_given_xv`); also the swarm's fitness.
-    pub(crate) fn log_likelihood(&self, map: &[Landmark], pose: &Pose, assoc: &Associated) -> f64 {
+    pub(crate) fn log_likelihood(&self, map: &LandmarkMap, pose: &Pose, assoc: &Associated) -> f64 {
         assoc
             .known
             .iter()
@@ -1037,17 +1039,13 @@ impl ParticleUpdate<'_> {
 
     /// The landmark EKF update at the particle's pose, keeping its grid index in step.
     fn update_indexed(&self, p: &mut Particle, slot: usize, z: &Measurement) -> Option<Innovation> {
-        let map = Arc::make_mut(&mut p.map);
-        let before = map[slot].mean;
-        let innovation = ekf::update_landmark(
-            self.sensor,
-            &mut map[slot],
-            &p.pose,
-            z,
-            self.observation_cov,
-        );
+        let landmark = p.map.get_mut(slot);
+        let before = landmark.mean;
+        let innovation =
+            ekf::update_landmark(self.sensor, landmark, &p.pose, z, self.observation_cov);
+        let after = landmark.mean;
         if p.index.cell() > 0.0 {
-            Arc::make_mut(&mut p.index).moved(slot, &before, &map[slot].mean);
+            Arc::make_mut(&mut p.index).moved(slot, &before, &after);
         }
         innovation
     }
@@ -1057,7 +1055,7 @@ impl ParticleUpdate<'_> {
     fn add_new_landmarks(&self, p: &mut Particle, log_w: &mut f64, assoc: &Associated) {
         let first_new = p.map.len();
         if !assoc.new.is_empty() {
-            let map = Arc::make_mut(&mut p.map);
+            let map = &mut p.map;
             map.extend(
                 assoc
                     .new
@@ -1077,16 +1075,9 @@ impl ParticleUpdate<'_> {
         if let Some(fm) = &self.feature_management {
             let seen: Vec<usize> = assoc.known.iter().map(|(_, slot)| *slot).collect();
             let pose = p.pose;
-            let deleted = fm.apply(
-                self.sensor,
-                Arc::make_mut(&mut p.map),
-                &p.index,
-                &pose,
-                &seen,
-                first_new,
-            );
+            let deleted = fm.apply(self.sensor, &mut p.map, &p.index, &pose, &seen, first_new);
             if deleted && p.index.cell() > 0.0 {
-                Arc::make_mut(&mut p.index).rebuild(&p.map);
+                Arc::make_mut(&mut p.index).rebuild(p.map.iter());
             }
         }
     }

@@ -5,15 +5,15 @@ use std::sync::Arc;
 
 use nalgebra::Matrix3;
 
-use super::ekf::Landmark;
 use super::grid::GridIndex;
+use super::landmark_map::LandmarkMap;
 use crate::Pose;
 
 /// One particle.
 ///
-/// The map is shared copy-on-write: resampling copies the `Arc`, and the first update that
-/// changes a shared map copies it (`Arc::make_mut`), so duplicated particles never alias a
-/// landmark that one of them then changes.
+/// The map is a persistent tree shared copy-on-write ([`LandmarkMap`]): resampling copies a
+/// pointer, and an update copies only the nodes on the path to the landmark it changes, so
+/// duplicated particles never alias a landmark that one of them then changes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Particle {
     /// The pose (mean of the predicted pose between observation updates in FastSLAM 2.0).
@@ -22,7 +22,7 @@ pub struct Particle {
     /// sampled (zero right after sampling). Always zero in FastSLAM 1.0.
     pub pose_cov: Matrix3<f64>,
     /// Landmark EKFs, indexed by the filter's landmark slot.
-    pub map: Arc<Vec<Landmark>>,
+    pub map: LandmarkMap,
     /// Spatial index of `map` (maximum-likelihood association only; empty, with cell size
     /// 0, otherwise). Shared copy-on-write like the map.
     pub index: Arc<GridIndex>,
@@ -43,7 +43,7 @@ impl Particle {
         Self {
             pose,
             pose_cov: Matrix3::zeros(),
-            map: Arc::new(Vec::new()),
+            map: LandmarkMap::new(),
             index: Arc::new(GridIndex::default()),
         }
     }

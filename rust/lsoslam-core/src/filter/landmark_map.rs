@@ -1,0 +1,269 @@
+//! A particle's landmark map as a persistent tree, shared between particles copy-on-write.
+//!
+//! Montemerlo et al. (2002, section 4) keep each particle's landmarks in a balanced binary
+//! tree so that resampling copies a pointer, not a map, and an update copies only the path
+//! to the landmark it changes: O(log M) per update instead of O(M). This is the same idea
+//! with 16-way nodes (a persistent vector): leaves hold up to 16 landmarks contiguously, so a
+//! small map such as the webmap's 35 landmarks is a root over three leaves, and a
+//! 10,000-landmark map is four levels deep.
+//!
+//! Invariant: every leaf but the last is full, and slot `i` lives in leaf `i / 16`; cloning a
+//! map clones one `Arc`. A write through [`LandmarkMap::get_mut`] copies each node on its
+//! path that another map still shares, and nothing else.
+
+use std::sync::Arc;
+
+use super::ekf::Landmark;
+
+const BITS: u32 = 4;
+const WIDTH: usize = 1 << BITS;
+const MASK: usize = WIDTH - 1;
+
+#[derive(Debug, Clone)]
+enum Node {
+    Leaf(Vec<Landmark>),
+    Branch(Vec<Arc<Node>>),
+}
+
+/// A particle's landmarks, indexed by slot `0..len`.
+#[derive(Debug, Clone)]
+pub struct LandmarkMap {
+    root: Arc<Node>,
+    len: usize,
+    /// `BITS` times the number of branch levels above the leaves.
+    shift: u32,
+}
+
+impl Default for LandmarkMap {
+    fn default() -> Self {
+        Self {
+            root: Arc::new(Node::Leaf(Vec::new())),
+            len: 0,
+            shift: 0,
+        }
+    }
+}
+
+impl LandmarkMap {
+    /// An empty map.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Number of landmarks.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether the map holds no landmark.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The landmark in `slot`, if any.
+    #[inline]
+    pub fn get(&self, slot: usize) -> Option<&Landmark> {
+        if slot >= self.len {
+            return None;
+        }
+        let mut node = &*self.root;
+        let mut shift = self.shift;
+        loop {
+            match node {
+                Node::Branch(children) => {
+                    node = &children[(slot >> shift) & MASK];
+                    shift -= BITS;
+                }
+                Node::Leaf(items) => return items.get(slot & MASK),
+            }
+        }
+    }
+
+    /// The landmark in `slot` for writing: copies the nodes on its path that other maps
+    /// share. Panics if `slot >= len` (like a slice).
+    #[inline]
+    pub fn get_mut(&mut self, slot: usize) -> &mut Landmark {
+        assert!(
+            slot < self.len,
+            "slot {slot} out of range for {} landmarks",
+            self.len
+        );
+        let mut node = Arc::make_mut(&mut self.root);
+        let mut shift = self.shift;
+        loop {
+            match node {
+                Node::Branch(children) => {
+                    node = Arc::make_mut(&mut children[(slot >> shift) & MASK]);
+                    shift -= BITS;
+                }
+                Node::Leaf(items) => return &mut items[slot & MASK],
+            }
+        }
+    }
+
+    /// Appends a landmark in slot `len`.
+    pub fn push(&mut self, landmark: Landmark) {
+        let slot = self.len;
+        // The tree is full when slot needs a digit above the root's.
+        if slot > 0 && (slot >> self.shift) >= WIDTH {
+            let old = std::mem::replace(&mut self.root, Arc::new(Node::Branch(Vec::new())));
+            self.root = Arc::new(Node::Branch(vec![old]));
+            self.shift += BITS;
+        }
+        let mut node = Arc::make_mut(&mut self.root);
+        let mut shift = self.shift;
+        loop {
+            match node {
+                Node::Branch(children) => {
+                    let digit = (slot >> shift) & MASK;
+                    if digit == children.len() {
+                        children.push(Arc::new(empty_path(shift - BITS)));
+                    }
+                    node = Arc::make_mut(&mut children[digit]);
+                    shift -= BITS;
+                }
+                Node::Leaf(items) => {
+                    items.push(landmark);
+                    break;
+                }
+            }
+        }
+        self.len += 1;
+    }
+
+    /// The landmarks in slot order.
+    pub fn iter(&self) -> impl Iterator<Item = &Landmark> + '_ {
+        let mut leaves = Vec::with_capacity(self.len.div_ceil(WIDTH));
+        collect_leaves(&self.root, &mut leaves);
+        leaves.into_iter().flat_map(|leaf| leaf.iter())
+    }
+
+    /// Keeps the landmarks for which `keep` is true, in order (renumbering the slots).
+    pub fn retain(&mut self, mut keep: impl FnMut(&Landmark) -> bool) {
+        let kept: Vec<Landmark> = self.iter().filter(|lm| keep(lm)).copied().collect();
+        *self = kept.into_iter().collect();
+    }
+
+    /// The landmarks as a vector.
+    pub fn to_vec(&self) -> Vec<Landmark> {
+        self.iter().copied().collect()
+    }
+
+    /// Whether two maps share their whole storage (a clone that neither has written to).
+    pub fn shares_storage_with(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.root, &other.root)
+    }
+}
+
+/// A chain of single-child branches ending in an empty leaf, `shift / BITS` branches deep.
+fn empty_path(shift: u32) -> Node {
+    let mut node = Node::Leaf(Vec::with_capacity(WIDTH));
+    let mut levels = shift / BITS;
+    while levels > 0 {
+        node = Node::Branch(vec![Arc::new(node)]);
+        levels -= 1;
+    }
+    node
+}
+
+fn collect_leaves<'a>(node: &'a Node, out: &mut Vec<&'a [Landmark]>) {
+    match node {
+        Node::Leaf(items) => out.push(items),
+        Node::Branch(children) => children.iter().for_each(|c| collect_leaves(c, out)),
+    }
+}
+
+impl std::ops::Index<usize> for LandmarkMap {
+    type Output = Landmark;
+    #[inline]
+    fn index(&self, slot: usize) -> &Landmark {
+        match self.get(slot) {
+            Some(lm) => lm,
+            None => panic!("slot {slot} out of range for {} landmarks", self.len),
+        }
+    }
+}
+
+impl PartialEq for LandmarkMap {
+    fn eq(&self, other: &Self) -> bool {
+        self.len == other.len && self.iter().eq(other.iter())
+    }
+}
+
+impl FromIterator<Landmark> for LandmarkMap {
+    fn from_iter<I: IntoIterator<Item = Landmark>>(iter: I) -> Self {
+        let mut map = Self::new();
+        map.extend(iter);
+        map
+    }
+}
+
+impl Extend<Landmark> for LandmarkMap {
+    fn extend<I: IntoIterator<Item = Landmark>>(&mut self, iter: I) {
+        for lm in iter {
+            self.push(lm);
+        }
+    }
+}
+
+impl From<Vec<Landmark>> for LandmarkMap {
+    fn from(landmarks: Vec<Landmark>) -> Self {
+        landmarks.into_iter().collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Point;
+    use nalgebra::Matrix2;
+
+    fn lm(k: usize) -> Landmark {
+        Landmark::new(Point::new(k as f64, -(k as f64)), Matrix2::identity())
+    }
+
+    #[test]
+    fn behaves_as_a_vector_across_levels() {
+        for n in [0, 1, 15, 16, 17, 35, 255, 256, 257, 5000] {
+            let map: LandmarkMap = (0..n).map(lm).collect();
+            assert_eq!(map.len(), n);
+            assert_eq!(map.iter().count(), n);
+            for (k, l) in map.iter().enumerate() {
+                assert_eq!(*l, lm(k));
+                assert_eq!(map[k], lm(k));
+            }
+            assert!(map.get(n).is_none());
+        }
+    }
+
+    #[test]
+    fn a_write_copies_only_its_path_and_leaves_the_clone_alone() {
+        let original: LandmarkMap = (0..10_000).map(lm).collect();
+        let mut copy = original.clone();
+        assert!(copy.shares_storage_with(&original));
+        copy.get_mut(4321).mean = Point::new(7.0, 7.0);
+        assert!(!copy.shares_storage_with(&original));
+        assert_eq!(original[4321], lm(4321));
+        assert_eq!(copy[4321].mean, Point::new(7.0, 7.0));
+        // Every leaf but the written one is still shared.
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        collect_leaves(&original.root, &mut a);
+        collect_leaves(&copy.root, &mut b);
+        let shared = a
+            .iter()
+            .zip(&b)
+            .filter(|(x, y)| std::ptr::eq(x.as_ptr(), y.as_ptr()))
+            .count();
+        assert_eq!(shared, a.len() - 1);
+    }
+
+    #[test]
+    fn retain_renumbers_in_order() {
+        let mut map: LandmarkMap = (0..40).map(lm).collect();
+        map.retain(|l| (l.mean.x as usize) % 3 != 0);
+        let expected: Vec<Landmark> = (0..40).filter(|k| k % 3 != 0).map(lm).collect();
+        assert_eq!(map.to_vec(), expected);
+        map.push(lm(99));
+        assert_eq!(map[expected.len()], lm(99));
+    }
+}
