@@ -23,6 +23,7 @@ pub mod rng;
 pub mod scenario;
 pub mod simulator;
 pub mod swarm;
+pub mod trig;
 
 pub use angle::wrap_angle;
 pub use error::{Error, Result};

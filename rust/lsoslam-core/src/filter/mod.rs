@@ -249,7 +249,11 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     /// trigonometry and, for FastSLAM 2.0, the moments the per-step estimate comes from.
     fn begin_segment(&mut self) {
         if self.heading_trig.len() != self.particles.len() {
-            self.heading_trig = self.particles.iter().map(|p| p.pose[2].sin_cos()).collect();
+            self.heading_trig = self
+                .particles
+                .iter()
+                .map(|p| crate::trig::sin_cos(p.pose[2]))
+                .collect();
         }
         self.moments = (self.config.proposal == Proposal::Optimal)
             .then(|| SegmentMoments::new(&self.particles, &self.weights, &self.heading_trig));
@@ -350,7 +354,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             fresh = self
                 .particles
                 .iter()
-                .map(|p| p.pose[2].sin_cos())
+                .map(|p| crate::trig::sin_cos(p.pose[2]))
                 .collect::<Vec<_>>();
             &fresh
         };
@@ -434,8 +438,11 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                 let sigma = self.config.motion_noise.sigma();
                 let seed = self.config.seed;
                 if self.heading_trig.len() != self.particles.len() {
-                    self.heading_trig =
-                        self.particles.iter().map(|p| p.pose[2].sin_cos()).collect();
+                    self.heading_trig = self
+                        .particles
+                        .iter()
+                        .map(|p| crate::trig::sin_cos(p.pose[2]))
+                        .collect();
                 }
                 for_each_particle(
                     self.pool.as_deref(),
@@ -450,7 +457,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                             Control::new(control[0] + sigma[0] * nv, control[1] + sigma[1] * ng);
                         let (s, c) = *trig;
                         p.pose = motion.body_motion(&noisy, dt).apply(&p.pose, s, c);
-                        *trig = p.pose[2].sin_cos();
+                        *trig = crate::trig::sin_cos(p.pose[2]);
                     },
                 );
             }

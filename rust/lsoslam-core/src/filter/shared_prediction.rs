@@ -59,7 +59,7 @@ impl SharedPrediction {
     /// `P = Gv P Gv' + Gu Q Gu'` with the Jacobians at the prior pose, applied at the origin.
     #[inline]
     pub fn advance(&mut self, step: &BodyMotion, q: &Matrix2<f64>) {
-        let (s, c) = self.offset[2].sin_cos();
+        let (s, c) = crate::trig::sin_cos(self.offset[2]);
         let jac = step.jacobians(s, c);
         self.cov = symmetrised(
             &(jac.pose * self.cov * jac.pose.transpose()

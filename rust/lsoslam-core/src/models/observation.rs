@@ -78,7 +78,7 @@ impl ObservationModel for RangeBearing {
     #[inline]
     fn inverse(&self, pose: &Pose, measurement: &Measurement) -> (Point, Matrix2<f64>) {
         let (range, bearing) = (measurement[0], measurement[1]);
-        let (s, c) = (pose[2] + bearing).sin_cos();
+        let (s, c) = crate::trig::sin_cos(pose[2] + bearing);
         let landmark = Point::new(pose[0] + range * c, pose[1] + range * s);
         // d landmark / d [range, bearing]; equals the inverse of the landmark Jacobian.
         #[rustfmt::skip]
