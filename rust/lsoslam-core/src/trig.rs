@@ -1,12 +1,16 @@
-//! Sine and cosine for the per-particle hot loops: branch-free and inlinable, so a step over
-//! many particles pays a few multiplications per angle instead of a library call, and gives
-//! the same bits on every machine (the C library picks its implementation by CPU).
+//! Sine, cosine and atan2 for the per-particle hot loops: inlinable, so a step over many
+//! particles pays a few multiplications per angle instead of a library call, and the same
+//! bits on every machine (the C library picks its implementation by CPU).
 //!
-//! Method: the argument is reduced to `r = x - k pi/2`, `|r| <= pi/4`, with pi/2 split in three
-//! parts (Cody and Waite), and `sin r`, `cos r` are fdlibm's minimax polynomials
+//! [`sin_cos`]: the argument is reduced to `r = x - k pi/2`, `|r| <= pi/4`, with pi/2 split in
+//! three parts (Cody and Waite), and `sin r`, `cos r` are fdlibm's minimax polynomials
 //! (`__kernel_sin`, `__kernel_cos`); the quadrant `k mod 4` picks and signs the pair.
 //! Accurate to about 1 ulp for `|x| <= 2^20 pi/2` (tested against the C library); beyond
 //! that the three-part reduction loses bits and the library is called instead.
+//!
+//! [`atan2`]: fdlibm's 11-term odd polynomial for `atan` on `|u| < 7/16`, reached from any
+//! octant by selections rather than branches; within 2 ulp of the C library (tested). Zeros,
+//! infinities and NaN go to the library.
 
 /// Bound below which the three-part reduction is exact enough.
 const FAST_LIMIT: f64 = 1.0e6;
@@ -61,6 +65,76 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
+// fdlibm s_atan.c: atan at the breakpoints 0.5, 1, 1.5, inf (high and low parts), and the
+// polynomial.
+const ATAN_HI: [f64; 4] = [
+    4.636_476_090_008_060_935_15e-01,
+    7.853_981_633_974_482_789_99e-01,
+    9.827_937_232_473_290_540_82e-01,
+    1.570_796_326_794_896_558_00e+00,
+];
+const ATAN_LO: [f64; 4] = [
+    2.269_877_745_296_168_709_24e-17,
+    3.061_616_997_868_383_017_93e-17,
+    1.390_331_103_123_099_845_16e-17,
+    6.123_233_995_736_766_035_87e-17,
+];
+const AT: [f64; 11] = [
+    3.333_333_333_333_293_180_27e-01,
+    -1.999_999_999_987_648_324_76e-01,
+    1.428_571_427_250_346_637_11e-01,
+    -1.111_111_040_546_235_578_80e-01,
+    9.090_887_133_436_506_561_96e-02,
+    -7.691_876_205_044_829_994_95e-02,
+    6.661_073_137_387_531_206_69e-02,
+    -5.833_570_133_790_573_486_45e-02,
+    4.976_877_994_615_932_360_17e-02,
+    -3.653_157_274_421_691_552_70e-02,
+    1.628_582_011_536_578_236_23e-02,
+];
+const PI_LO: f64 = 1.224_646_799_147_353_177_2e-16;
+
+/// `atan2(y, x)` in `[-pi, pi]`, as the C library defines it.
+///
+/// Branch-free on finite nonzero input (bearings of landmarks in every direction would
+/// otherwise mispredict): `t = min(|x|, |y|) / max(|x|, |y|)` in `[0, 1]`, reduced about 1
+/// (`(t - 1) / (t + 1)`, plus pi/4) when `t > 7/16` so that fdlibm's polynomial sees
+/// `|u| < 7/16`, its range; then the
+/// octant by selections: `pi/2 - r` when `|y| > |x|`, `pi - r` when `x < 0`, the sign of `y`.
+#[inline]
+pub fn atan2(y: f64, x: f64) -> f64 {
+    if !(x.is_finite() && y.is_finite()) || x == 0.0 || y == 0.0 {
+        return y.atan2(x);
+    }
+    let (ax, ay) = (x.abs(), y.abs());
+    let steep = ay > ax;
+    let (num, den) = if steep { (ax, ay) } else { (ay, ax) };
+    let t = num / den;
+    let reduce = t > 0.4375;
+    let u = if reduce { (t - 1.0) / (t + 1.0) } else { t };
+    let (hi, lo) = if reduce {
+        (ATAN_HI[1], ATAN_LO[1])
+    } else {
+        (0.0, 0.0)
+    };
+    let z = u * u;
+    let w = z * z;
+    let s1 = z * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
+    let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
+    let mut r = hi - ((u * (s1 + s2) - lo) - u);
+    if steep {
+        r = (ATAN_HI[3] - r) + ATAN_LO[3];
+    }
+    if x < 0.0 {
+        r = (std::f64::consts::PI - r) + PI_LO;
+    }
+    if y < 0.0 {
+        -r
+    } else {
+        r
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -90,6 +164,42 @@ mod tests {
             x += 0.123_456_7;
         }
         assert!(worst <= 2.0, "worst error {worst} ulp");
+    }
+
+    #[test]
+    fn atan2_within_two_ulps_of_the_c_library() {
+        let mut worst: f64 = 0.0;
+        let mut k = 0u64;
+        let mut state = 0x1234_5678_9abc_def0u64;
+        while k < 400_000 {
+            // A spread of magnitudes and all four quadrants.
+            state = crate::rng::mix64(state);
+            let a = (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+            state = crate::rng::mix64(state);
+            let b = (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+            let scale = 10f64.powi((k % 13) as i32 - 6);
+            let (y, x) = (a * scale, b);
+            worst = worst.max(ulps(atan2(y, x), y.atan2(x)));
+            worst = worst.max(ulps(atan2(x, y), x.atan2(y)));
+            k += 1;
+        }
+        assert!(worst <= 2.0, "worst error {worst} ulp");
+        for (y, x) in [
+            (0.0, -1.0),
+            (-0.0, -1.0),
+            (1.0, 0.0),
+            (0.0, 0.0),
+            (f64::INFINITY, 1.0),
+            (f64::NAN, 1.0),
+            (1e-300, -1.0),
+            (1.0, 1e-300),
+        ] {
+            let (ours, libm) = (atan2(y, x), y.atan2(x));
+            assert!(
+                ours == libm || (ours.is_nan() && libm.is_nan()) || ulps(ours, libm) <= 1.0,
+                "atan2({y}, {x}) = {ours}, libm {libm}"
+            );
+        }
     }
 
     #[test]

@@ -42,7 +42,7 @@ pub use shared_prediction::SharedPrediction;
 use crate::angle::wrap_angle;
 use crate::error::{finite, Error, Result};
 use crate::log::Observation;
-use crate::models::{Bicycle, MotionModel, RangeBearing};
+use crate::models::{Bicycle, MotionModel, ObservationModel, RangeBearing};
 use crate::rng::{keyed, stream, Domain};
 use crate::swarm::IterationState;
 use crate::{Control, Measurement, Point, Pose};
@@ -364,7 +364,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             s += w * sin;
             c += w * cos;
         }
-        let mean = Pose::new(x, y, s.atan2(c));
+        let mean = Pose::new(x, y, crate::trig::atan2(s, c));
         (mean, self.covariance_about(&mean))
     }
 
@@ -905,6 +905,15 @@ struct ParticleUpdate<'a> {
     feature_management: Option<FeatureManagement>,
 }
 
+/// What a landmark's likelihood factor needs from a position: range and world-frame
+/// direction of the landmark, and the innovation covariance `Hf Pf Hf' + R`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct PositionTerm {
+    pub range: f64,
+    pub direction: f64,
+    pub cov: Matrix2<f64>,
+}
+
 /// The FastSLAM 2.0 proposal of one particle at one update, kept between the sampling and
 /// the landmark updates so a swarm step can move the sample in between.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -931,14 +940,33 @@ impl ParticleUpdate<'_> {
     /// `sum log N(z - h(pose, m); 0, Hf Pf Hf' + R)` over the particle's associated
     /// observations (Bailey's `likelihood_given_xv`); also the swarm's fitness.
     pub(crate) fn log_likelihood(&self, map: &LandmarkMap, pose: &Pose, assoc: &Associated) -> f64 {
-        assoc
-            .known
-            .iter()
-            .map(|(z, slot)| {
-                ekf::landmark_innovation(self.sensor, &map[*slot], pose, z, self.observation_cov)
-                    .log_likelihood()
-            })
-            .sum()
+        let mut total = 0.0;
+        for (z, slot) in &assoc.known {
+            total += self.factor(&self.position_term(&map[*slot], pose), z, pose[2]);
+        }
+        total
+    }
+
+    /// The heading-free part of a landmark's likelihood factor at `pose`'s position (`Hf`
+    /// depends on the position only), so candidates that differ only in heading share it.
+    #[inline]
+    pub(crate) fn position_term(&self, landmark: &Landmark, pose: &Pose) -> PositionTerm {
+        let (range, direction, hf) = self.sensor.position_part(pose[0], pose[1], &landmark.mean);
+        PositionTerm {
+            range,
+            direction,
+            cov: gaussian::symmetrised(
+                &(hf * landmark.cov * hf.transpose() + self.observation_cov),
+            ),
+        }
+    }
+
+    /// `log N(z - h; 0, Sf)` from a [`PositionTerm`] and the heading.
+    #[inline]
+    pub(crate) fn factor(&self, term: &PositionTerm, z: &Measurement, heading: f64) -> f64 {
+        let predicted = self.sensor.at_heading(term.range, term.direction, heading);
+        let residual = self.sensor.residual(z, &predicted);
+        log_density2(&residual, &term.cov).unwrap_or(f64::NEG_INFINITY)
     }
 
     /// Steps 1-3 of FastSLAM 2.0 for a particle with mapped observations: Bailey's

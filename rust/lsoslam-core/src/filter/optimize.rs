@@ -6,7 +6,9 @@
 
 use nalgebra::Vector3;
 
-use super::{log_density3, pose_difference, Associated, Particle, ParticleUpdate, Proposed};
+use super::{
+    log_density3, pose_difference, Associated, Particle, ParticleUpdate, PositionTerm, Proposed,
+};
 use crate::error::{Error, Result};
 use crate::rng::{keyed, mix64, Domain};
 use crate::swarm::gfa::GfaOptimizer;
@@ -71,13 +73,33 @@ struct SlamObjective<'a, 'b> {
     associations: &'a [&'a Associated],
     proposals: &'a [Proposed],
     with_prior: bool,
+    /// The position terms of the last candidate: `(owner, x bits, y bits)` and one term per
+    /// associated observation. The king's line search tries N headings at one position.
+    memo: Option<(usize, u64, u64)>,
+    terms: Vec<PositionTerm>,
 }
 
 impl SlamObjective<'_, '_> {
-    fn fitness(&self, owner: usize, pose: &Pose) -> f64 {
-        let like =
-            self.step
-                .log_likelihood(&self.particles[owner].map, pose, self.associations[owner]);
+    /// The particle's log-likelihood at `pose`, equal bit for bit to
+    /// `ParticleUpdate::log_likelihood` (same terms, same order).
+    fn fitness(&mut self, owner: usize, pose: &Pose) -> f64 {
+        let key = (owner, pose[0].to_bits(), pose[1].to_bits());
+        let assoc = self.associations[owner];
+        if self.memo != Some(key) {
+            let map = &self.particles[owner].map;
+            self.terms.clear();
+            self.terms.extend(
+                assoc
+                    .known
+                    .iter()
+                    .map(|(_, slot)| self.step.position_term(&map[*slot], pose)),
+            );
+            self.memo = Some(key);
+        }
+        let mut like = 0.0;
+        for ((z, _), term) in assoc.known.iter().zip(&self.terms) {
+            like += self.step.factor(term, z, pose[2]);
+        }
         if self.with_prior {
             let p = &self.proposals[owner];
             like + log_density3(&pose_difference(pose, &p.prior_pose), &p.prior_cov)
@@ -121,6 +143,8 @@ pub(super) fn move_particles(
         associations,
         proposals,
         with_prior: fitness_kind == SwarmFitness::Posterior,
+        memo: None,
+        terms: Vec::new(),
     };
     let mut positions: Vec<f64> = proposals
         .iter()

@@ -155,7 +155,7 @@ impl SegmentMoments {
             mean_cos += w * c;
             mean_sin += w * s;
         }
-        let mean_heading = mean_sin.atan2(mean_cos);
+        let mean_heading = crate::trig::atan2(mean_sin, mean_cos);
         let mut m = Self {
             mean_xy,
             mean_cos,

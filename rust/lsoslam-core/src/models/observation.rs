@@ -35,30 +35,53 @@ pub trait ObservationModel: Send + Sync {
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct RangeBearing;
 
+impl RangeBearing {
+    /// The part of a measurement that does not depend on the heading: the range, the
+    /// world-frame direction `atan2(m_y - y, m_x - x)` of the landmark from `(x, y)`, and
+    /// `d h / d landmark` (which does not depend on the heading either).
+    #[inline]
+    pub fn position_part(&self, x: f64, y: f64, landmark: &Point) -> (f64, f64, Matrix2<f64>) {
+        let dx = landmark[0] - x;
+        let dy = landmark[1] - y;
+        let d2 = dx * dx + dy * dy;
+        let d = d2.sqrt();
+        #[rustfmt::skip]
+        let landmark_jac = Matrix2::new(
+             dx / d,  dy / d,
+            -dy / d2, dx / d2,
+        );
+        (d, crate::trig::atan2(dy, dx), landmark_jac)
+    }
+
+    /// The measurement from a [`RangeBearing::position_part`] and the heading.
+    #[inline]
+    pub fn at_heading(&self, range: f64, direction: f64, heading: f64) -> Measurement {
+        Measurement::new(range, wrap_angle(direction - heading))
+    }
+}
+
 impl ObservationModel for RangeBearing {
     #[inline]
     fn predict(&self, pose: &Pose, landmark: &Point) -> Measurement {
         let dx = landmark[0] - pose[0];
         let dy = landmark[1] - pose[1];
-        Measurement::new(dx.hypot(dy), wrap_angle(dy.atan2(dx) - pose[2]))
+        Measurement::new(
+            dx.hypot(dy),
+            wrap_angle(crate::trig::atan2(dy, dx) - pose[2]),
+        )
     }
 
     #[inline]
     fn jacobians(&self, pose: &Pose, landmark: &Point) -> ObservationJacobians {
         let dx = landmark[0] - pose[0];
         let dy = landmark[1] - pose[1];
+        let (d, direction, landmark_jac) = self.position_part(pose[0], pose[1], landmark);
         let d2 = dx * dx + dy * dy;
-        let d = d2.sqrt();
-        let predicted = Measurement::new(d, wrap_angle(dy.atan2(dx) - pose[2]));
+        let predicted = self.at_heading(d, direction, pose[2]);
         #[rustfmt::skip]
         let pose_jac = Matrix2x3::new(
             -dx / d,  -dy / d,   0.0,
              dy / d2, -dx / d2, -1.0,
-        );
-        #[rustfmt::skip]
-        let landmark_jac = Matrix2::new(
-             dx / d,  dy / d,
-            -dy / d2, dx / d2,
         );
         ObservationJacobians {
             predicted,
