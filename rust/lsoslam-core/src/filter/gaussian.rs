@@ -22,6 +22,41 @@ pub fn log_density2(v: &Vector2<f64>, s: &Matrix2<f64>) -> Option<f64> {
     Some(-0.5 * q - 0.5 * ((2.0 * PI).powi(2) * det).ln())
 }
 
+/// A zero-mean 2-D Gaussian prepared for repeated densities: the inverse and the log
+/// normaliser, so each density costs a quadratic form (no division, no logarithm).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gaussian2 {
+    inv: Matrix2<f64>,
+    log_norm: f64,
+}
+
+impl Gaussian2 {
+    /// `N(0, s)`; `None` when `s` is not positive definite (the cases where
+    /// [`log_density2`] is `None`).
+    #[inline]
+    pub fn new(s: &Matrix2<f64>) -> Option<Self> {
+        let det = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)];
+        if !(det > 0.0 && s[(0, 0)] > 0.0 && det.is_finite()) {
+            return None;
+        }
+        let inv = Matrix2::new(s[(1, 1)], -s[(0, 1)], -s[(1, 0)], s[(0, 0)]) / det;
+        Some(Self {
+            inv,
+            log_norm: -0.5 * ((2.0 * PI).powi(2) * det).ln(),
+        })
+    }
+
+    /// `log N(v; 0, s)`.
+    #[inline]
+    pub fn log_density(&self, v: &Vector2<f64>) -> f64 {
+        let i = &self.inv;
+        let q = i[(0, 0)] * v[0] * v[0]
+            + (i[(0, 1)] + i[(1, 0)]) * v[0] * v[1]
+            + i[(1, 1)] * v[1] * v[1];
+        -0.5 * q + self.log_norm
+    }
+}
+
 /// `log N(d; 0, p)` for a 3-D pose difference. A covariance that is only positive
 /// semi-definite is regularised by flooring its eigenvalues at `EIGEN_FLOOR * trace`.
 pub fn log_density3(d: &Vector3<f64>, p: &Matrix3<f64>) -> f64 {

@@ -911,7 +911,8 @@ struct ParticleUpdate<'a> {
 pub(crate) struct PositionTerm {
     pub range: f64,
     pub direction: f64,
-    pub cov: Matrix2<f64>,
+    /// `N(0, Hf Pf Hf' + R)`, or `None` when that is not positive definite.
+    pub density: Option<gaussian::Gaussian2>,
 }
 
 /// The FastSLAM 2.0 proposal of one particle at one update, kept between the sampling and
@@ -952,12 +953,12 @@ impl ParticleUpdate<'_> {
     #[inline]
     pub(crate) fn position_term(&self, landmark: &Landmark, pose: &Pose) -> PositionTerm {
         let (range, direction, hf) = self.sensor.position_part(pose[0], pose[1], &landmark.mean);
+        let cov =
+            gaussian::symmetrised(&(hf * landmark.cov * hf.transpose() + self.observation_cov));
         PositionTerm {
             range,
             direction,
-            cov: gaussian::symmetrised(
-                &(hf * landmark.cov * hf.transpose() + self.observation_cov),
-            ),
+            density: gaussian::Gaussian2::new(&cov),
         }
     }
 
@@ -966,7 +967,8 @@ impl ParticleUpdate<'_> {
     pub(crate) fn factor(&self, term: &PositionTerm, z: &Measurement, heading: f64) -> f64 {
         let predicted = self.sensor.at_heading(term.range, term.direction, heading);
         let residual = self.sensor.residual(z, &predicted);
-        log_density2(&residual, &term.cov).unwrap_or(f64::NEG_INFINITY)
+        term.density
+            .map_or(f64::NEG_INFINITY, |g| g.log_density(&residual))
     }
 
     /// Steps 1-3 of FastSLAM 2.0 for a particle with mapped observations: Bailey's

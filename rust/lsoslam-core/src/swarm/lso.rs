@@ -144,6 +144,7 @@ struct Batch {
     dims: usize,
     positions: Vec<f64>,
     owners: Vec<usize>,
+    values: Vec<f64>,
 }
 
 impl Batch {
@@ -152,6 +153,7 @@ impl Batch {
             dims,
             positions: Vec::new(),
             owners: Vec::new(),
+            values: Vec::new(),
         }
     }
 
@@ -171,8 +173,10 @@ impl Batch {
         if count == 0 {
             return 0;
         }
-        let mut values = vec![f64::NEG_INFINITY; count];
-        objective.evaluate(&self.positions, &self.owners, &mut values);
+        let values = &mut self.values;
+        values.clear();
+        values.resize(count, f64::NEG_INFINITY);
+        objective.evaluate(&self.positions, &self.owners, values);
         let d = self.dims;
         for (k, &owner) in self.owners.iter().enumerate() {
             if values[k] > fitness[owner] {
@@ -364,13 +368,14 @@ impl LsoOptimizer {
                     // King, eq. (10): line search of N/2 steps each way along every dimension.
                     let groups = space.groups.iter().copied().max().map_or(0, |m| m + 1);
                     let mut far = vec![0.0f64; groups];
+                    let mut d2 = vec![0.0; groups];
                     for i in 0..n {
-                        let mut d2 = vec![0.0; groups];
+                        d2.iter_mut().for_each(|v| *v = 0.0);
                         for d in 0..dims {
                             let off = space.diff(d, positions[i * dims + d], g[d]);
                             d2[space.groups[d]] += off * off;
                         }
-                        for (f, v) in far.iter_mut().zip(d2) {
+                        for (f, v) in far.iter_mut().zip(&d2) {
                             *f = f.max(v.sqrt());
                         }
                     }
