@@ -12,6 +12,9 @@
 //! octant by selections rather than branches; within 2 ulp of the C library (tested). Zeros,
 //! infinities and NaN go to the library.
 
+// The constants are written as fdlibm publishes them, so they can be checked against it.
+#![allow(clippy::excessive_precision)]
+
 /// Bound below which the three-part reduction is exact enough.
 const FAST_LIMIT: f64 = 1.0e6;
 
@@ -20,7 +23,7 @@ const FAST_LIMIT: f64 = 1.0e6;
 const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
 const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
 const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21;
-const TWO_OVER_PI: f64 = 0.636_619_772_367_581_382_43;
+const TWO_OVER_PI: f64 = std::f64::consts::FRAC_2_PI;
 /// 1.5 * 2^52: adding it rounds a double of magnitude < 2^51 to an integer, held in the low
 /// mantissa bits.
 const ROUNDER: f64 = 6_755_399_441_055_744.0;
@@ -69,9 +72,9 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 // polynomial.
 const ATAN_HI: [f64; 4] = [
     4.636_476_090_008_060_935_15e-01,
-    7.853_981_633_974_482_789_99e-01,
+    std::f64::consts::FRAC_PI_4,
     9.827_937_232_473_290_540_82e-01,
-    1.570_796_326_794_896_558_00e+00,
+    std::f64::consts::FRAC_PI_2,
 ];
 const ATAN_LO: [f64; 4] = [
     2.269_877_745_296_168_709_24e-17,
