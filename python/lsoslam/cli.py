@@ -142,6 +142,11 @@ def main(argv: list[str] | None = None) -> int:
     w.add_argument("--seed", type=int, default=1)
     w.add_argument("--quiet", action="store_true", help="no progress line")
     w.set_defaults(func=_sweep)
+    from . import tradeoff
+
+    t = sub.add_parser("tradeoff", help="accuracy against time: the most accurate algorithm for each time budget per run")
+    tradeoff.add_arguments(t)
+    t.set_defaults(func=tradeoff.run)
     from . import dataset_runs
 
     d = sub.add_parser("dataset", help="run a filter on real data (MRCLAM, Victoria Park, Freiburg) and print its errors")
