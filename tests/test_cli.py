@@ -21,10 +21,26 @@ def test_run_over_seeds_prints_intervals(capsys):
 
 
 def test_bench_prints_a_table(capsys):
-    assert cli.main(["bench", "--particles", "10", "20", "--repeats", "1"]) == 0
+    args = ["bench", "--particles", "10", "20", "--algorithms", "fastslam2", "--loops", "1", "--repeats", "1",
+            "--threads", "1", "2", "--skip-extras"]
+    assert cli.main(args) == 0
     out = capsys.readouterr().out
-    assert "ns/particle-step" in out
-    assert sum(1 for l in out.splitlines() if l.startswith("fastslam2")) == 2
+    assert "ns/particle-step" in out and "peak RSS MiB" in out
+    rows = [l.split() for l in out.splitlines() if l.startswith("fastslam2")]
+    assert [(r[1], r[2]) for r in rows] == [("10", "1"), ("10", "2"), ("20", "1"), ("20", "2")]
+    # Two-thread rows carry a speed-up and the check that the bits did not change.
+    assert all(r[-1] == "yes" and r[-2].endswith("x") for r in rows if r[2] == "2")
+
+
+def test_bench_extras_compare_the_python_loop_and_map_sizes():
+    from lsoslam import bench
+
+    loop = bench.python_loop_benchmark(n_particles=10, repeats=1)
+    assert loop["identical"] and loop["steps"] == 8779
+    assert loop["python_s"] > 0 and loop["rust_s"] > 0
+    maps = bench.map_size_benchmark(sizes=(5, 300), n_particles=10, updates=20)
+    assert [m["landmarks"] for m in maps] == [5, 300]
+    assert maps[0]["ratio"] == 1.0 and maps[1]["us_per_update"] > 0
 
 
 def test_bad_arguments_are_an_error_not_a_traceback(capsys):

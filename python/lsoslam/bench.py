@@ -1,72 +1,252 @@
-"""Benchmark of whole runs: one table of configuration, time, per-particle-step cost and memory.
+"""Benchmarks: one table of configuration, time, per-particle-step cost and memory.
 
-Run it with ``lsoslam bench`` (or ``python -m lsoslam.bench``). Times are the median over
-repeats of the filter's own run time (the simulation is not timed), single-threaded unless
-``--threads`` says otherwise.
+Run it with ``lsoslam bench`` (or ``python -m lsoslam.bench``). Three parts:
+
+* **whole runs** of the paper scenario (webmap, two loops by default) per algorithm,
+  particle count and thread count: the median and best of the filter's own run time (the
+  simulation is not timed), nanoseconds per particle-step, the peak resident memory of
+  the run, and for multi-threaded rows the speed-up over the same run on one thread (the
+  results are bit-identical, which the table checks);
+* **the Python step loop**: ``predict``/``update``/``estimate`` called per step from
+  Python against ``run()`` doing the same in Rust;
+* **map size**: the cost of one observation update against a map of M landmarks, for
+  the webmap's 35 and a generated map of many more.
+
+The Rust side has the same measurements as criterion benchmarks:
+``cargo bench -p lsoslam-core --bench filters``.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import resource
 import statistics
 import time
+from collections.abc import Sequence
 
-from .filters import FILTERS
+import numpy as np
+
+from .filters import FastSlam2
 from .simulator import Simulator
 
+_LABELS = {"fastslam1": "fastslam1", "fastslam2": "fastslam2", "lso-fastslam2": "lso", "gfa-fastslam2": "gfa"}
+
+
+def _reset_peak_rss() -> bool:
+    """Reset the kernel's peak-RSS counter of this process (Linux >= 4.0); False if unsupported."""
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        return True
+    except OSError:
+        return False
 
 
 def _peak_rss_mib() -> float:
-    # ru_maxrss is in KiB on Linux.
+    """Peak resident memory since the last reset (VmHWM), else since the process started."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def run_benchmark(particles=(20, 100, 1000), algorithms=("fastslam2",), loops=1, repeats=5, threads=1, seed=1) -> list[dict]:
-    """Time full runs on the paper preset; returns one row per configuration."""
+def _make(algorithm: str, n: int, seed: int, threads: int):
+    # The swarm filters as `lsoslam compare` builds them (optimiser defaults, seeded like
+    # the filter); imported here because tradeoff imports this module's neighbours.
+    from .tradeoff import canonical_algorithm, make_filter
+
+    slam = make_filter(canonical_algorithm(algorithm), n, seed)
+    slam.n_threads = threads
+    return slam
+
+
+def run_benchmark(
+    particles: Sequence[int] = (100, 1000, 10000),
+    algorithms: Sequence[str] = ("fastslam2", "fastslam1"),
+    loops: int = 2,
+    repeats: int = 3,
+    threads: Sequence[int] = (1, 2),
+    seed: int = 1,
+    max_seconds: float = 30.0,
+) -> list[dict]:
+    """Time whole runs of the paper scenario; one row per (algorithm, N, threads).
+
+    Parameters
+    ----------
+    particles : sequence of int
+        Particle counts.
+    algorithms : sequence of str
+        ``fastslam1``, ``fastslam2``, ``lso`` (LSO-FastSLAM 2.0), ``gfa`` (GFA-FastSLAM 2.0).
+    loops : int
+        Loops of the webmap (1 loop = 8,779 control steps; 2 = 17,382).
+    repeats : int
+        Runs per configuration; the median and the best are reported. A configuration whose
+        first run takes longer than ``max_seconds`` is not repeated.
+    threads : sequence of int
+        Thread counts; rows with more than one thread report the speed-up over one thread
+        and whether the results were identical.
+    seed : int
+        Seed of the simulator and the filters.
+
+    Returns
+    -------
+    list of dict
+    """
     log = Simulator(preset="paper", seed=seed, loops=loops).run()
     rows = []
     for name in algorithms:
         for n in particles:
-            slam = FILTERS[name](n_particles=n, seed=seed, n_threads=threads)
-            times = []
-            for _ in range(repeats):
-                start = time.perf_counter()
-                slam.run(log)
-                times.append(time.perf_counter() - start)
-            t = statistics.median(times)
-            rows.append(
-                {
-                    "algorithm": name,
+            single = None
+            for t in threads:
+                slam = _make(name, n, seed, t)
+                times = []
+                _reset_peak_rss()
+                for r in range(repeats):
+                    start = time.perf_counter()
+                    result = slam.run(log)
+                    times.append(time.perf_counter() - start)
+                    if r == 0 and times[0] > max_seconds:
+                        break
+                med = statistics.median(times)
+                row = {
+                    "algorithm": _LABELS.get(name, name),
                     "particles": n,
+                    "threads": t,
                     "steps": len(log),
-                    "threads": threads,
-                    "time_s": t,
+                    "time_s": med,
                     "best_s": min(times),
-                    "ns_per_particle_step": 1e9 * t / (n * len(log)),
+                    "ns_per_particle_step": 1e9 * med / (n * len(log)),
                     "peak_rss_mib": _peak_rss_mib(),
+                    "speedup": None,
+                    "identical": None,
                 }
-            )
+                if single is None:
+                    single = (med, result.estimates)
+                else:
+                    row["speedup"] = single[0] / med
+                    row["identical"] = bool(np.array_equal(single[1], result.estimates))
+                rows.append(row)
+    return rows
+
+
+def python_loop_benchmark(n_particles: int = 100, loops: int = 1, repeats: int = 3, seed: int = 1) -> dict:
+    """A FastSLAM 2.0 run stepped from Python (``predict``, ``update``, ``estimate`` per
+    step) against ``run()`` on the same log; both single-threaded.
+
+    Returns
+    -------
+    dict
+        ``python_s``, ``rust_s`` (medians), their ratio, and whether the final estimates are
+        identical (they must be: stepping is the same computation).
+    """
+    log = Simulator(preset="paper", seed=seed, loops=loops).run()
+    steps = len(log)
+    obs_steps = log.observations[:, 0].astype(np.int64)
+    # The observation batches, cut once: slicing is the caller's business, not the filter's.
+    bounds = np.searchsorted(obs_steps, np.arange(steps + 1))
+    batches = [np.ascontiguousarray(log.observations[bounds[k] : bounds[k + 1], 1:]) for k in range(steps)]
+    controls = [np.ascontiguousarray(c) for c in log.controls]
+    dts = [float(d) for d in log.dts]
+
+    def stepped() -> np.ndarray:
+        slam = FastSlam2(n_particles, seed=seed, n_threads=1)
+        slam.reset(log)
+        estimate = None
+        for k in range(steps):
+            slam.predict(controls[k], dts[k])
+            if len(batches[k]):
+                slam.update(batches[k])
+            estimate = slam.estimate
+        return estimate
+
+    def whole() -> np.ndarray:
+        return FastSlam2(n_particles, seed=seed, n_threads=1).run(log).estimates[-1]
+
+    py, rs = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        a = stepped()
+        py.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        b = whole()
+        rs.append(time.perf_counter() - t0)
+    p, r = statistics.median(py), statistics.median(rs)
+    return {"particles": n_particles, "steps": steps, "python_s": p, "rust_s": r, "ratio": p / r,
+            "identical": bool(np.array_equal(a, b))}
+
+
+def map_size_benchmark(sizes: Sequence[int] = (35, 10000), n_particles: int = 100, updates: int = 400,
+                       seed: int = 1) -> list[dict]:
+    """The cost of one observation update against maps of ``sizes`` landmarks.
+
+    Every particle first maps the M landmarks of a generated map (one update with M new
+    observations); then each timed step predicts and observes two of them, with resampling
+    at every update (``neff_threshold=1``), so every update writes to maps that resampling
+    has just shared between particles.
+
+    Returns
+    -------
+    list of dict
+        Per size: microseconds per update and the ratio to the first size.
+    """
+    rng = np.random.default_rng(seed)
+    rows = []
+    for m in sizes:
+        # Landmarks on a ring 5-25 m around the start, so every one is in sensor range.
+        r = rng.uniform(5.0, 25.0, m)
+        b = rng.uniform(-np.pi, np.pi, m)
+        first = np.column_stack([r, b, np.arange(m)])
+        slam = FastSlam2(n_particles, seed=seed, n_threads=1, neff_threshold=1.0,
+                         motion_noise=[0.3, np.radians(3.0)], observation_noise=[0.1, np.radians(1.0)])
+        slam.update(first)
+        control = np.array([0.0, 0.0])
+        times = []
+        for k in range(updates):
+            ids = np.array([(7 * k) % m, (7 * k + 3) % m])
+            z = np.column_stack([r[ids] + rng.normal(0, 0.1, 2), b[ids] + rng.normal(0, 0.01, 2), ids])
+            slam.predict(control, 0.025)
+            t0 = time.perf_counter()
+            slam.update(z)
+            times.append(time.perf_counter() - t0)
+        rows.append({"landmarks": m, "particles": n_particles, "us_per_update": 1e6 * statistics.median(times)})
+    for row in rows:
+        row["ratio"] = row["us_per_update"] / rows[0]["us_per_update"]
     return rows
 
 
 def format_table(rows: list[dict]) -> str:
-    """The rows as an aligned text table."""
-    head = f"{'algorithm':<10} {'particles':>9} {'steps':>6} {'threads':>7} {'median s':>9} {'best s':>8} {'ns/particle-step':>17} {'peak RSS MiB':>13}"
+    """The whole-run rows as an aligned text table."""
+    head = (f"{'algorithm':<10} {'particles':>9} {'threads':>7} {'steps':>6} {'median s':>9} {'best s':>8} "
+            f"{'ns/particle-step':>17} {'peak RSS MiB':>13} {'speed-up':>9} {'same bits':>9}")
     lines = [head, "-" * len(head)]
     for r in rows:
+        speed = "" if r["speedup"] is None else f"{r['speedup']:.2f}x"
+        same = "" if r["identical"] is None else ("yes" if r["identical"] else "NO")
         lines.append(
-            f"{r['algorithm']:<10} {r['particles']:>9} {r['steps']:>6} {r['threads']:>7} {r['time_s']:>9.4f} {r['best_s']:>8.4f} "
-            f"{r['ns_per_particle_step']:>17.1f} {r['peak_rss_mib']:>13.1f}"
+            f"{r['algorithm']:<10} {r['particles']:>9} {r['threads']:>7} {r['steps']:>6} {r['time_s']:>9.4f} "
+            f"{r['best_s']:>8.4f} {r['ns_per_particle_step']:>17.1f} {r['peak_rss_mib']:>13.1f} {speed:>9} {same:>9}"
         )
     return "\n".join(lines)
 
 
+def format_ratios(rows: list[dict]) -> str:
+    """Each algorithm's single-thread time over FastSLAM 2.0's at the same N (when both ran)."""
+    base = {r["particles"]: r["time_s"] for r in rows if r["algorithm"] == "fastslam2" and r["threads"] == 1}
+    out = []
+    for r in rows:
+        if r["algorithm"] != "fastslam2" and r["threads"] == 1 and r["particles"] in base:
+            out.append(f"{r['algorithm']} / fastslam2 at N={r['particles']}: {r['time_s'] / base[r['particles']]:.2f}x")
+    return "\n".join(out)
+
+
 def machine() -> str:
     """A one-line description of this machine."""
-    import os
-
     cpu = platform.processor() or platform.machine()
     try:
         with open("/proc/cpuinfo") as f:
@@ -83,17 +263,43 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--particles", type=int, nargs="+", default=[20, 100, 1000])
-    parser.add_argument("--algorithms", nargs="+", choices=sorted(FILTERS), default=["fastslam2"])
-    parser.add_argument("--loops", type=int, default=1)
-    parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--particles", type=int, nargs="+", default=[100, 1000, 10000])
+    parser.add_argument("--algorithms", nargs="+", choices=["fastslam1", "fastslam2", "lso", "gfa"],
+                        default=["fastslam2", "fastslam1", "lso", "gfa"])
+    parser.add_argument("--swarm-particles", type=int, nargs="+", default=[100],
+                        help="particle counts for lso and gfa (default 100)")
+    parser.add_argument("--loops", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--max-seconds", type=float, default=30.0, help="do not repeat a run longer than this")
+    parser.add_argument("--map-sizes", type=int, nargs="+", default=[35, 10000])
+    parser.add_argument("--skip-extras", action="store_true", help="whole runs only (no Python loop, no map size)")
 
 
 def run(args: argparse.Namespace) -> int:
-    rows = run_benchmark(args.particles, args.algorithms, args.loops, args.repeats, args.threads)
+    plain = [a for a in args.algorithms if a in ("fastslam1", "fastslam2")]
+    swarm = [a for a in args.algorithms if a in ("lso", "gfa")]
+    rows = run_benchmark(args.particles, plain, args.loops, args.repeats, args.threads, max_seconds=args.max_seconds)
+    if swarm:
+        if "fastslam2" not in plain or not set(args.swarm_particles) <= set(args.particles):
+            rows += run_benchmark(args.swarm_particles, ["fastslam2"], args.loops, args.repeats, [1],
+                                  max_seconds=args.max_seconds)
+        rows += run_benchmark(args.swarm_particles, swarm, args.loops, args.repeats, [1], max_seconds=args.max_seconds)
     print(f"machine: {machine()}")
+    print(f"whole runs, paper scenario, {args.loops} loop(s), median of {args.repeats}:")
     print(format_table(rows))
+    ratios = format_ratios(rows)
+    if ratios:
+        print(ratios)
+    if not args.skip_extras:
+        loop = python_loop_benchmark(repeats=args.repeats)
+        print(f"\nPython step loop, fastslam2, {loop['particles']} particles, {loop['steps']} steps: "
+              f"{loop['python_s']:.4f} s stepped from Python, {loop['rust_s']:.4f} s run() "
+              f"({loop['ratio']:.2f}x; same estimate: {'yes' if loop['identical'] else 'NO'})")
+        maps = map_size_benchmark(args.map_sizes)
+        print("\nobservation update against a map of M landmarks (fastslam2, 100 particles, resampling every update):")
+        for m in maps:
+            print(f"  M = {m['landmarks']:>6}: {m['us_per_update']:8.1f} us per update ({m['ratio']:.2f}x)")
     return 0
 
 

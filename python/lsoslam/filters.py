@@ -214,6 +214,11 @@ class _ParticleFilter:
         dt : float
             Step duration (s), > 0.
         """
+        if type(control) is np.ndarray and control.dtype == np.float64 and control.shape == (2,) and type(dt) is float:
+            # Fast path for a step loop: the core checks finiteness and dt > 0 itself and
+            # names the argument in its ValueError.
+            self._core.predict(control, dt)
+            return
         u = as_array(control, "control", (2,))
         dt = as_float(dt, "dt", low=0.0, low_open=True)
         self._core.predict(u, dt)
@@ -233,6 +238,9 @@ class _ParticleFilter:
             ``n_known``, ``n_new``, ``neff`` (None when weights did not change),
             ``resampled``, ``degenerate``.
         """
+        if type(observations) is np.ndarray and observations.dtype == np.float64 and observations.ndim == 2:
+            # Fast path: the core checks the shape, finiteness and ids and names the argument.
+            return self._core.update(observations)
         z = as_observations(observations)
         return self._core.update(z)
 
