@@ -238,7 +238,7 @@ class _ParticleFilter:
             ``n_known``, ``n_new``, ``neff`` (None when weights did not change),
             ``resampled``, ``degenerate``.
         """
-        if type(observations) is np.ndarray and observations.dtype == np.float64 and observations.ndim == 2:
+        if type(observations) is np.ndarray and observations.dtype == np.float64 and observations.ndim == 2 and observations.shape[1] == 3:
             # Fast path: the core checks the shape, finiteness and ids and names the argument.
             return self._core.update(observations)
         z = as_observations(observations)

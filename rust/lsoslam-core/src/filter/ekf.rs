@@ -6,7 +6,7 @@
 
 use nalgebra::{Matrix2, Matrix3, Vector2};
 
-use super::gaussian::{log_density2, symmetrised};
+use super::gaussian::{symmetrised, Gaussian2};
 use crate::angle::wrap_angle;
 use crate::models::ObservationModel;
 use crate::{Measurement, Point, Pose};
@@ -45,9 +45,10 @@ pub struct Innovation {
 }
 
 impl Innovation {
-    /// `log N(residual; 0, cov)`, or `-inf` when `cov` is not positive definite.
+    /// `log N(residual; 0, cov)`, or `-inf` when `cov` is not positive definite. Computed as
+    /// the swarm's fitness computes it ([`Gaussian2`]), so the two agree bit for bit.
     pub fn log_likelihood(&self) -> f64 {
-        log_density2(&self.residual, &self.cov).unwrap_or(f64::NEG_INFINITY)
+        Gaussian2::new(&self.cov).map_or(f64::NEG_INFINITY, |g| g.log_density(&self.residual))
     }
 }
 
@@ -66,7 +67,9 @@ pub fn update_landmark<O: ObservationModel>(
     let jac = sensor.jacobians(pose, &landmark.mean);
     let h = jac.landmark;
     let ph_t = landmark.cov * h.transpose();
-    let s = symmetrised(&(h * ph_t + observation_cov));
+    // S as the likelihood elsewhere computes it ((H P) H'), so the same factor has the
+    // same bits whichever path computed it.
+    let s = symmetrised(&(h * landmark.cov * h.transpose() + observation_cov));
     let gain = ph_t * s.try_inverse()?;
     let residual = sensor.residual(z, &jac.predicted);
     let i_kh = Matrix2::identity() - gain * h;

@@ -39,7 +39,7 @@ impl Gaussian2 {
         if !(det > 0.0 && s[(0, 0)] > 0.0 && det.is_finite()) {
             return None;
         }
-        let inv = Matrix2::new(s[(1, 1)], -s[(0, 1)], -s[(1, 0)], s[(0, 0)]) / det;
+        let inv = Matrix2::new(s[(1, 1)], -s[(0, 1)], -s[(1, 0)], s[(0, 0)]) * (1.0 / det);
         Some(Self {
             inv,
             log_norm: -0.5 * ((2.0 * PI).powi(2) * det).ln(),

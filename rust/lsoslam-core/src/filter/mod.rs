@@ -17,6 +17,7 @@ pub mod ekf;
 mod gaussian;
 pub mod grid;
 mod landmark_map;
+mod motion_segment;
 mod optimize;
 mod particle;
 mod shared_prediction;
@@ -34,6 +35,7 @@ pub use config::{DataAssociation, FilterConfig, OnDegenerate, Proposal, Weightin
 pub use ekf::{Innovation, Landmark};
 pub use gaussian::{log_density2, log_density3, sqrt_psd3};
 pub use landmark_map::LandmarkMap;
+use motion_segment::PoseMoments;
 pub use optimize::{SwarmFitness, SwarmStep};
 pub use particle::Particle;
 use shared_prediction::SegmentMoments;
@@ -49,7 +51,7 @@ use crate::{Control, Measurement, Point, Pose};
 
 /// Below these particle counts a step runs on the calling thread: rayon's dispatch costs more
 /// than the work. Results are the same either way.
-const PARALLEL_MIN_PREDICT: usize = 4096;
+const PARALLEL_MIN_PREDICT: usize = 512;
 const PARALLEL_MIN_UPDATE: usize = 256;
 
 /// Largest accepted magnitude of a range (m), a control component and a time step (s):
@@ -248,15 +250,34 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     /// After the particles or weights changed (an update, a reset, a restore): the heading
     /// trigonometry and, for FastSLAM 2.0, the moments the per-step estimate comes from.
     fn begin_segment(&mut self) {
-        if self.heading_trig.len() != self.particles.len() {
-            self.heading_trig = self
-                .particles
-                .iter()
-                .map(|p| crate::trig::sin_cos(p.pose[2]))
-                .collect();
+        let parallel = self.parallel(PARALLEL_MIN_UPDATE);
+        let pool = self.pool.as_deref();
+        if self.heading_trig.len() != self.particles.len() && !parallel {
+            self.heading_trig.clear();
+            self.heading_trig.extend(
+                self.particles
+                    .iter()
+                    .map(|p| crate::trig::sin_cos(p.pose[2])),
+            );
+        } else if self.heading_trig.len() != self.particles.len() {
+            let particles = &self.particles;
+            self.heading_trig = chunk_results(pool, parallel, particles.len(), |range| {
+                particles[range]
+                    .iter()
+                    .map(|p| crate::trig::sin_cos(p.pose[2]))
+                    .collect::<Vec<_>>()
+            })
+            .concat();
         }
-        self.moments = (self.config.proposal == Proposal::Optimal)
-            .then(|| SegmentMoments::new(&self.particles, &self.weights, &self.heading_trig));
+        self.moments = (self.config.proposal == Proposal::Optimal).then(|| {
+            SegmentMoments::new(
+                &self.particles,
+                &self.weights,
+                &self.heading_trig,
+                pool,
+                parallel,
+            )
+        });
     }
 
     /// FastSLAM 2.0: applies the pending prediction to every particle.
@@ -266,7 +287,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         }
         let pending = self.pending;
         let trig = &self.heading_trig;
-        let parallel = self.particles.len() >= PARALLEL_MIN_PREDICT;
+        let parallel = self.parallel(PARALLEL_MIN_PREDICT);
         for_each_particle(
             self.pool.as_deref(),
             parallel,
@@ -279,6 +300,17 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         );
         self.pending = SharedPrediction::default();
         self.heading_trig.clear();
+    }
+
+    /// Whether a step over the particles should go to the thread pool: only with more than
+    /// one thread (a one-thread pool would add a hand-off per step and no parallelism) and at
+    /// least `min_particles` particles (below, dispatch costs more than the work).
+    fn parallel(&self, min_particles: usize) -> bool {
+        let threads = self
+            .pool
+            .as_ref()
+            .map_or_else(rayon::current_num_threads, |p| p.current_num_threads());
+        threads > 1 && self.particles.len() >= min_particles
     }
 
     /// The configuration.
@@ -346,35 +378,28 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         if let Some(moments) = &self.moments {
             return moments.estimate(&self.pending);
         }
-        let (mut x, mut y, mut s, mut c) = (0.0, 0.0, 0.0, 0.0);
-        let fresh;
-        let trig = if self.heading_trig.len() == self.particles.len() {
-            &self.heading_trig
-        } else {
-            fresh = self
-                .particles
-                .iter()
-                .map(|p| crate::trig::sin_cos(p.pose[2]))
-                .collect::<Vec<_>>();
-            &fresh
-        };
-        for ((p, &w), &(sin, cos)) in self.particles.iter().zip(&self.weights).zip(trig) {
-            x += w * p.pose[0];
-            y += w * p.pose[1];
-            s += w * sin;
-            c += w * cos;
+        // FastSLAM 1.0: moments about particle 0's pose by chunks (as the segment
+        // prediction accumulates them, so stepping and run() agree bit for bit).
+        let reference = self.particles[0].pose;
+        let (particles, weights, trig) = (&self.particles, &self.weights, &self.heading_trig);
+        let cached = trig.len() == particles.len();
+        let parts = chunk_results(self.pool.as_deref(), false, particles.len(), |range| {
+            let mut m = PoseMoments::default();
+            for i in range {
+                let (s, c) = if cached {
+                    trig[i]
+                } else {
+                    crate::trig::sin_cos(particles[i].pose[2])
+                };
+                m.add(&reference, &particles[i].pose, s, c, weights[i]);
+            }
+            m
+        });
+        let mut total = PoseMoments::default();
+        for part in &parts {
+            total.combine(part);
         }
-        let mean = Pose::new(x, y, crate::trig::atan2(s, c));
-        (mean, self.covariance_about(&mean))
-    }
-
-    fn covariance_about(&self, mean: &Pose) -> Matrix3<f64> {
-        let mut cov = Matrix3::zeros();
-        for (p, &w) in self.particles.iter().zip(&self.weights) {
-            let d = pose_difference(&p.pose, mean);
-            cov += (p.pose_cov + d * d.transpose()) * w;
-        }
-        gaussian::symmetrised(&cov)
+        total.estimate(&reference)
     }
 
     /// The map estimate. With known association every particle maps the same landmarks, and
@@ -422,46 +447,107 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     }
 
     fn predict_unchecked(&mut self, control: &Control, dt: f64) {
-        let draw = match self.config.proposal {
-            Proposal::Motion => self.next_draw(),
-            Proposal::Optimal => 0,
-        };
-        let motion = &self.motion;
-        let parallel = self.particles.len() >= PARALLEL_MIN_PREDICT;
         match self.config.proposal {
             Proposal::Optimal => {
                 // Bailey's predict, Pv = Gv Pv Gv' + Gu Q Gu', once for every particle.
-                let step = motion.body_motion(control, dt);
+                let step = self.motion.body_motion(control, dt);
                 self.pending.advance(&step, &self.motion_cov);
             }
             Proposal::Motion => {
-                let sigma = self.config.motion_noise.sigma();
-                let seed = self.config.seed;
-                if self.heading_trig.len() != self.particles.len() {
-                    self.heading_trig = self
-                        .particles
-                        .iter()
-                        .map(|p| crate::trig::sin_cos(p.pose[2]))
-                        .collect();
-                }
-                for_each_particle(
-                    self.pool.as_deref(),
-                    parallel,
-                    &mut self.particles,
-                    &mut self.heading_trig,
-                    |i, p, trig| {
-                        let mut rng = keyed(seed, Domain::Particle, draw, i as u64);
-                        let nv: f64 = rng.sample(StandardNormal);
-                        let ng: f64 = rng.sample(StandardNormal);
-                        let noisy =
-                            Control::new(control[0] + sigma[0] * nv, control[1] + sigma[1] * ng);
-                        let (s, c) = *trig;
-                        p.pose = motion.body_motion(&noisy, dt).apply(&p.pose, s, c);
-                        *trig = crate::trig::sin_cos(p.pose[2]);
-                    },
-                );
+                self.advance_motion(&[(*control, dt)], false);
             }
         }
+    }
+
+    /// FastSLAM 1.0: every particle through `steps`, each step drawing the particle's noisy
+    /// control from the stream keyed by (draw, particle); with `estimates`, the estimate and
+    /// covariance after each step (as [`ParticleFilter::estimate_with_covariance`] gives
+    /// them). One fork for all the steps: particles are independent between updates.
+    fn advance_motion(
+        &mut self,
+        steps: &[(Control, f64)],
+        estimates: bool,
+    ) -> Vec<(Pose, Matrix3<f64>)> {
+        let first_draw = self.draws + 1;
+        self.draws += steps.len() as u64;
+        if self.heading_trig.len() != self.particles.len() {
+            self.heading_trig = self
+                .particles
+                .iter()
+                .map(|p| crate::trig::sin_cos(p.pose[2]))
+                .collect();
+        }
+        let sigma = self.config.motion_noise.sigma();
+        let seed = self.config.seed;
+        let motion = &self.motion;
+        let advance = |i: usize, pose: &mut Pose, trig: &mut (f64, f64), j: usize| {
+            let (control, dt) = &steps[j];
+            let mut rng = keyed(seed, Domain::Particle, first_draw + j as u64, i as u64);
+            let nv: f64 = rng.sample(StandardNormal);
+            let ng: f64 = rng.sample(StandardNormal);
+            let noisy = Control::new(control[0] + sigma[0] * nv, control[1] + sigma[1] * ng);
+            *pose = motion.body_motion(&noisy, *dt).apply(pose, trig.0, trig.1);
+            *trig = crate::trig::sin_cos(pose[2]);
+        };
+        // The reference of each step's moments: particle 0's pose then.
+        let references: Vec<Pose> = if estimates {
+            let (mut pose, mut trig) = (self.particles[0].pose, self.heading_trig[0]);
+            (0..steps.len())
+                .map(|j| {
+                    advance(0, &mut pose, &mut trig, j);
+                    pose
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let weights = &self.weights;
+        let chunk = |(c, (ps, ts)): ChunkOf<'_>| {
+            let mut moments = vec![PoseMoments::default(); references.len()];
+            for (k, (p, t)) in ps.iter_mut().zip(ts.iter_mut()).enumerate() {
+                let i = c * CHUNK + k;
+                for j in 0..steps.len() {
+                    advance(i, &mut p.pose, t, j);
+                    if let (Some(m), Some(r)) = (moments.get_mut(j), references.get(j)) {
+                        m.add(r, &p.pose, t.0, t.1, weights[i]);
+                    }
+                }
+            }
+            moments
+        };
+        let parts: Vec<Vec<PoseMoments>> = if self.parallel(PARALLEL_MIN_PREDICT) {
+            let (particles, trig) = (&mut self.particles, &mut self.heading_trig);
+            let mut work = || {
+                particles
+                    .par_chunks_mut(CHUNK)
+                    .zip(trig.par_chunks_mut(CHUNK))
+                    .enumerate()
+                    .map(chunk)
+                    .collect()
+            };
+            match self.pool.as_deref() {
+                Some(pool) => pool.install(work),
+                None => work(),
+            }
+        } else {
+            self.particles
+                .chunks_mut(CHUNK)
+                .zip(self.heading_trig.chunks_mut(CHUNK))
+                .enumerate()
+                .map(chunk)
+                .collect()
+        };
+        references
+            .iter()
+            .enumerate()
+            .map(|(j, reference)| {
+                let mut total = PoseMoments::default();
+                for part in &parts {
+                    total.combine(&part[j]);
+                }
+                total.estimate(reference)
+            })
+            .collect()
     }
 
     /// Incorporates one set of observations `(measurement [range, bearing], landmark id)`.
@@ -512,7 +598,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             resampled: false,
             degenerate: false,
         };
-        let parallel = self.particles.len() >= PARALLEL_MIN_UPDATE;
+        let parallel = self.parallel(PARALLEL_MIN_UPDATE);
         // Known association: one table for every particle. Maximum likelihood: each particle
         // decides at its own predicted pose, against its own map.
         let (shared, per_particle) = match self.config.data_association {
@@ -794,6 +880,22 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             })?;
         }
         self.reset();
+        // The whole run inside the pool: the parallel steps then start from a pool thread
+        // (a fork, not a hand-off from outside to sleeping workers at every step).
+        match self.pool.clone() {
+            Some(pool) if pool.current_num_threads() > 1 => {
+                pool.install(|| self.run_steps(controls, dts, observations))
+            }
+            _ => self.run_steps(controls, dts, observations),
+        }
+    }
+
+    fn run_steps(
+        &mut self,
+        controls: &[Control],
+        dts: &[f64],
+        observations: &[Observation],
+    ) -> Result<RunOutput> {
         let steps = controls.len();
         let mut out = RunOutput {
             estimates: Vec::with_capacity(steps),
@@ -811,19 +913,63 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         };
         let mut cursor = 0;
         let mut batch: Vec<(Measurement, u64)> = Vec::new();
-        for (k, (control, &dt)) in controls.iter().zip(dts).enumerate() {
-            self.predict_unchecked(control, dt);
+        let mut k = 0;
+        while k < steps {
+            // FastSLAM 1.0 predicts the steps up to the next update in one go (bounded, so
+            // the per-step moments stay small); FastSLAM 2.0's prediction is O(1) per step.
+            let (last, mut ahead) = match self.config.proposal {
+                Proposal::Motion => {
+                    let next = observations.get(cursor).map_or(usize::MAX, |o| o.step);
+                    let last = next.min(steps - 1).min(k + MAX_SEGMENT - 1);
+                    let segment: Vec<(Control, f64)> =
+                        (k..=last).map(|j| (controls[j], dts[j])).collect();
+                    (last, self.advance_motion(&segment, true).into_iter())
+                }
+                Proposal::Optimal => {
+                    self.predict_unchecked(&controls[k], dts[k]);
+                    (k, Vec::new().into_iter())
+                }
+            };
+            for j in k..=last {
+                let estimate = ahead.next();
+                if j == last {
+                    self.observe_step(j, observations, &mut cursor, &mut batch, &mut out)?;
+                }
+                let (estimate, covariance) = match estimate {
+                    Some(e) if batch.is_empty() || j < last => e,
+                    _ => self.estimate_with_covariance(),
+                };
+                out.covariances.push(covariance);
+                out.estimates.push(estimate);
+            }
+            k = last + 1;
+        }
+        out.map = self.map();
+        out.stats = self.stats;
+        Ok(out)
+    }
+
+    /// The update of step `k` in a run, if it has observations (left in `batch`).
+    fn observe_step(
+        &mut self,
+        k: usize,
+        observations: &[Observation],
+        cursor: &mut usize,
+        batch: &mut Vec<(Measurement, u64)>,
+        out: &mut RunOutput,
+    ) -> Result<()> {
+        {
             batch.clear();
-            while cursor < observations.len() && observations[cursor].step == k {
-                let o = &observations[cursor];
+            while *cursor < observations.len() && observations[*cursor].step == k {
+                let o = &observations[*cursor];
                 batch.push((
                     Measurement::new(o.measurement[0], wrap_angle(o.measurement[1])),
                     o.id,
                 ));
-                cursor += 1;
+                *cursor += 1;
             }
             if !batch.is_empty() {
-                let report = self.update_unchecked(&batch)?;
+                let report = self.update_unchecked(batch)?;
                 out.swarm.extend(self.swarm_history.iter().map(|s| (k, *s)));
                 if let Some(neff) = report.neff {
                     out.neff.push(neff);
@@ -831,13 +977,8 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     out.resampled.push(report.resampled);
                 }
             }
-            let (estimate, covariance) = self.estimate_with_covariance();
-            out.covariances.push(covariance);
-            out.estimates.push(estimate);
         }
-        out.map = self.map();
-        out.stats = self.stats;
-        Ok(out)
+        Ok(())
     }
 
     fn next_draw(&mut self) -> u64 {
@@ -861,17 +1002,36 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             self.stats.degenerate_resets += 1;
             return true;
         }
-        let mut total = 0.0;
-        for (lw, w) in self.log_weights.iter_mut().zip(self.weights.iter_mut()) {
+        for lw in self.log_weights.iter_mut() {
             *lw = if lw.is_nan() {
                 f64::NEG_INFINITY
             } else {
                 *lw - max
             };
-            *w = lw.exp();
-            total += *w;
         }
-        self.weights.iter_mut().for_each(|w| *w /= total);
+        if self.log_weights.len() <= CHUNK {
+            // One chunk: the plain loop is the chunked sum.
+            let mut total = 0.0;
+            for (lw, w) in self.log_weights.iter().zip(self.weights.iter_mut()) {
+                *w = lw.exp();
+                total += *w;
+            }
+            self.weights.iter_mut().for_each(|w| *w /= total);
+            return false;
+        }
+        // exp and the sum by chunks (same bits on any thread count).
+        let parallel = self.parallel(PARALLEL_MIN_UPDATE);
+        let log_weights = &self.log_weights;
+        let parts = chunk_results(self.pool.as_deref(), parallel, log_weights.len(), |range| {
+            let e: Vec<f64> = log_weights[range].iter().map(|lw| lw.exp()).collect();
+            let total: f64 = e.iter().sum();
+            (e, total)
+        });
+        let total: f64 = parts.iter().map(|(_, t)| t).sum();
+        self.weights.clear();
+        for (e, _) in parts {
+            self.weights.extend(e.into_iter().map(|w| w / total));
+        }
         false
     }
 
@@ -882,7 +1042,22 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             *count += 1;
             rng.random::<f64>()
         });
-        self.particles = indices.iter().map(|&i| self.particles[i].clone()).collect();
+        self.particles = if self.parallel(PARALLEL_MIN_UPDATE) {
+            let (from, pool) = (&self.particles, self.pool.as_deref());
+            let work = || {
+                indices
+                    .par_iter()
+                    .with_min_len(MIN_TASK)
+                    .map(|&i| from[i].clone())
+                    .collect()
+            };
+            match pool {
+                Some(pool) => pool.install(work),
+                None => work(),
+            }
+        } else {
+            indices.iter().map(|&i| self.particles[i].clone()).collect()
+        };
         if self.heading_trig.len() == indices.len() {
             self.heading_trig = indices.iter().map(|&i| self.heading_trig[i]).collect();
         }
@@ -1208,6 +1383,45 @@ pub fn pose_difference(a: &Pose, b: &Pose) -> Vector3<f64> {
     Vector3::new(a[0] - b[0], a[1] - b[1], wrap_angle(a[2] - b[2]))
 }
 
+/// A chunk of particles with its index and the particles' heading trigonometry.
+type ChunkOf<'a> = (usize, (&'a mut [Particle], &'a mut [(f64, f64)]));
+
+/// Most control steps FastSLAM 1.0 predicts in one go (between updates).
+const MAX_SEGMENT: usize = 64;
+
+/// Fewest particles a parallel task takes: smaller tasks cost more in scheduling than work.
+const MIN_TASK: usize = 128;
+
+/// Particles per chunk of a reduction: sums run over these fixed chunks and are combined in
+/// chunk order, so a reduction gives the same bits on any number of threads.
+const CHUNK: usize = 256;
+
+/// `f` over the chunks `0..CHUNK, CHUNK..2 CHUNK, ...` of `0..n`, in order; on the pool when
+/// `parallel` and there is more than one chunk.
+pub(crate) fn chunk_results<T, F>(
+    pool: Option<&rayon::ThreadPool>,
+    parallel: bool,
+    n: usize,
+    f: F,
+) -> Vec<T>
+where
+    T: Send,
+    F: Fn(std::ops::Range<usize>) -> T + Send + Sync,
+{
+    let ranges: Vec<std::ops::Range<usize>> = (0..n)
+        .step_by(CHUNK)
+        .map(|s| s..(s + CHUNK).min(n))
+        .collect();
+    if !parallel || ranges.len() < 2 {
+        return ranges.into_iter().map(f).collect();
+    }
+    let work = || ranges.into_par_iter().map(&f).collect();
+    match pool {
+        Some(pool) => pool.install(work),
+        None => work(),
+    }
+}
+
 /// `f(i, particle, extra)` for every particle and its entry of `extra` (a log weight, a
 /// heading's trigonometry), on the pool when `parallel`.
 fn for_each_particle<T, F>(
@@ -1231,6 +1445,7 @@ fn for_each_particle<T, F>(
             .par_iter_mut()
             .zip(log_weights.par_iter_mut())
             .enumerate()
+            .with_min_len(MIN_TASK)
             .for_each(|(i, (p, w))| f(i, p, w))
     };
     match pool {
@@ -1256,6 +1471,7 @@ where
         particles
             .par_iter()
             .enumerate()
+            .with_min_len(MIN_TASK)
             .map(|(i, p)| f(i, p))
             .collect()
     };

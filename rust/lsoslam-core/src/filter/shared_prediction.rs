@@ -147,16 +147,34 @@ pub struct SegmentMoments {
 
 impl SegmentMoments {
     /// The moments of `particles` under normalised `weights`; `trig[i]` is
-    /// `(sin, cos)` of particle `i`'s heading.
-    pub fn new(particles: &[Particle], weights: &[f64], trig: &[(f64, f64)]) -> Self {
+    /// `(sin, cos)` of particle `i`'s heading. Sums run over fixed chunks of particles,
+    /// combined in order, on the pool when `parallel`: the same bits on any thread count.
+    pub fn new(
+        particles: &[Particle],
+        weights: &[f64],
+        trig: &[(f64, f64)],
+        pool: Option<&rayon::ThreadPool>,
+        parallel: bool,
+    ) -> Self {
+        let n = particles.len();
+        let firsts = super::chunk_results(pool, parallel, n, |range| {
+            let (mut xy, mut c_sum, mut s_sum) = (Vector2::zeros(), 0.0, 0.0);
+            for i in range {
+                let (w, (s, c)) = (weights[i], trig[i]);
+                xy += Vector2::new(particles[i].pose[0], particles[i].pose[1]) * w;
+                c_sum += w * c;
+                s_sum += w * s;
+            }
+            (xy, c_sum, s_sum)
+        });
         let (mut mean_xy, mut mean_cos, mut mean_sin) = (Vector2::zeros(), 0.0, 0.0);
-        for ((p, &w), &(s, c)) in particles.iter().zip(weights).zip(trig) {
-            mean_xy += Vector2::new(p.pose[0], p.pose[1]) * w;
-            mean_cos += w * c;
-            mean_sin += w * s;
+        for (xy, c, s) in firsts {
+            mean_xy += xy;
+            mean_cos += c;
+            mean_sin += s;
         }
         let mean_heading = crate::trig::atan2(mean_sin, mean_cos);
-        let mut m = Self {
+        let empty = Self {
             mean_xy,
             mean_cos,
             mean_sin,
@@ -181,35 +199,73 @@ impl SegmentMoments {
             p33_cos_sin: 0.0,
             p33_sin2: 0.0,
         };
-        for ((p, &w), &(s, c)) in particles.iter().zip(weights).zip(trig) {
-            let e = Vector2::new(p.pose[0], p.pose[1]) - mean_xy;
-            let (alpha, beta) = (c - mean_cos, s - mean_sin);
-            let h = wrap_angle(p.pose[2] - mean_heading);
-            m.ee += e * e.transpose() * w;
-            m.alpha_e += e * (w * alpha);
-            m.beta_e += e * (w * beta);
-            m.alpha2 += w * alpha * alpha;
-            m.alpha_beta += w * alpha * beta;
-            m.beta2 += w * beta * beta;
-            m.h_e += e * (w * h);
-            m.alpha_h += w * alpha * h;
-            m.beta_h += w * beta * h;
-            m.h2 += w * h * h;
-            m.cos2 += w * c * c;
-            m.cos_sin += w * c * s;
-            m.sin2 += w * s * s;
-            if p.pose_cov != Matrix3::zeros() {
-                let p3 = p.pose_cov.column(2).into_owned();
-                let p33 = p.pose_cov[(2, 2)];
-                m.cov += p.pose_cov * w;
-                m.cos_p3 += p3 * (w * c);
-                m.sin_p3 += p3 * (w * s);
-                m.p33_cos2 += w * p33 * c * c;
-                m.p33_cos_sin += w * p33 * c * s;
-                m.p33_sin2 += w * p33 * s * s;
+        let parts = super::chunk_results(pool, parallel, n, |range| {
+            let mut m = empty;
+            for i in range {
+                let (p, w, (s, c)) = (&particles[i], weights[i], trig[i]);
+                m.accumulate(p, w, s, c);
             }
+            m
+        });
+        let mut m = empty;
+        for part in &parts {
+            m.add(part);
         }
         m
+    }
+
+    /// Adds one particle's centred products (the means are already set).
+    #[inline]
+    fn accumulate(&mut self, p: &Particle, w: f64, s: f64, c: f64) {
+        let e = Vector2::new(p.pose[0], p.pose[1]) - self.mean_xy;
+        let (alpha, beta) = (c - self.mean_cos, s - self.mean_sin);
+        let h = wrap_angle(p.pose[2] - self.mean_heading);
+        self.ee += e * e.transpose() * w;
+        self.alpha_e += e * (w * alpha);
+        self.beta_e += e * (w * beta);
+        self.alpha2 += w * alpha * alpha;
+        self.alpha_beta += w * alpha * beta;
+        self.beta2 += w * beta * beta;
+        self.h_e += e * (w * h);
+        self.alpha_h += w * alpha * h;
+        self.beta_h += w * beta * h;
+        self.h2 += w * h * h;
+        self.cos2 += w * c * c;
+        self.cos_sin += w * c * s;
+        self.sin2 += w * s * s;
+        if p.pose_cov != Matrix3::zeros() {
+            let p3 = p.pose_cov.column(2).into_owned();
+            let p33 = p.pose_cov[(2, 2)];
+            self.cov += p.pose_cov * w;
+            self.cos_p3 += p3 * (w * c);
+            self.sin_p3 += p3 * (w * s);
+            self.p33_cos2 += w * p33 * c * c;
+            self.p33_cos_sin += w * p33 * c * s;
+            self.p33_sin2 += w * p33 * s * s;
+        }
+    }
+
+    /// Adds another chunk's sums (means are shared, not added).
+    fn add(&mut self, o: &Self) {
+        self.ee += o.ee;
+        self.alpha_e += o.alpha_e;
+        self.beta_e += o.beta_e;
+        self.alpha2 += o.alpha2;
+        self.alpha_beta += o.alpha_beta;
+        self.beta2 += o.beta2;
+        self.h_e += o.h_e;
+        self.alpha_h += o.alpha_h;
+        self.beta_h += o.beta_h;
+        self.h2 += o.h2;
+        self.cos2 += o.cos2;
+        self.cos_sin += o.cos_sin;
+        self.sin2 += o.sin2;
+        self.cov += o.cov;
+        self.cos_p3 += o.cos_p3;
+        self.sin_p3 += o.sin_p3;
+        self.p33_cos2 += o.p33_cos2;
+        self.p33_cos_sin += o.p33_cos_sin;
+        self.p33_sin2 += o.p33_sin2;
     }
 
     /// The weighted mean pose (circular mean heading) and the covariance
@@ -343,7 +399,7 @@ mod tests {
         let total: f64 = raw.iter().sum();
         let weights: Vec<f64> = raw.iter().map(|w| w / total).collect();
         let trig: Vec<(f64, f64)> = start.iter().map(|p| p.pose[2].sin_cos()).collect();
-        let moments = SegmentMoments::new(&start, &weights, &trig);
+        let moments = SegmentMoments::new(&start, &weights, &trig, None, false);
         let mut shared = SharedPrediction::default();
         let mut direct = start.clone();
         for k in 0..=steps.len() {

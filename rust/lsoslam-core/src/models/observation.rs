@@ -43,12 +43,14 @@ impl RangeBearing {
     pub fn position_part(&self, x: f64, y: f64, landmark: &Point) -> (f64, f64, Matrix2<f64>) {
         let dx = landmark[0] - x;
         let dy = landmark[1] - y;
-        let d2 = dx * dx + dy * dy;
-        let d = d2.sqrt();
+        let d = (dx * dx + dy * dy).sqrt();
+        // One division: the unit vector (c, s) toward the landmark, and (c, s) / d.
+        let inv_d = 1.0 / d;
+        let (c, s) = (dx * inv_d, dy * inv_d);
         #[rustfmt::skip]
         let landmark_jac = Matrix2::new(
-             dx / d,  dy / d,
-            -dy / d2, dx / d2,
+             c,          s,
+            -s * inv_d,  c * inv_d,
         );
         (d, crate::trig::atan2(dy, dx), landmark_jac)
     }
@@ -73,15 +75,15 @@ impl ObservationModel for RangeBearing {
 
     #[inline]
     fn jacobians(&self, pose: &Pose, landmark: &Point) -> ObservationJacobians {
-        let dx = landmark[0] - pose[0];
-        let dy = landmark[1] - pose[1];
         let (d, direction, landmark_jac) = self.position_part(pose[0], pose[1], landmark);
-        let d2 = dx * dx + dy * dy;
         let predicted = self.at_heading(d, direction, pose[2]);
+        // Moving the vehicle by dp moves the landmark by -dp in its frame; turning it by dphi
+        // turns the bearing by -dphi.
+        let h = &landmark_jac;
         #[rustfmt::skip]
         let pose_jac = Matrix2x3::new(
-            -dx / d,  -dy / d,   0.0,
-             dy / d2, -dx / d2, -1.0,
+            -h[(0, 0)], -h[(0, 1)],  0.0,
+            -h[(1, 0)], -h[(1, 1)], -1.0,
         );
         ObservationJacobians {
             predicted,

@@ -332,7 +332,7 @@ impl LsoOptimizer {
         let mut candidate = vec![0.0; dims];
         for t in 0..total {
             let mut order: Vec<usize> = (0..n).collect();
-            order.sort_by(|&a, &b| {
+            order.sort_unstable_by(|&a, &b| {
                 fitness[b]
                     .partial_cmp(&fitness[a])
                     .unwrap_or(std::cmp::Ordering::Equal)

@@ -1,3 +1,7 @@
+//! One configuration of the paper scenario (two loops), timed as the best of five runs: the
+//! target for `perf record` when profiling.
+//! `cargo run --release --example profile_run -- [fs2|lso|gfa|fs1] [particles] [threads]`.
+
 use lsoslam_core::filter::SwarmStep;
 use lsoslam_core::swarm::gfa::{GfaConfig, GfaOptimizer};
 use lsoslam_core::swarm::lso::{LsoConfig, LsoOptimizer};
@@ -13,10 +17,26 @@ fn main() -> lsoslam_core::Result<()> {
     })?);
     let gfa = SwarmStep::Gfa(GfaOptimizer::new(GfaConfig::default())?);
     for (name, proposal, n, opt) in [
-        ("fs2", Proposal::Optimal, 100usize, None),
+        (
+            "fs2",
+            Proposal::Optimal,
+            std::env::args()
+                .nth(2)
+                .and_then(|t| t.parse().ok())
+                .unwrap_or(100),
+            None,
+        ),
         ("lso", Proposal::Optimal, 100usize, Some(lso)),
         ("gfa", Proposal::Optimal, 100usize, Some(gfa)),
-        ("fs1", Proposal::Motion, 1000, None),
+        (
+            "fs1",
+            Proposal::Motion,
+            std::env::args()
+                .nth(2)
+                .and_then(|t| t.parse().ok())
+                .unwrap_or(1000),
+            None,
+        ),
     ]
     .into_iter()
     .filter(|c| std::env::args().nth(1).is_none_or(|w| w == c.0))
@@ -28,7 +48,12 @@ fn main() -> lsoslam_core::Result<()> {
             .with_seed(1)
             .with_motion_noise(s[0], s[1])?
             .with_observation_noise(o[0], o[1])?
-            .with_threads(Some(1))?
+            .with_threads(Some(
+                std::env::args()
+                    .nth(3)
+                    .and_then(|t| t.parse().ok())
+                    .unwrap_or(1),
+            ))?
             .with_optimizer(opt);
         let mut f = ParticleFilter::new(config, Bicycle::new(log.wheelbase)?)?;
         let reps = 5;
