@@ -3,10 +3,11 @@
 Run it with ``lsoslam bench`` (or ``python -m lsoslam.bench``). Three parts:
 
 * **whole runs** of the paper scenario (webmap, two loops by default) per algorithm,
-  particle count and thread count: the median and best of the filter's own run time (the
-  simulation is not timed), nanoseconds per particle-step, the peak resident memory of
-  the run, and for multi-threaded rows the speed-up over the same run on one thread (the
-  results are bit-identical, which the table checks);
+  particle count and thread count, each configuration in a fresh process: the median and
+  best of the filter's own run time (the simulation is not timed), nanoseconds per
+  particle-step, the process's peak resident memory, and for multi-threaded rows the
+  speed-up over the same run on one thread (the results are bit-identical, which the table
+  checks);
 * **the Python step loop**: ``predict``/``update``/``estimate`` called per step from
   Python against ``run()`` doing the same in Rust;
 * **map size**: the cost of one observation update against a map of M landmarks, for
@@ -58,12 +59,30 @@ def _peak_rss_mib() -> float:
 
 def _make(algorithm: str, n: int, seed: int, threads: int):
     # The swarm filters as `lsoslam compare` builds them (optimiser defaults, seeded like
-    # the filter); imported here because tradeoff imports this module's neighbours.
+    # the filter).
     from .tradeoff import canonical_algorithm, make_filter
 
     slam = make_filter(canonical_algorithm(algorithm), n, seed)
     slam.n_threads = threads
     return slam
+
+
+def _time_config(name: str, n: int, threads: int, loops: int, repeats: int, seed: int, max_seconds: float,
+                 preset: str = "paper") -> dict:
+    """Runs of one configuration; meant to run in a fresh process, so that its peak RSS is
+    this configuration's alone."""
+    log = Simulator(preset=preset, seed=seed, loops=loops).run()
+    slam = _make(name, n, seed, threads)
+    times = []
+    estimates = None
+    for r in range(repeats):
+        start = time.perf_counter()
+        result = slam.run(log)
+        times.append(time.perf_counter() - start)
+        estimates = result.estimates
+        if r == 0 and times[0] > max_seconds:
+            break
+    return {"times": times, "steps": len(log), "estimates": estimates, "peak_rss_mib": _peak_rss_mib()}
 
 
 def run_benchmark(
@@ -74,6 +93,8 @@ def run_benchmark(
     threads: Sequence[int] = (1, 2),
     seed: int = 1,
     max_seconds: float = 30.0,
+    isolate: bool = True,
+    preset: str = "paper",
 ) -> list[dict]:
     """Time whole runs of the paper scenario; one row per (algorithm, N, threads).
 
@@ -93,44 +114,52 @@ def run_benchmark(
         and whether the results were identical.
     seed : int
         Seed of the simulator and the filters.
+    preset : str
+        Simulator preset: ``"paper"`` (Table 1) or ``"bailey"`` (Bailey's ``configfile.m``,
+        the configuration the third-party timings in ``benchmarks/thirdparty`` use).
+    isolate : bool
+        Run each configuration in a fresh process, so the peak RSS column is that
+        configuration's (default). Otherwise in this process, where the column is the peak
+        since the last reset the kernel allows and may include memory kept from before.
 
     Returns
     -------
     list of dict
     """
-    log = Simulator(preset="paper", seed=seed, loops=loops).run()
     rows = []
     for name in algorithms:
         for n in particles:
             single = None
             for t in threads:
-                slam = _make(name, n, seed, t)
-                times = []
-                _reset_peak_rss()
-                for r in range(repeats):
-                    start = time.perf_counter()
-                    result = slam.run(log)
-                    times.append(time.perf_counter() - start)
-                    if r == 0 and times[0] > max_seconds:
-                        break
+                args = (name, n, t, loops, repeats, seed, max_seconds, preset)
+                if isolate:
+                    import multiprocessing as mp
+                    from concurrent.futures import ProcessPoolExecutor
+
+                    with ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn")) as pool:
+                        out = pool.submit(_time_config, *args).result()
+                else:
+                    _reset_peak_rss()
+                    out = _time_config(*args)
+                times = out["times"]
                 med = statistics.median(times)
                 row = {
                     "algorithm": _LABELS.get(name, name),
                     "particles": n,
                     "threads": t,
-                    "steps": len(log),
+                    "steps": out["steps"],
                     "time_s": med,
                     "best_s": min(times),
-                    "ns_per_particle_step": 1e9 * med / (n * len(log)),
-                    "peak_rss_mib": _peak_rss_mib(),
+                    "ns_per_particle_step": 1e9 * med / (n * out["steps"]),
+                    "peak_rss_mib": out["peak_rss_mib"],
                     "speedup": None,
                     "identical": None,
                 }
                 if single is None:
-                    single = (med, result.estimates)
+                    single = (med, out["estimates"])
                 else:
                     row["speedup"] = single[0] / med
-                    row["identical"] = bool(np.array_equal(single[1], result.estimates))
+                    row["identical"] = bool(np.array_equal(single[1], out["estimates"]))
                 rows.append(row)
     return rows
 
@@ -269,24 +298,31 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--swarm-particles", type=int, nargs="+", default=[100],
                         help="particle counts for lso and gfa (default 100)")
     parser.add_argument("--loops", type=int, default=2)
+    parser.add_argument("--preset", choices=["paper", "bailey"], default="paper",
+                        help="simulator preset; 'bailey' is the configuration of benchmarks/thirdparty")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--max-seconds", type=float, default=30.0, help="do not repeat a run longer than this")
     parser.add_argument("--map-sizes", type=int, nargs="+", default=[35, 10000])
     parser.add_argument("--skip-extras", action="store_true", help="whole runs only (no Python loop, no map size)")
+    parser.add_argument("--in-process", action="store_true",
+                        help="run every configuration in this process (faster to start; peak RSS less precise)")
 
 
 def run(args: argparse.Namespace) -> int:
     plain = [a for a in args.algorithms if a in ("fastslam1", "fastslam2")]
     swarm = [a for a in args.algorithms if a in ("lso", "gfa")]
-    rows = run_benchmark(args.particles, plain, args.loops, args.repeats, args.threads, max_seconds=args.max_seconds)
+    iso = not args.in_process
+    rows = run_benchmark(args.particles, plain, args.loops, args.repeats, args.threads, max_seconds=args.max_seconds,
+                         isolate=iso, preset=args.preset)
     if swarm:
         if "fastslam2" not in plain or not set(args.swarm_particles) <= set(args.particles):
             rows += run_benchmark(args.swarm_particles, ["fastslam2"], args.loops, args.repeats, [1],
-                                  max_seconds=args.max_seconds)
-        rows += run_benchmark(args.swarm_particles, swarm, args.loops, args.repeats, [1], max_seconds=args.max_seconds)
+                                  max_seconds=args.max_seconds, isolate=iso, preset=args.preset)
+        rows += run_benchmark(args.swarm_particles, swarm, args.loops, args.repeats, [1], max_seconds=args.max_seconds,
+                              isolate=iso, preset=args.preset)
     print(f"machine: {machine()}")
-    print(f"whole runs, paper scenario, {args.loops} loop(s), median of {args.repeats}:")
+    print(f"whole runs, webmap, preset {args.preset!r}, {args.loops} loop(s), median of {args.repeats}:")
     print(format_table(rows))
     ratios = format_ratios(rows)
     if ratios:

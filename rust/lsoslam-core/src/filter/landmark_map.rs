@@ -7,7 +7,8 @@
 //! small map such as the webmap's 35 landmarks is a root over three leaves, and a
 //! 10,000-landmark map is four levels deep.
 //!
-//! Invariant: every leaf but the last is full, and slot `i` lives in leaf `i / 16`; cloning a
+//! Invariant: every node but the last of its level is full, and slot `i` lives in leaf
+//! `i / 16`, entry `i % 16`; cloning a
 //! map clones one `Arc`. A write through [`LandmarkMap::get_mut`] copies each node on its
 //! path that another map still shares, and nothing else.
 
@@ -19,10 +20,41 @@ const BITS: u32 = 4;
 const WIDTH: usize = 1 << BITS;
 const MASK: usize = WIDTH - 1;
 
+/// A node holds its entries inline (no second allocation), so reaching a landmark costs one
+/// pointer per level: with many particles the maps do not fit in cache and each pointer is a
+/// likely miss. (Branches take a leaf's size; there is one per 16 leaves, and boxing the
+/// leaves would bring back the indirection.)
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 enum Node {
-    Leaf(Vec<Landmark>),
-    Branch(Vec<Arc<Node>>),
+    Leaf {
+        items: [Landmark; WIDTH],
+        len: usize,
+    },
+    Branch {
+        children: [Option<Arc<Node>>; WIDTH],
+        len: usize,
+    },
+}
+
+/// Filler for the unused entries of a leaf (never read: `len` bounds every access).
+const UNUSED: Landmark = Landmark {
+    mean: nalgebra::Vector2::new(0.0, 0.0),
+    cov: nalgebra::Matrix2::new(0.0, 0.0, 0.0, 0.0),
+    evidence: 0.0,
+};
+
+fn empty_leaf() -> Node {
+    Node::Leaf {
+        items: [UNUSED; WIDTH],
+        len: 0,
+    }
+}
+
+fn branch_of(child: Arc<Node>) -> Node {
+    let mut children: [Option<Arc<Node>>; WIDTH] = Default::default();
+    children[0] = Some(child);
+    Node::Branch { children, len: 1 }
 }
 
 /// A particle's landmarks, indexed by slot `0..len`.
@@ -37,7 +69,7 @@ pub struct LandmarkMap {
 impl Default for LandmarkMap {
     fn default() -> Self {
         Self {
-            root: Arc::new(Node::Leaf(Vec::new())),
+            root: Arc::new(empty_leaf()),
             len: 0,
             shift: 0,
         }
@@ -70,11 +102,14 @@ impl LandmarkMap {
         let mut shift = self.shift;
         loop {
             match node {
-                Node::Branch(children) => {
-                    node = &children[(slot >> shift) & MASK];
+                Node::Branch { children, .. } => {
+                    node = children[(slot >> shift) & MASK].as_deref()?;
                     shift -= BITS;
                 }
-                Node::Leaf(items) => return items.get(slot & MASK),
+                Node::Leaf { items, len } => {
+                    let k = slot & MASK;
+                    return (k < *len).then(|| &items[k]);
+                }
             }
         }
     }
@@ -92,11 +127,14 @@ impl LandmarkMap {
         let mut shift = self.shift;
         loop {
             match node {
-                Node::Branch(children) => {
-                    node = Arc::make_mut(&mut children[(slot >> shift) & MASK]);
+                Node::Branch { children, .. } => {
+                    match &mut children[(slot >> shift) & MASK] {
+                        Some(child) => node = Arc::make_mut(child),
+                        None => panic!("slot {slot}: missing node (map invariant broken)"),
+                    }
                     shift -= BITS;
                 }
-                Node::Leaf(items) => return &mut items[slot & MASK],
+                Node::Leaf { items, .. } => return &mut items[slot & MASK],
             }
         }
     }
@@ -106,24 +144,29 @@ impl LandmarkMap {
         let slot = self.len;
         // The tree is full when slot needs a digit above the root's.
         if slot > 0 && (slot >> self.shift) >= WIDTH {
-            let old = std::mem::replace(&mut self.root, Arc::new(Node::Branch(Vec::new())));
-            self.root = Arc::new(Node::Branch(vec![old]));
+            let old = std::mem::replace(&mut self.root, Arc::new(empty_leaf()));
+            self.root = Arc::new(branch_of(old));
             self.shift += BITS;
         }
         let mut node = Arc::make_mut(&mut self.root);
         let mut shift = self.shift;
         loop {
             match node {
-                Node::Branch(children) => {
+                Node::Branch { children, len } => {
                     let digit = (slot >> shift) & MASK;
-                    if digit == children.len() {
-                        children.push(Arc::new(empty_path(shift - BITS)));
+                    if digit == *len {
+                        children[digit] = Some(Arc::new(empty_path(shift - BITS)));
+                        *len += 1;
                     }
-                    node = Arc::make_mut(&mut children[digit]);
+                    match &mut children[digit] {
+                        Some(child) => node = Arc::make_mut(child),
+                        None => panic!("slot {slot}: missing node (map invariant broken)"),
+                    }
                     shift -= BITS;
                 }
-                Node::Leaf(items) => {
-                    items.push(landmark);
+                Node::Leaf { items, len } => {
+                    items[*len] = landmark;
+                    *len += 1;
                     break;
                 }
             }
@@ -157,10 +200,10 @@ impl LandmarkMap {
 
 /// A chain of single-child branches ending in an empty leaf, `shift / BITS` branches deep.
 fn empty_path(shift: u32) -> Node {
-    let mut node = Node::Leaf(Vec::with_capacity(WIDTH));
+    let mut node = empty_leaf();
     let mut levels = shift / BITS;
     while levels > 0 {
-        node = Node::Branch(vec![Arc::new(node)]);
+        node = branch_of(Arc::new(node));
         levels -= 1;
     }
     node
@@ -168,8 +211,11 @@ fn empty_path(shift: u32) -> Node {
 
 fn collect_leaves<'a>(node: &'a Node, out: &mut Vec<&'a [Landmark]>) {
     match node {
-        Node::Leaf(items) => out.push(items),
-        Node::Branch(children) => children.iter().for_each(|c| collect_leaves(c, out)),
+        Node::Leaf { items, len } => out.push(&items[..*len]),
+        Node::Branch { children, len } => children[..*len]
+            .iter()
+            .flatten()
+            .for_each(|c| collect_leaves(c, out)),
     }
 }
 
