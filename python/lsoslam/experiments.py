@@ -523,8 +523,9 @@ def run_experiment(
                 if r == 0 and n == largest:
                     keep += ["error", "map"]
                 tasks.append((alg, n, r, first_seed + r, preset, lso_kwargs, gfa_kwargs, tuple(keep)))
-    # Longest first for load balance; results are sorted afterwards.
-    cost = {"fastslam2": 1.0, "gfa-fastslam2": 1.2, "lso-fastslam2": 3.0}
+    # Longest first for load balance; results are sorted afterwards. Relative costs per
+    # particle as `lsoslam bench` measures them (FastSLAM 2.0 = 1).
+    cost = {"fastslam2": 1.0, "gfa-fastslam2": 3.0, "lso-fastslam2": 10.0}
     order = sorted(range(len(tasks)), key=lambda i: -cost[tasks[i][0]] * tasks[i][1])
 
     own = executor is None

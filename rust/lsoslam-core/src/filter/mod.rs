@@ -1042,22 +1042,27 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             *count += 1;
             rng.random::<f64>()
         });
-        self.particles = if self.parallel(PARALLEL_MIN_UPDATE) {
-            let (from, pool) = (&self.particles, self.pool.as_deref());
+        if self.parallel(PARALLEL_MIN_UPDATE) {
+            // The copies, and the drop of the old set (it frees the maps of the particles
+            // not drawn, a free per tree node), in parallel.
+            let old = std::mem::take(&mut self.particles);
+            let pool = self.pool.as_deref();
             let work = || {
-                indices
+                let new: Vec<Particle> = indices
                     .par_iter()
                     .with_min_len(MIN_TASK)
-                    .map(|&i| from[i].clone())
-                    .collect()
+                    .map(|&i| old[i].clone())
+                    .collect();
+                old.into_par_iter().with_min_len(MIN_TASK).for_each(drop);
+                new
             };
-            match pool {
+            self.particles = match pool {
                 Some(pool) => pool.install(work),
                 None => work(),
-            }
+            };
         } else {
-            indices.iter().map(|&i| self.particles[i].clone()).collect()
-        };
+            self.particles = indices.iter().map(|&i| self.particles[i].clone()).collect();
+        }
         if self.heading_trig.len() == indices.len() {
             self.heading_trig = indices.iter().map(|&i| self.heading_trig[i]).collect();
         }
