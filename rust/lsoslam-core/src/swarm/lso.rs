@@ -332,10 +332,11 @@ impl LsoOptimizer {
         let mut candidate = vec![0.0; dims];
         for t in 0..total {
             let mut order: Vec<usize> = (0..n).collect();
+            // Best first, ties by index; NaN ranks as -inf (a total order, which sorts faster).
+            let rank = |f: f64| if f.is_nan() { f64::NEG_INFINITY } else { f };
             order.sort_unstable_by(|&a, &b| {
-                fitness[b]
-                    .partial_cmp(&fitness[a])
-                    .unwrap_or(std::cmp::Ordering::Equal)
+                rank(fitness[b])
+                    .total_cmp(&rank(fitness[a]))
                     .then(a.cmp(&b))
             });
             let king = order[0];
