@@ -37,7 +37,8 @@ def assert_results_identical(a, b):
 
 @pytest.mark.parametrize("cls", FILTERS)
 def test_same_seed_is_bit_identical_across_thread_counts(cls, short_log):
-    """5000 particles is above both internal parallel thresholds (4096 predict, 256 update)."""
+    """5000 particles is above the internal parallel thresholds (512 predict, 256 update) and
+    spans 20 reduction chunks of 256."""
     one = cls(n_particles=5000, seed=17, n_threads=1)
     two = cls(n_particles=5000, seed=17, n_threads=2)
     r1, r2 = one.run(short_log), two.run(short_log)
@@ -60,10 +61,11 @@ def test_different_seeds_differ(cls, short_log):
 
 
 @pytest.mark.parametrize("cls", FILTERS)
-@pytest.mark.parametrize("n_particles", [100, 300])
+@pytest.mark.parametrize("n_particles", [100, 300, 1200])
 def test_stepping_reproduces_run(cls, n_particles, medium_log):
     """reset(log) then predict/update step by step gives run(log) bit for bit (300 particles
-    takes the parallel update path)."""
+    takes the parallel update path; 1200 the parallel prediction and five reduction chunks,
+    where run() predicts FastSLAM 1.0's steps between updates in one go)."""
     log = medium_log
     slam = cls(n_particles=n_particles, seed=8)
     ref = slam.run(log)

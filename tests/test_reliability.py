@@ -79,7 +79,7 @@ def test_same_seed_same_bits_with_1_2_and_8_threads(log, make):
     for threads in (1, 2, 8):
         f = make()
         f.n_threads = threads
-        f.n_particles = 5000  # above the parallel thresholds
+        f.n_particles = 5000  # above the parallel thresholds, 20 reduction chunks
         runs.append(f.run(truncate_log(log, 600)))
     for other in runs[1:]:
         np.testing.assert_array_equal(runs[0].estimates, other.estimates)

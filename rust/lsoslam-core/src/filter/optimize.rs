@@ -210,3 +210,67 @@ pub(super) fn move_particles(
         .collect();
     (poses, history.0)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::filter::{ekf::Landmark, Proposal, Weighting};
+    use crate::models::RangeBearing;
+    use crate::{Measurement, Point};
+    use nalgebra::Matrix2;
+
+    /// The objective's cached position terms give exactly the bits of
+    /// `ParticleUpdate::log_likelihood`, on hits (same position, other heading) and misses.
+    #[test]
+    fn cached_fitness_equals_the_likelihood_bit_for_bit() {
+        let r = Matrix2::new(0.01, 0.0, 0.0, 0.0003);
+        let step = ParticleUpdate {
+            sensor: &RangeBearing,
+            observation_cov: &r,
+            proposal: Proposal::Optimal,
+            weighting: Weighting::Sample,
+            new_landmark_log_likelihood: None,
+            feature_management: None,
+        };
+        let mut particle = Particle::new(Pose::new(0.0, 0.0, 0.1));
+        for k in 0..5 {
+            let f = f64::from(k);
+            particle.map.push(Landmark::new(
+                Point::new(10.0 + 3.0 * f, -4.0 + 2.5 * f),
+                Matrix2::new(0.2 + 0.01 * f, 0.01, 0.01, 0.3),
+            ));
+        }
+        let assoc = Associated {
+            known: vec![
+                (Measurement::new(11.0, -0.35), 0),
+                (Measurement::new(14.5, 0.05), 2),
+                (Measurement::new(20.0, 0.2), 4),
+            ],
+            new: Vec::new(),
+            discarded: 0,
+        };
+        let particles = vec![particle];
+        let associations = vec![&assoc];
+        let mut objective = SlamObjective {
+            step: &step,
+            particles: &particles,
+            associations: &associations,
+            proposals: &[],
+            with_prior: false,
+            memo: None,
+            terms: Vec::new(),
+        };
+        let poses = [
+            Pose::new(0.1, -0.2, 0.05),
+            Pose::new(0.1, -0.2, 0.07),
+            Pose::new(0.1, -0.2, -3.1),
+            Pose::new(0.3, -0.2, 0.07),
+            Pose::new(0.1, -0.2, 0.05),
+        ];
+        for pose in poses {
+            let direct = step.log_likelihood(&particles[0].map, &pose, &assoc);
+            assert!(direct.is_finite());
+            assert_eq!(objective.fitness(0, &pose).to_bits(), direct.to_bits(), "{pose:?}");
+        }
+    }
+}
