@@ -270,7 +270,11 @@ mod tests {
         for pose in poses {
             let direct = step.log_likelihood(&particles[0].map, &pose, &assoc);
             assert!(direct.is_finite());
-            assert_eq!(objective.fitness(0, &pose).to_bits(), direct.to_bits(), "{pose:?}");
+            assert_eq!(
+                objective.fitness(0, &pose).to_bits(),
+                direct.to_bits(),
+                "{pose:?}"
+            );
         }
     }
 }
