@@ -576,12 +576,26 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         // Raising on degenerate weights undoes the update: keep the state to return to
         // (cheap: maps are shared, not copied).
         let snapshot = (self.config.on_degenerate == OnDegenerate::Raise).then(|| self.state());
-        self.materialise();
+        // With known association and no swarm step, each particle is materialised inside the
+        // update's own parallel pass (one fork fewer per update); otherwise first, since
+        // maximum-likelihood association and the swarm need every pose.
+        let swarm = self
+            .config
+            .optimizer
+            .as_ref()
+            .is_some_and(|s| s.iterations() > 0);
+        let fused = self.config.data_association == DataAssociation::Known && !swarm;
+        let pending = if fused && !self.pending.is_empty() {
+            Some(std::mem::take(&mut self.pending))
+        } else {
+            self.materialise();
+            None
+        };
+        let outcome = self.update_particles(observations, snapshot, pending);
         if self.config.proposal == Proposal::Optimal {
-            // The update samples new poses.
+            // The update sampled new poses.
             self.heading_trig.clear();
         }
-        let outcome = self.update_particles(observations, snapshot);
         self.begin_segment();
         outcome
     }
@@ -590,6 +604,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         &mut self,
         observations: &[(Measurement, u64)],
         snapshot: Option<FilterState>,
+        pending: Option<SharedPrediction>,
     ) -> Result<UpdateReport> {
         let mut report = UpdateReport {
             n_known: 0,
@@ -654,16 +669,23 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             .as_ref()
             .filter(|s| s.iterations() > 0 && step.proposal == Proposal::Optimal && any_known);
         match swarm {
-            None => for_each_particle(
-                self.pool.as_deref(),
-                parallel,
-                &mut self.particles,
-                &mut self.log_weights,
-                |i, p, log_w| {
-                    let mut rng = keyed(seed, Domain::Particle, draw, i as u64);
-                    count(step.apply(p, log_w, &mut rng, associations[i]));
-                },
-            ),
+            None => {
+                let trig = &self.heading_trig;
+                for_each_particle(
+                    self.pool.as_deref(),
+                    parallel,
+                    &mut self.particles,
+                    &mut self.log_weights,
+                    |i, p, log_w| {
+                        if let Some(pending) = &pending {
+                            let (s, c) = trig[i];
+                            (p.pose, p.pose_cov) = pending.apply(&p.pose, &p.pose_cov, s, c);
+                        }
+                        let mut rng = keyed(seed, Domain::Particle, draw, i as u64);
+                        count(step.apply(p, log_w, &mut rng, associations[i]));
+                    },
+                )
+            }
             Some(swarm) => {
                 // LSO / GFA-FastSLAM 2.0: sample every particle, move the samples as a swarm,
                 // then weight and update the maps at the final poses. A particle with nothing
