@@ -293,10 +293,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             parallel,
             &mut self.particles,
             &mut self.log_weights,
-            |i, p, _| {
-                let (s, c) = trig[i];
-                (p.pose, p.pose_cov) = pending.apply(&p.pose, &p.pose_cov, s, c);
-            },
+            |i, p, _| pending.apply_to(p, trig[i]),
         );
         self.pending = SharedPrediction::default();
         self.heading_trig.clear();
@@ -327,8 +324,8 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     pub fn particles(&self) -> Vec<Particle> {
         let mut out = self.particles.clone();
         if !self.pending.is_empty() {
-            for (p, &(s, c)) in out.iter_mut().zip(&self.heading_trig) {
-                (p.pose, p.pose_cov) = self.pending.apply(&p.pose, &p.pose_cov, s, c);
+            for (p, &trig) in out.iter_mut().zip(&self.heading_trig) {
+                self.pending.apply_to(p, trig);
             }
         }
         out
@@ -517,7 +514,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         };
         let parts: Vec<Vec<PoseMoments>> = if self.parallel(PARALLEL_MIN_PREDICT) {
             let (particles, trig) = (&mut self.particles, &mut self.heading_trig);
-            let mut work = || {
+            let work = || {
                 particles
                     .par_chunks_mut(CHUNK)
                     .zip(trig.par_chunks_mut(CHUNK))
@@ -525,10 +522,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     .map(chunk)
                     .collect()
             };
-            match self.pool.as_deref() {
-                Some(pool) => pool.install(work),
-                None => work(),
-            }
+            in_pool(self.pool.as_deref(), work)
         } else {
             self.particles
                 .chunks_mut(CHUNK)
@@ -678,8 +672,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     &mut self.log_weights,
                     |i, p, log_w| {
                         if let Some(pending) = &pending {
-                            let (s, c) = trig[i];
-                            (p.pose, p.pose_cov) = pending.apply(&p.pose, &p.pose_cov, s, c);
+                            pending.apply_to(p, trig[i]);
                         }
                         let mut rng = keyed(seed, Domain::Particle, draw, i as u64);
                         count(step.apply(p, log_w, &mut rng, associations[i]));
@@ -1078,10 +1071,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                 old.into_par_iter().with_min_len(MIN_TASK).for_each(drop);
                 new
             };
-            self.particles = match pool {
-                Some(pool) => pool.install(work),
-                None => work(),
-            };
+            self.particles = in_pool(pool, work);
         } else {
             self.particles = indices.iter().map(|&i| self.particles[i].clone()).collect();
         }
@@ -1416,6 +1406,15 @@ type ChunkOf<'a> = (usize, (&'a mut [Particle], &'a mut [(f64, f64)]));
 /// Most control steps FastSLAM 1.0 predicts in one go (between updates).
 const MAX_SEGMENT: usize = 64;
 
+/// `work` inside `pool`; without one, on the calling thread (parallel iterators in it then
+/// use rayon's global pool).
+fn in_pool<R: Send>(pool: Option<&rayon::ThreadPool>, work: impl FnOnce() -> R + Send) -> R {
+    match pool {
+        Some(pool) => pool.install(work),
+        None => work(),
+    }
+}
+
 /// Fewest particles a parallel task takes: smaller tasks cost more in scheduling than work.
 const MIN_TASK: usize = 128;
 
@@ -1443,10 +1442,7 @@ where
         return ranges.into_iter().map(f).collect();
     }
     let work = || ranges.into_par_iter().map(&f).collect();
-    match pool {
-        Some(pool) => pool.install(work),
-        None => work(),
-    }
+    in_pool(pool, work)
 }
 
 /// `f(i, particle, extra)` for every particle and its entry of `extra` (a log weight, a
@@ -1467,7 +1463,7 @@ fn for_each_particle<T, F>(
         }
         return;
     }
-    let mut work = move || {
+    let work = move || {
         particles
             .par_iter_mut()
             .zip(log_weights.par_iter_mut())
@@ -1475,10 +1471,7 @@ fn for_each_particle<T, F>(
             .with_min_len(MIN_TASK)
             .for_each(|(i, (p, w))| f(i, p, w))
     };
-    match pool {
-        Some(pool) => pool.install(work),
-        None => work(),
-    }
+    in_pool(pool, work)
 }
 
 fn map_particles<T, F>(
@@ -1502,10 +1495,7 @@ where
             .map(|(i, p)| f(i, p))
             .collect()
     };
-    match pool {
-        Some(pool) => pool.install(work),
-        None => work(),
-    }
+    in_pool(pool, work)
 }
 
 pub(crate) fn validate_control(control: &Control, dt: f64) -> Result<()> {

@@ -96,6 +96,14 @@ impl SharedPrediction {
     }
 }
 
+impl SharedPrediction {
+    /// Applies the pending steps to a particle in place; `trig` is `(sin, cos)` of its heading.
+    #[inline]
+    pub fn apply_to(&self, p: &mut Particle, trig: (f64, f64)) {
+        (p.pose, p.pose_cov) = self.apply(&p.pose, &p.pose_cov, trig.0, trig.1);
+    }
+}
+
 /// `B P B'` with `B = blockdiag(R(phi), 1)`.
 #[inline]
 fn rotate_cov(p: &Matrix3<f64>, sin: f64, cos: f64) -> Matrix3<f64> {
