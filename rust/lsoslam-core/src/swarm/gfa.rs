@@ -122,12 +122,18 @@ impl GfaOptimizer {
                 let lambda =
                     cfg.attraction * (1.0 - masses[i] / mc).clamp(0.0, 1.0) * rng.random::<f64>();
                 let phi = phi_max * (2.0 * rng.random::<f64>() - 1.0);
-                let (s, c) = phi.sin_cos();
+                let (s, c) = crate::trig::sin_cos(phi);
                 let (mut ox, mut oy) = (
                     (1.0 - lambda) * (c * dx - s * dy),
                     (1.0 - lambda) * (s * dx + c * dy),
                 );
-                let r = ox.hypot(oy);
+                // hypot only where the squares would overflow (it costs a tenth of a run).
+                let r2 = ox * ox + oy * oy;
+                let r = if r2.is_finite() {
+                    r2.sqrt()
+                } else {
+                    ox.hypot(oy)
+                };
                 if r < cfg.min_radius {
                     // Too close to the centre: push out along the offset (or along the
                     // heading of the centre when the offset vanishes).
