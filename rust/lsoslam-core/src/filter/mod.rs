@@ -973,24 +973,22 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         batch: &mut Vec<(Measurement, u64)>,
         out: &mut RunOutput,
     ) -> Result<()> {
-        {
-            batch.clear();
-            while *cursor < observations.len() && observations[*cursor].step == k {
-                let o = &observations[*cursor];
-                batch.push((
-                    Measurement::new(o.measurement[0], wrap_angle(o.measurement[1])),
-                    o.id,
-                ));
-                *cursor += 1;
-            }
-            if !batch.is_empty() {
-                let report = self.update_unchecked(batch)?;
-                out.swarm.extend(self.swarm_history.iter().map(|s| (k, *s)));
-                if let Some(neff) = report.neff {
-                    out.neff.push(neff);
-                    out.neff_steps.push(k);
-                    out.resampled.push(report.resampled);
-                }
+        batch.clear();
+        while *cursor < observations.len() && observations[*cursor].step == k {
+            let o = &observations[*cursor];
+            batch.push((
+                Measurement::new(o.measurement[0], wrap_angle(o.measurement[1])),
+                o.id,
+            ));
+            *cursor += 1;
+        }
+        if !batch.is_empty() {
+            let report = self.update_unchecked(batch)?;
+            out.swarm.extend(self.swarm_history.iter().map(|s| (k, *s)));
+            if let Some(neff) = report.neff {
+                out.neff.push(neff);
+                out.neff_steps.push(k);
+                out.resampled.push(report.resampled);
             }
         }
         Ok(())
