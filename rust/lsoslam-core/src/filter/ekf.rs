@@ -67,9 +67,7 @@ pub fn update_landmark<O: ObservationModel>(
     let jac = sensor.jacobians(pose, &landmark.mean);
     let h = jac.landmark;
     let ph_t = landmark.cov * h.transpose();
-    // S as the likelihood elsewhere computes it ((H P) H'), so the same factor has the
-    // same bits whichever path computed it.
-    let s = symmetrised(&(h * landmark.cov * h.transpose() + observation_cov));
+    let s = innovation_cov(&h, &ph_t, observation_cov);
     let gain = ph_t * s.try_inverse()?;
     let residual = sensor.residual(z, &jac.predicted);
     let i_kh = Matrix2::identity() - gain * h;
@@ -118,6 +116,18 @@ pub fn update_pose_proposal<O: ObservationModel>(
     Some(Innovation { residual, cov: s })
 }
 
+/// A landmark measurement's innovation covariance `S = Hf (Pf Hf') + R`, symmetrised, from
+/// `Pf Hf'`. Every path that needs `S` (the landmark update, the likelihood at a pose, the
+/// swarm's fitness) computes it here, so the same factor has the same bits on every path.
+#[inline]
+pub fn innovation_cov(
+    hf: &Matrix2<f64>,
+    pf_hf_t: &Matrix2<f64>,
+    observation_cov: &Matrix2<f64>,
+) -> Matrix2<f64> {
+    symmetrised(&(hf * pf_hf_t + observation_cov))
+}
+
 /// A new landmark from a measurement at a known pose: the inverse measurement and
 /// `Pf = G R G'` with `G = d landmark / d z = Hf^-1` (Probabilistic Robotics Table 13.2,
 /// `Sigma = H^-1 Q (H^-1)'`; Bailey's `add_feature`).
@@ -144,6 +154,6 @@ pub fn landmark_innovation<O: ObservationModel>(
     let hf = jac.landmark;
     Innovation {
         residual: sensor.residual(z, &jac.predicted),
-        cov: symmetrised(&(hf * landmark.cov * hf.transpose() + observation_cov)),
+        cov: innovation_cov(&hf, &(landmark.cov * hf.transpose()), observation_cov),
     }
 }

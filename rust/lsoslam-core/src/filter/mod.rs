@@ -167,8 +167,10 @@ pub struct ParticleFilter<M: MotionModel = Bicycle> {
     /// FastSLAM 2.0: the prediction since the last update (see [`SharedPrediction`]); the
     /// particles are materialised from it at the next update. Always empty in FastSLAM 1.0.
     pending: SharedPrediction,
-    /// `(sin, cos)` of each particle's stored heading, or empty when not computed: a pure
-    /// function of `particles`, so it never needs saving.
+    /// `(sin, cos)` of each particle's stored heading: a pure function of `particles`, so it
+    /// never needs saving. Current whenever no update is in progress (`begin_segment`
+    /// recomputes it after an update, a reset or a restore; FastSLAM 1.0's prediction keeps
+    /// it in step).
     heading_trig: Vec<(f64, f64)>,
     /// FastSLAM 2.0: moments of the particles and weights as the last update left them.
     moments: Option<SegmentMoments>,
@@ -252,14 +254,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     fn begin_segment(&mut self) {
         let parallel = self.parallel(PARALLEL_MIN_UPDATE);
         let pool = self.pool.as_deref();
-        if self.heading_trig.len() != self.particles.len() && !parallel {
-            self.heading_trig.clear();
-            self.heading_trig.extend(
-                self.particles
-                    .iter()
-                    .map(|p| crate::trig::sin_cos(p.pose[2])),
-            );
-        } else if self.heading_trig.len() != self.particles.len() {
+        if self.heading_trig.len() != self.particles.len() {
             let particles = &self.particles;
             self.heading_trig = chunk_results(pool, parallel, particles.len(), |range| {
                 particles[range]
@@ -379,15 +374,11 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         // prediction accumulates them, so stepping and run() agree bit for bit).
         let reference = self.particles[0].pose;
         let (particles, weights, trig) = (&self.particles, &self.weights, &self.heading_trig);
-        let cached = trig.len() == particles.len();
+        debug_assert_eq!(trig.len(), particles.len());
         let parts = chunk_results(self.pool.as_deref(), false, particles.len(), |range| {
             let mut m = PoseMoments::default();
             for i in range {
-                let (s, c) = if cached {
-                    trig[i]
-                } else {
-                    crate::trig::sin_cos(particles[i].pose[2])
-                };
+                let (s, c) = trig[i];
                 m.add(&reference, &particles[i].pose, s, c, weights[i]);
             }
             m
@@ -467,13 +458,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     ) -> Vec<(Pose, Matrix3<f64>)> {
         let first_draw = self.draws + 1;
         self.draws += steps.len() as u64;
-        if self.heading_trig.len() != self.particles.len() {
-            self.heading_trig = self
-                .particles
-                .iter()
-                .map(|p| crate::trig::sin_cos(p.pose[2]))
-                .collect();
-        }
+        debug_assert_eq!(self.heading_trig.len(), self.particles.len());
         let sigma = self.config.motion_noise.sigma();
         let seed = self.config.seed;
         let motion = &self.motion;
@@ -499,7 +484,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             Vec::new()
         };
         let weights = &self.weights;
-        let chunk = |(c, (ps, ts)): ChunkOf<'_>| {
+        let chunk = |c: usize, ps: &mut [Particle], ts: &mut [(f64, f64)]| {
             let mut moments = vec![PoseMoments::default(); references.len()];
             for (k, (p, t)) in ps.iter_mut().zip(ts.iter_mut()).enumerate() {
                 let i = c * CHUNK + k;
@@ -512,25 +497,14 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             }
             moments
         };
-        let parts: Vec<Vec<PoseMoments>> = if self.parallel(PARALLEL_MIN_PREDICT) {
-            let (particles, trig) = (&mut self.particles, &mut self.heading_trig);
-            let work = || {
-                particles
-                    .par_chunks_mut(CHUNK)
-                    .zip(trig.par_chunks_mut(CHUNK))
-                    .enumerate()
-                    .map(chunk)
-                    .collect()
-            };
-            in_pool(self.pool.as_deref(), work)
-        } else {
-            self.particles
-                .chunks_mut(CHUNK)
-                .zip(self.heading_trig.chunks_mut(CHUNK))
-                .enumerate()
-                .map(chunk)
-                .collect()
-        };
+        let parallel = self.parallel(PARALLEL_MIN_PREDICT);
+        let parts = map_chunk_pairs(
+            self.pool.as_deref(),
+            parallel,
+            &mut self.particles,
+            &mut self.heading_trig,
+            chunk,
+        );
         references
             .iter()
             .enumerate()
@@ -1022,29 +996,24 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                 *lw - max
             };
         }
-        if self.log_weights.len() <= CHUNK {
-            // One chunk: the plain loop is the chunked sum.
-            let mut total = 0.0;
-            for (lw, w) in self.log_weights.iter().zip(self.weights.iter_mut()) {
-                *w = lw.exp();
-                total += *w;
-            }
-            self.weights.iter_mut().for_each(|w| *w /= total);
-            return false;
-        }
         // exp and the sum by chunks (same bits on any thread count).
         let parallel = self.parallel(PARALLEL_MIN_UPDATE);
-        let log_weights = &self.log_weights;
-        let parts = chunk_results(self.pool.as_deref(), parallel, log_weights.len(), |range| {
-            let e: Vec<f64> = log_weights[range].iter().map(|lw| lw.exp()).collect();
-            let total: f64 = e.iter().sum();
-            (e, total)
-        });
-        let total: f64 = parts.iter().map(|(_, t)| t).sum();
-        self.weights.clear();
-        for (e, _) in parts {
-            self.weights.extend(e.into_iter().map(|w| w / total));
-        }
+        let totals = map_chunk_pairs(
+            self.pool.as_deref(),
+            parallel,
+            &mut self.weights,
+            &mut self.log_weights,
+            |_, w, lw| {
+                let mut total = 0.0;
+                for (w, lw) in w.iter_mut().zip(lw.iter()) {
+                    *w = lw.exp();
+                    total += *w;
+                }
+                total
+            },
+        );
+        let total: f64 = totals.iter().sum();
+        self.weights.iter_mut().for_each(|w| *w /= total);
         false
     }
 
@@ -1143,8 +1112,7 @@ impl ParticleUpdate<'_> {
     #[inline]
     pub(crate) fn position_term(&self, landmark: &Landmark, pose: &Pose) -> PositionTerm {
         let (range, direction, hf) = self.sensor.position_part(pose[0], pose[1], &landmark.mean);
-        let cov =
-            gaussian::symmetrised(&(hf * landmark.cov * hf.transpose() + self.observation_cov));
+        let cov = ekf::innovation_cov(&hf, &(landmark.cov * hf.transpose()), self.observation_cov);
         PositionTerm {
             range,
             direction,
@@ -1398,9 +1366,6 @@ pub fn pose_difference(a: &Pose, b: &Pose) -> Vector3<f64> {
     Vector3::new(a[0] - b[0], a[1] - b[1], wrap_angle(a[2] - b[2]))
 }
 
-/// A chunk of particles with its index and the particles' heading trigonometry.
-type ChunkOf<'a> = (usize, (&'a mut [Particle], &'a mut [(f64, f64)]));
-
 /// Most control steps FastSLAM 1.0 predicts in one go (between updates).
 const MAX_SEGMENT: usize = 64;
 
@@ -1440,6 +1405,39 @@ where
         return ranges.into_iter().map(f).collect();
     }
     let work = || ranges.into_par_iter().map(&f).collect();
+    in_pool(pool, work)
+}
+
+/// `f(chunk index, a chunk, b chunk)` over the matching `CHUNK`-long chunks of `a` and `b`,
+/// results in chunk order; on the pool when `parallel`.
+fn map_chunk_pairs<A, B, T, F>(
+    pool: Option<&rayon::ThreadPool>,
+    parallel: bool,
+    a: &mut [A],
+    b: &mut [B],
+    f: F,
+) -> Vec<T>
+where
+    A: Send,
+    B: Send,
+    T: Send,
+    F: Fn(usize, &mut [A], &mut [B]) -> T + Send + Sync,
+{
+    if !parallel {
+        return a
+            .chunks_mut(CHUNK)
+            .zip(b.chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, (x, y))| f(c, x, y))
+            .collect();
+    }
+    let work = || {
+        a.par_chunks_mut(CHUNK)
+            .zip(b.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, (x, y))| f(c, x, y))
+            .collect()
+    };
     in_pool(pool, work)
 }
 
