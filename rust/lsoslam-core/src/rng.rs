@@ -42,8 +42,30 @@ pub fn stream(seed: u64, domain: Domain) -> Pcg64 {
 /// Cheap to create: one multiplication-based generator from a 128-bit state.
 #[inline]
 pub fn keyed(seed: u64, domain: Domain, a: u64, b: u64) -> Pcg64Mcg {
-    let hi = mix64(seed ^ mix64(domain as u64 ^ mix64(a)));
-    let lo = mix64(hi ^ mix64(b.wrapping_add(0x632b_e59b_d9b4_e019)));
-    // The MCG state must be odd.
-    Pcg64Mcg::new(((u128::from(hi) << 64) | u128::from(lo)) | 1)
+    KeyedStreams::new(seed, domain, a).get(b)
+}
+
+/// The streams [`keyed`]`(seed, domain, a, b)` of one `(seed, domain, a)`, for any `b`: the
+/// part of the key that does not depend on `b` (one draw, every particle) is mixed once.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct KeyedStreams {
+    hi: u64,
+}
+
+impl KeyedStreams {
+    /// The family of `(seed, domain, a)`.
+    #[inline]
+    pub fn new(seed: u64, domain: Domain, a: u64) -> Self {
+        Self {
+            hi: mix64(seed ^ mix64(domain as u64 ^ mix64(a))),
+        }
+    }
+
+    /// The stream of `b`, bit for bit `keyed(seed, domain, a, b)`.
+    #[inline]
+    pub fn get(&self, b: u64) -> Pcg64Mcg {
+        let lo = mix64(self.hi ^ mix64(b.wrapping_add(0x632b_e59b_d9b4_e019)));
+        // The MCG state must be odd.
+        Pcg64Mcg::new(((u128::from(self.hi) << 64) | u128::from(lo)) | 1)
+    }
 }

@@ -38,14 +38,14 @@ pub use landmark_map::LandmarkMap;
 use motion_segment::PoseMoments;
 pub use optimize::{SwarmFitness, SwarmStep};
 pub use particle::Particle;
-use shared_prediction::SegmentMoments;
 pub use shared_prediction::SharedPrediction;
+use shared_prediction::{SegmentMoments, SharedPrior};
 
 use crate::angle::wrap_angle;
 use crate::error::{finite, Error, Result};
 use crate::log::Observation;
 use crate::models::{Bicycle, MotionModel, ObservationModel, RangeBearing};
-use crate::rng::{keyed, stream, Domain};
+use crate::rng::{stream, Domain, KeyedStreams};
 use crate::swarm::IterationState;
 use crate::{Control, Measurement, Point, Pose};
 
@@ -288,7 +288,9 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             parallel,
             &mut self.particles,
             &mut self.log_weights,
-            |i, p, _| pending.apply_to(p, trig[i]),
+            |i, p, _| {
+                pending.apply_to(p, trig[i]);
+            },
         );
         self.pending = SharedPrediction::default();
         self.heading_trig.clear();
@@ -462,9 +464,12 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         let sigma = self.config.motion_noise.sigma();
         let seed = self.config.seed;
         let motion = &self.motion;
+        let streams: Vec<KeyedStreams> = (0..steps.len() as u64)
+            .map(|j| KeyedStreams::new(seed, Domain::Particle, first_draw + j))
+            .collect();
         let advance = |i: usize, pose: &mut Pose, trig: &mut (f64, f64), j: usize| {
             let (control, dt) = &steps[j];
-            let mut rng = keyed(seed, Domain::Particle, first_draw + j as u64, i as u64);
+            let mut rng = streams[j].get(i as u64);
             let nv: f64 = rng.sample(StandardNormal);
             let ng: f64 = rng.sample(StandardNormal);
             let noisy = Control::new(control[0] + sigma[0] * nv, control[1] + sigma[1] * ng);
@@ -544,15 +549,10 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         // Raising on degenerate weights undoes the update: keep the state to return to
         // (cheap: maps are shared, not copied).
         let snapshot = (self.config.on_degenerate == OnDegenerate::Raise).then(|| self.state());
-        // With known association and no swarm step, each particle is materialised inside the
-        // update's own parallel pass (one fork fewer per update); otherwise first, since
-        // maximum-likelihood association and the swarm need every pose.
-        let swarm = self
-            .config
-            .optimizer
-            .as_ref()
-            .is_some_and(|s| s.iterations() > 0);
-        let fused = self.config.data_association == DataAssociation::Known && !swarm;
+        // With known association, each particle is materialised inside the update's own pass
+        // (one fork fewer per update, and the motion prior's density is shared); otherwise
+        // first, since maximum-likelihood association needs every pose.
+        let fused = self.config.data_association == DataAssociation::Known;
         let pending = if fused && !self.pending.is_empty() {
             Some(std::mem::take(&mut self.pending))
         } else {
@@ -611,8 +611,10 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         let weights_change =
             any_known || (ml.is_some() && associations.iter().any(|a| !a.new.is_empty()));
         let (seed, draw) = (self.config.seed, self.next_draw());
+        let streams = KeyedStreams::new(seed, Domain::Particle, draw);
         self.swarm_history.clear();
         let step = ParticleUpdate {
+            shared_prior: pending.as_ref().and_then(SharedPrior::new),
             sensor: &self.sensor,
             observation_cov: &self.observation_cov,
             proposal: self.config.proposal,
@@ -645,11 +647,9 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     &mut self.particles,
                     &mut self.log_weights,
                     |i, p, log_w| {
-                        if let Some(pending) = &pending {
-                            pending.apply_to(p, trig[i]);
-                        }
-                        let mut rng = keyed(seed, Domain::Particle, draw, i as u64);
-                        count(step.apply(p, log_w, &mut rng, associations[i]));
+                        let frame = pending.as_ref().and_then(|pd| pd.apply_to(p, trig[i]));
+                        let mut rng = streams.get(i as u64);
+                        count(step.apply(p, log_w, &mut rng, associations[i], frame));
                     },
                 )
             }
@@ -657,11 +657,20 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                 // LSO / GFA-FastSLAM 2.0: sample every particle, move the samples as a swarm,
                 // then weight and update the maps at the final poses. A particle with nothing
                 // associated keeps its sample (its fitness is flat).
-                let proposals =
-                    map_particles(self.pool.as_deref(), parallel, &self.particles, |i, p| {
-                        let mut rng = keyed(seed, Domain::Particle, draw, i as u64);
-                        step.propose(p, &mut rng, associations[i])
-                    });
+                let trig = &self.heading_trig;
+                let mut proposals = vec![None; self.particles.len()];
+                for_each_particle(
+                    self.pool.as_deref(),
+                    parallel,
+                    &mut self.particles,
+                    &mut proposals,
+                    |i, p, out| {
+                        let frame = pending.as_ref().and_then(|pd| pd.apply_to(p, trig[i]));
+                        let mut rng = streams.get(i as u64);
+                        *out = Some(step.propose(p, &mut rng, associations[i], frame));
+                    },
+                );
+                let proposals: Vec<Proposed> = proposals.into_iter().flatten().collect();
                 let (moved, history) = optimize::move_particles(
                     swarm,
                     self.config.swarm_fitness,
@@ -1054,6 +1063,9 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
 
 /// The per-particle part of an observation update, shared read-only by all workers.
 struct ParticleUpdate<'a> {
+    /// The motion prior's density shared by the particles whose covariance is the shared
+    /// prediction's (known association; `None` otherwise or when that is singular).
+    shared_prior: Option<SharedPrior>,
     sensor: &'a RangeBearing,
     observation_cov: &'a Matrix2<f64>,
     proposal: Proposal,
@@ -1081,6 +1093,9 @@ pub(crate) struct Proposed {
     /// The predicted pose and its covariance before this update.
     pub prior_pose: Pose,
     pub prior_cov: Matrix3<f64>,
+    /// `(sin, cos)` of the heading that rotates the shared prediction into `prior_cov`, when
+    /// that is all `prior_cov` is (see [`SharedPrior`]).
+    pub prior_frame: Option<(f64, f64)>,
     /// The proposal's mean and covariance.
     pub mean: Pose,
     pub cov: Matrix3<f64>,
@@ -1136,8 +1151,9 @@ impl ParticleUpdate<'_> {
         p: &Particle,
         rng: &mut impl rand::Rng,
         assoc: &Associated,
+        prior_frame: Option<(f64, f64)>,
     ) -> Proposed {
-        let mut proposed = self.sample_proposal(p, rng, assoc);
+        let mut proposed = self.sample_proposal(p, rng, assoc, prior_frame);
         let log_likelihood = self.log_likelihood(&p.map, &proposed.sample, assoc);
         proposed.log_likelihood = log_likelihood;
         if self.weighting == Weighting::Sample {
@@ -1154,6 +1170,7 @@ impl ParticleUpdate<'_> {
         p: &Particle,
         rng: &mut impl rand::Rng,
         assoc: &Associated,
+        prior_frame: Option<(f64, f64)>,
     ) -> Proposed {
         let (prior_pose, prior_cov) = (p.pose, p.pose_cov);
         let (mut mean, mut cov) = (prior_pose, prior_cov);
@@ -1178,6 +1195,7 @@ impl ParticleUpdate<'_> {
         Proposed {
             prior_pose,
             prior_cov,
+            prior_frame,
             mean,
             cov,
             sample,
@@ -1197,11 +1215,18 @@ impl ParticleUpdate<'_> {
         }
     }
 
+    /// `log N(pose - prior_pose; 0, prior_cov)`: the motion prior's density (the shared one
+    /// when the proposal has a frame for it).
+    pub(crate) fn prior_log_density(&self, proposed: &Proposed, pose: &Pose) -> f64 {
+        let d = pose_difference(pose, &proposed.prior_pose);
+        match (&self.shared_prior, proposed.prior_frame) {
+            (Some(shared), Some(frame)) => shared.log_density(&d, frame),
+            _ => log_density3(&d, &proposed.prior_cov),
+        }
+    }
+
     fn sample_weight(&self, proposed: &Proposed, pose: &Pose, log_likelihood: f64) -> f64 {
-        let prior = log_density3(
-            &pose_difference(pose, &proposed.prior_pose),
-            &proposed.prior_cov,
-        );
+        let prior = self.prior_log_density(proposed, pose);
         let proposal = match proposed.sample_log_density {
             Some(at_sample) if *pose == proposed.sample => at_sample,
             _ => log_density3(&pose_difference(pose, &proposed.mean), &proposed.cov),
@@ -1285,13 +1310,14 @@ impl ParticleUpdate<'_> {
         log_w: &mut f64,
         rng: &mut impl rand::Rng,
         assoc: &Associated,
+        prior_frame: Option<(f64, f64)>,
     ) -> u64 {
         let known = &assoc.known;
         match self.proposal {
             Proposal::Optimal if !known.is_empty() => {
                 // As propose + finish, with the likelihood at the sample taken from the
                 // landmark updates' innovations (same pose, same prior landmarks).
-                let mut proposed = self.sample_proposal(p, rng, assoc);
+                let mut proposed = self.sample_proposal(p, rng, assoc, prior_frame);
                 let mut failures = proposed.failures;
                 p.pose = proposed.sample;
                 p.pose_cov = Matrix3::zeros();

@@ -6,9 +6,7 @@
 
 use nalgebra::Vector3;
 
-use super::{
-    log_density3, pose_difference, Associated, Particle, ParticleUpdate, PositionTerm, Proposed,
-};
+use super::{Associated, Particle, ParticleUpdate, PositionTerm, Proposed};
 use crate::error::{Error, Result};
 use crate::rng::{keyed, mix64, Domain};
 use crate::swarm::gfa::GfaOptimizer;
@@ -101,8 +99,7 @@ impl SlamObjective<'_, '_> {
             like += self.step.factor(term, z, pose[2]);
         }
         if self.with_prior {
-            let p = &self.proposals[owner];
-            like + log_density3(&pose_difference(pose, &p.prior_pose), &p.prior_cov)
+            like + self.step.prior_log_density(&self.proposals[owner], pose)
         } else {
             like
         }
@@ -225,6 +222,7 @@ mod tests {
     fn cached_fitness_equals_the_likelihood_bit_for_bit() {
         let r = Matrix2::new(0.01, 0.0, 0.0, 0.0003);
         let step = ParticleUpdate {
+            shared_prior: None,
             sensor: &RangeBearing,
             observation_cov: &r,
             proposal: Proposal::Optimal,

@@ -22,11 +22,12 @@
 
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
-use super::gaussian::symmetrised;
+use super::gaussian::{cholesky3, symmetrised};
 use super::particle::Particle;
 use crate::angle::wrap_angle;
 use crate::models::BodyMotion;
 use crate::Pose;
+use std::f64::consts::PI;
 
 /// The prediction accumulated since the particles were last materialised.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -98,9 +99,49 @@ impl SharedPrediction {
 
 impl SharedPrediction {
     /// Applies the pending steps to a particle in place; `trig` is `(sin, cos)` of its heading.
+    /// Returns `trig` when the particle's covariance is now the shared one rotated into its
+    /// frame (its own was zero), for [`SharedPrior::log_density`].
     #[inline]
-    pub fn apply_to(&self, p: &mut Particle, trig: (f64, f64)) {
+    pub fn apply_to(&self, p: &mut Particle, trig: (f64, f64)) -> Option<(f64, f64)> {
+        let own_was_zero = p.pose_cov == Matrix3::zeros();
         (p.pose, p.pose_cov) = self.apply(&p.pose, &p.pose_cov, trig.0, trig.1);
+        own_was_zero.then_some(trig)
+    }
+}
+
+/// The motion prior's density for the particles whose whole covariance is the shared one,
+/// `P_i = B_i P_k B_i'` (their own was zero when the steps began, as every update leaves it).
+/// Then `log det P_i = log det P_k` and `d' P_i^-1 d = (B_i' d)' P_k^-1 (B_i' d)`: one
+/// Cholesky factor and one logarithm per update instead of one per particle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SharedPrior {
+    chol: Matrix3<f64>,
+    log_norm: f64,
+}
+
+impl SharedPrior {
+    /// The prior of `prediction`, or `None` when its covariance is not positive definite
+    /// (a single step gives rank 2; those particles use the general density).
+    pub fn new(prediction: &SharedPrediction) -> Option<Self> {
+        let chol = cholesky3(&prediction.cov)?;
+        let log_det = 2.0 * (chol[(0, 0)] * chol[(1, 1)] * chol[(2, 2)]).ln();
+        log_det.is_finite().then(|| Self {
+            chol,
+            log_norm: -0.5 * (3.0 * (2.0 * PI).ln() + log_det),
+        })
+    }
+
+    /// `log N(d; 0, B P_k B')` for a pose difference `d`, with `B` the rotation by the
+    /// heading whose `(sin, cos)` is `trig`.
+    #[inline]
+    pub fn log_density(&self, d: &Vector3<f64>, trig: (f64, f64)) -> f64 {
+        let (s, c) = trig;
+        let e = [c * d[0] + s * d[1], c * d[1] - s * d[0], d[2]];
+        let l = &self.chol;
+        let y0 = e[0] / l[(0, 0)];
+        let y1 = (e[1] - l[(1, 0)] * y0) / l[(1, 1)];
+        let y2 = (e[2] - l[(2, 0)] * y0 - l[(2, 1)] * y1) / l[(2, 2)];
+        -0.5 * (y0 * y0 + y1 * y1 + y2 * y2) + self.log_norm
     }
 }
 
@@ -392,6 +433,35 @@ mod tests {
             assert_relative_eq!(pose[1], d.pose[1], epsilon = 1e-12);
             assert_relative_eq!(wrap_angle(pose[2] - d.pose[2]), 0.0, epsilon = 1e-12);
             assert_relative_eq!(cov, d.pose_cov, epsilon = 1e-12);
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn the_shared_prior_is_each_particles_own_density() -> crate::Result<()> {
+        let model = Bicycle::new(4.0)?;
+        let q = Matrix2::new(0.09, 0.0, 0.0, 0.0007);
+        let mut shared = SharedPrediction::default();
+        // Nothing predicted: no density to share.
+        assert!(SharedPrior::new(&shared).is_none());
+        for k in 0..8 {
+            let u = Control::new(3.0, 0.2 - 0.05 * f64::from(k));
+            shared.advance(&model.body_motion(&u, 0.025), &q);
+        }
+        let prior = SharedPrior::new(&shared).ok_or(crate::Error::param("cov", "pd", 0))?;
+        for mut p in particles() {
+            p.pose_cov = Matrix3::zeros();
+            let trig = crate::trig::sin_cos(p.pose[2]);
+            let frame = shared.apply_to(&mut p, trig);
+            assert_eq!(frame, Some(trig));
+            let d = Vector3::new(0.03, -0.02, 0.004);
+            assert_relative_eq!(
+                prior.log_density(&d, trig),
+                crate::filter::log_density3(&d, &p.pose_cov),
+                max_relative = 1e-11
+            );
+            // A particle with its own covariance is not the shared case.
+            assert_eq!(shared.apply_to(&mut p, trig), None);
         }
         Ok(())
     }
