@@ -162,6 +162,14 @@ impl Batch {
         self.owners.push(owner);
     }
 
+    /// `position` with coordinate `d` replaced by `value`, written in place.
+    fn push_moved(&mut self, owner: usize, position: &[f64], d: usize, value: f64) {
+        let start = self.positions.len();
+        self.positions.extend_from_slice(position);
+        self.positions[start + d] = value;
+        self.owners.push(owner);
+    }
+
     /// Evaluates the batch and keeps, per lion, the best candidate that beats it.
     fn accept<O: Objective + ?Sized>(
         &mut self,
@@ -368,6 +376,9 @@ impl LsoOptimizer {
                 LsoMode::Paper => {
                     // King, eq. (10): line search of N/2 steps each way along every dimension.
                     let groups = space.groups.iter().copied().max().map_or(0, |m| m + 1);
+                    // The farthest lion per group: the largest squared distance, then one
+                    // square root (sqrt is monotone, so the bits are those of the largest
+                    // root).
                     let mut far = vec![0.0f64; groups];
                     let mut d2 = vec![0.0; groups];
                     for i in 0..n {
@@ -377,9 +388,10 @@ impl LsoOptimizer {
                             d2[space.groups[d]] += off * off;
                         }
                         for (f, v) in far.iter_mut().zip(&d2) {
-                            *f = f.max(v.sqrt());
+                            *f = f.max(*v);
                         }
                     }
+                    far.iter_mut().for_each(|f| *f = f.sqrt());
                     for d in 0..dims {
                         let delta =
                             (far[space.groups[d]] * cfg.king_step_fraction).min(cfg.king_step_max);
@@ -388,9 +400,12 @@ impl LsoOptimizer {
                         }
                         for j in 1..=(n / 2).max(1) {
                             for sign in [-1.0, 1.0] {
-                                candidate.copy_from_slice(&g);
-                                candidate[d] = clip(d, g[d] + sign * j as f64 * delta);
-                                batch.push(king, &candidate);
+                                batch.push_moved(
+                                    king,
+                                    &g,
+                                    d,
+                                    clip(d, g[d] + sign * j as f64 * delta),
+                                );
                             }
                         }
                     }
