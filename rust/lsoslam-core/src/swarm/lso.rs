@@ -339,14 +339,7 @@ impl LsoOptimizer {
         let mut previous_king = positions[argmax(fitness) * dims..][..dims].to_vec();
         let mut candidate = vec![0.0; dims];
         for t in 0..total {
-            let mut order: Vec<usize> = (0..n).collect();
-            // Best first, ties by index; NaN ranks as -inf (a total order, which sorts faster).
-            let rank = |f: f64| if f.is_nan() { f64::NEG_INFINITY } else { f };
-            order.sort_unstable_by(|&a, &b| {
-                rank(fitness[b])
-                    .total_cmp(&rank(fitness[a]))
-                    .then(a.cmp(&b))
-            });
+            let order = rank_order(fitness);
             let king = order[0];
             let n_lionesses = ((cfg.adult_fraction * n as f64).round() as usize).min(n - 1);
             let mut lionesses: Vec<usize> = order[1..1 + n_lionesses].to_vec();
@@ -526,6 +519,25 @@ impl Objective for Minimising<'_> {
     }
 }
 
+/// Lion indices best first, ties by index; NaN ranks as -inf. Sorted as integers: each key
+/// is the fitness's position in `f64::total_cmp`'s order, reversed, above the index, so the
+/// order is exactly that of sorting by `(total_cmp descending, index)`.
+fn rank_order(fitness: &[f64]) -> Vec<usize> {
+    let mut keys: Vec<u128> = fitness
+        .iter()
+        .enumerate()
+        .map(|(i, &f)| {
+            let f = if f.is_nan() { f64::NEG_INFINITY } else { f };
+            // total_cmp's key as a signed integer, shifted to unsigned order.
+            let bits = f.to_bits() as i64;
+            let ordered = (bits ^ ((((bits >> 63) as u64) >> 1) as i64)) as u64 ^ (1 << 63);
+            (u128::from(!ordered) << 64) | i as u128
+        })
+        .collect();
+    keys.sort_unstable();
+    keys.into_iter().map(|k| k as u64 as usize).collect()
+}
+
 /// Keeps the history and forwards to the user's observer.
 struct Recorder<'a, 'b> {
     inner: Option<&'b mut dyn Observer>,
@@ -543,6 +555,31 @@ impl Observer for Recorder<'_, '_> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn rank_order_is_the_total_order_best_first_ties_by_index() {
+        let fitness = [
+            1.0,
+            f64::NAN,
+            -0.0,
+            0.0,
+            f64::INFINITY,
+            1.0,
+            f64::NEG_INFINITY,
+            -3.5,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+        ];
+        let rank = |f: f64| if f.is_nan() { f64::NEG_INFINITY } else { f };
+        let mut expected: Vec<usize> = (0..fitness.len()).collect();
+        expected.sort_by(|&a, &b| {
+            rank(fitness[b])
+                .total_cmp(&rank(fitness[a]))
+                .then(a.cmp(&b))
+        });
+        assert_eq!(super::rank_order(&fitness), expected);
+        assert_eq!(expected[..3], [4, 0, 5]);
+    }
+
     use super::*;
     use crate::swarm::objectives;
 
