@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from . import _core
 from ._core import wrap_angles
 from .log import Log
 from .result import RunResult
@@ -13,10 +14,6 @@ from .result import RunResult
 
 # Largest distance (m) at which an estimated landmark of an "ml" map counts as a true one.
 MATCH_DISTANCE = 5.0
-
-# Smallest eigenvalue ratio of a covariance that pose_nees inverts.
-_NEES_MIN_CONDITION = 1e-12
-
 
 # Two-sided 95% interval of chi-square with 3 degrees of freedom (scipy.stats.chi2.ppf at
 # 0.025 and 0.975), the band a consistent filter's pose NEES falls in 95% of the time.
@@ -119,18 +116,13 @@ def pose_nees(log: Log, result: RunResult) -> np.ndarray:
     _check(log, result)
     err = result.estimates - log.true_poses
     err[:, 2] = wrap_angles(np.ascontiguousarray(err[:, 2]))
-    out = np.full(len(err), np.nan)
     # Only numerically positive definite covariances: a depleted particle set (many copies
     # of few poses) gives a near-singular covariance whose inverse is round-off.
     # Non-finite covariances (a method that reports none) give NaN, like singular ones.
-    finite = np.isfinite(result.covariances).all(axis=(1, 2))
-    eig = np.zeros((len(err), 3))
-    eig[finite] = np.linalg.eigvalsh(result.covariances[finite])
-    ok = finite & (eig[:, 0] > _NEES_MIN_CONDITION * np.maximum(eig[:, -1], np.finfo(float).tiny))
-    if ok.any():
-        sol = np.linalg.solve(result.covariances[ok], err[ok][..., None])[..., 0]
-        out[ok] = np.einsum("ij,ij->i", err[ok], sol)
-    return out
+    # The condition is decided in the core (lsoslam_core::nees), mostly from a Cholesky
+    # factor; only near-singular covariances need their eigenvalues.
+    covariances = np.ascontiguousarray(result.covariances, dtype=float)
+    return _core.pose_nees(np.ascontiguousarray(err), covariances)
 
 
 def error_statistics(errors: np.ndarray) -> dict:

@@ -18,6 +18,7 @@ pub mod error;
 pub mod filter;
 pub mod log;
 pub mod models;
+pub mod nees;
 pub mod resampling;
 pub mod rng;
 pub mod scenario;

@@ -8,8 +8,8 @@ use lsoslam_core::{
 };
 use nalgebra::Matrix2;
 use numpy::{
-    PyArray1, PyArray2, PyArrayDyn, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArrayDyn,
-    ToPyArray,
+    PyArray1, PyArray2, PyArrayDyn, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
+    PyReadonlyArrayDyn, ToPyArray,
 };
 use pyo3::prelude::*;
 
@@ -230,4 +230,31 @@ pub fn range_bearing<'py>(
             .as_slice()
             .to_vec(),
     ))
+}
+
+/// The pose NEES of each step (`lsoslam_core::nees::pose_nees`): errors `(T, 3)` and
+/// covariances `(T, 3, 3)` in, `(T,)` out, NaN where the covariance is not finite or is
+/// numerically singular.
+#[pyfunction]
+pub fn pose_nees<'py>(
+    py: Python<'py>,
+    errors: PyReadonlyArray2<'py, f64>,
+    covariances: PyReadonlyArray3<'py, f64>,
+) -> PyResult<Arr1<'py>> {
+    let e = rows::<3>(&errors, "errors")?;
+    let shape = covariances.as_array().shape().to_vec();
+    if shape[1..] != [3, 3] || shape[0] != e.len() {
+        return Err(value_error(format!(
+            "covariances: expected shape ({}, 3, 3), got {shape:?}",
+            e.len()
+        )));
+    }
+    let errors: Vec<nalgebra::Vector3<f64>> = e.iter().map(|r| (*r).into()).collect();
+    let covs: Vec<nalgebra::Matrix3<f64>> = covariances
+        .as_array()
+        .outer_iter()
+        .map(|m| nalgebra::Matrix3::from_fn(|i, j| m[[i, j]]))
+        .collect();
+    let out = py.detach(|| lsoslam_core::nees::pose_nees_all(&errors, &covs));
+    Ok(array1(py, out))
 }

@@ -40,6 +40,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(kernels::pose_proposal_update, m)?)?;
     m.add_function(wrap_pyfunction!(kernels::new_landmark, m)?)?;
     m.add_function(wrap_pyfunction!(kernels::resample, m)?)?;
+    m.add_function(wrap_pyfunction!(kernels::pose_nees, m)?)?;
     m.add_function(wrap_pyfunction!(models::motion_predict, m)?)?;
     m.add_function(wrap_pyfunction!(models::motion_jacobians, m)?)?;
     Ok(())

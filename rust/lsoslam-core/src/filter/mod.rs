@@ -14,7 +14,7 @@
 mod association;
 mod config;
 pub mod ekf;
-mod gaussian;
+pub(crate) mod gaussian;
 pub mod grid;
 mod landmark_map;
 mod motion_segment;
