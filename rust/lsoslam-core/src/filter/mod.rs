@@ -658,19 +658,16 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                 // then weight and update the maps at the final poses. A particle with nothing
                 // associated keeps its sample (its fitness is flat).
                 let trig = &self.heading_trig;
-                let mut proposals = vec![None; self.particles.len()];
-                for_each_particle(
+                let proposals = map_particles_mut(
                     self.pool.as_deref(),
                     parallel,
                     &mut self.particles,
-                    &mut proposals,
-                    |i, p, out| {
+                    |i, p| {
                         let frame = pending.as_ref().and_then(|pd| pd.apply_to(p, trig[i]));
                         let mut rng = streams.get(i as u64);
-                        *out = Some(step.propose(p, &mut rng, associations[i], frame));
+                        step.propose(p, &mut rng, associations[i], frame)
                     },
                 );
-                let proposals: Vec<Proposed> = proposals.into_iter().flatten().collect();
                 let (moved, history) = optimize::move_particles(
                     swarm,
                     self.config.swarm_fitness,
@@ -1492,6 +1489,36 @@ fn for_each_particle<T, F>(
             .enumerate()
             .with_min_len(MIN_TASK)
             .for_each(|(i, (p, w))| f(i, p, w))
+    };
+    in_pool(pool, work)
+}
+
+/// `f(i, particle)` for every particle, which it may change, results in particle order; on
+/// the pool when `parallel`.
+fn map_particles_mut<T, F>(
+    pool: Option<&rayon::ThreadPool>,
+    parallel: bool,
+    particles: &mut [Particle],
+    f: F,
+) -> Vec<T>
+where
+    T: Send,
+    F: Fn(usize, &mut Particle) -> T + Send + Sync,
+{
+    if !parallel {
+        return particles
+            .iter_mut()
+            .enumerate()
+            .map(|(i, p)| f(i, p))
+            .collect();
+    }
+    let work = || {
+        particles
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(MIN_TASK)
+            .map(|(i, p)| f(i, p))
+            .collect()
     };
     in_pool(pool, work)
 }

@@ -117,9 +117,10 @@ impl Space {
         let mut centre = vec![0.0; dims];
         for i in 0..n {
             for d in 0..dims {
-                centre[d] += self.diff(d, positions[i * dims + d], positions[d]) / n as f64;
+                centre[d] += self.diff(d, positions[i * dims + d], positions[d]);
             }
         }
+        centre.iter_mut().for_each(|c| *c /= n as f64);
         (0..n)
             .map(|i| {
                 (0..dims)
@@ -195,4 +196,26 @@ pub(crate) fn argmax(fitness: &[f64]) -> usize {
         }
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn diversity_is_the_mean_distance_from_the_centroid_across_the_branch_cut() {
+        // Headings on both sides of +-pi: about the first row they are 3.0 + 0.1 k.
+        let rows = [
+            [1.0, 2.0, 3.0],
+            [3.0, 2.0, 3.1],
+            [1.0, 6.0, wrap_angle(3.2)],
+            [3.0, 6.0, wrap_angle(3.3)],
+        ];
+        let positions: Vec<f64> = rows.iter().flatten().copied().collect();
+        // Centroid (2, 4, 3.15): every row is (1, 2, 0.15 or 0.05) away.
+        let expected =
+            0.25 * (2.0 * (1.0 + 4.0 + 0.0225_f64).sqrt() + 2.0 * (1.0 + 4.0 + 0.0025_f64).sqrt());
+        let got = Space::pose().diversity(&positions, 4);
+        assert!((got - expected).abs() < 1e-12, "{got} vs {expected}");
+    }
 }
