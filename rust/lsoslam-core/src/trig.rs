@@ -217,5 +217,14 @@ mod tests {
         assert!(s.is_nan() && c.is_nan());
         let (s, c) = sin_cos(f64::INFINITY);
         assert!(s.is_nan() && c.is_nan());
+        // atan2 near the top of the range.
+        for (y, x) in [
+            (1e308, 1.5e308),
+            (-1.7e308, 1e308),
+            (1e308, -1e300),
+            (5e299, 9e299),
+        ] {
+            assert!(ulps(atan2(y, x), y.atan2(x)) <= 2.0, "atan2({y}, {x})");
+        }
     }
 }
