@@ -86,6 +86,23 @@ def test_same_seed_same_bits_with_1_2_and_8_threads(log, make):
         np.testing.assert_array_equal(runs[0].landmarks, other.landmarks)
 
 
+@pytest.mark.parametrize(
+    "optimizer",
+    [lambda: lsoslam.LsoOptimizer(iterations=3, seed=5), lambda: lsoslam.GfaOptimizer(iterations=3, seed=5)],
+    ids=["lso", "gfa"],
+)
+def test_swarm_step_same_bits_with_1_2_and_8_threads(log, optimizer):
+    # 400 particles: above the update's parallel threshold (256), and every swarm batch
+    # (the king's 3N, the cubs, GFA's N - 1) spans several parallel evaluation chunks of 64.
+    short = truncate_log(log, 400)
+    runs = [lsoslam.FastSlam2(400, seed=3, optimizer=optimizer(), n_threads=t).run(short) for t in (1, 2, 8)]
+    assert len(runs[0].swarm_history) > 0
+    for other in runs[1:]:
+        np.testing.assert_array_equal(runs[0].estimates, other.estimates)
+        np.testing.assert_array_equal(runs[0].landmarks, other.landmarks)
+        np.testing.assert_array_equal(runs[0].neff, other.neff)
+
+
 def test_on_degenerate_is_validated_and_weights_never_go_nan_on_outliers(log):
     # Observations far from every particle's prediction (a kidnapped robot): in the log
     # domain the weights stay finite and normalised; the reset/raise paths themselves are

@@ -16,27 +16,17 @@ fn main() -> lsoslam_core::Result<()> {
         ..LsoConfig::default()
     })?);
     let gfa = SwarmStep::Gfa(GfaOptimizer::new(GfaConfig::default())?);
+    let particles = |default: usize| {
+        std::env::args()
+            .nth(2)
+            .and_then(|t| t.parse().ok())
+            .unwrap_or(default)
+    };
     for (name, proposal, n, opt) in [
-        (
-            "fs2",
-            Proposal::Optimal,
-            std::env::args()
-                .nth(2)
-                .and_then(|t| t.parse().ok())
-                .unwrap_or(100),
-            None,
-        ),
-        ("lso", Proposal::Optimal, 100usize, Some(lso)),
-        ("gfa", Proposal::Optimal, 100usize, Some(gfa)),
-        (
-            "fs1",
-            Proposal::Motion,
-            std::env::args()
-                .nth(2)
-                .and_then(|t| t.parse().ok())
-                .unwrap_or(1000),
-            None,
-        ),
+        ("fs2", Proposal::Optimal, particles(100), None),
+        ("lso", Proposal::Optimal, particles(100), Some(lso)),
+        ("gfa", Proposal::Optimal, particles(100), Some(gfa)),
+        ("fs1", Proposal::Motion, particles(1000), None),
     ]
     .into_iter()
     .filter(|c| std::env::args().nth(1).is_none_or(|w| w == c.0))

@@ -678,6 +678,8 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     &proposals,
                     seed,
                     draw,
+                    self.pool.as_deref(),
+                    parallel,
                 );
                 self.swarm_history = history;
                 for_each_particle(

@@ -5,6 +5,7 @@
 //! and updates the maps at the final poses.
 
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 use super::{Associated, Particle, ParticleUpdate, PositionTerm, Proposed};
 use crate::error::{Error, Result};
@@ -71,31 +72,43 @@ struct SlamObjective<'a, 'b> {
     associations: &'a [&'a Associated],
     proposals: &'a [Proposed],
     with_prior: bool,
-    /// The position terms of the last candidate: `(owner, x bits, y bits)` and one term per
-    /// associated observation. The king's line search tries N headings at one position.
-    memo: Option<(usize, u64, u64)>,
+    /// Batches of at least `2 * EVALUATION_CHUNK` candidates are evaluated on this pool.
+    pool: Option<&'a rayon::ThreadPool>,
+    parallel: bool,
+    memo: Memo,
+}
+
+/// Candidates per parallel task of a swarm evaluation. Each value is a pure function of its
+/// candidate (the memo only saves work), so the split does not change any bit.
+const EVALUATION_CHUNK: usize = 64;
+
+/// The position terms of the last candidate evaluated: `(owner, x bits, y bits)` and one
+/// term per associated observation. The king's line search tries N headings at one position.
+#[derive(Default)]
+struct Memo {
+    key: Option<(usize, u64, u64)>,
     terms: Vec<PositionTerm>,
 }
 
 impl SlamObjective<'_, '_> {
     /// The particle's log-likelihood at `pose`, equal bit for bit to
     /// `ParticleUpdate::log_likelihood` (same terms, same order).
-    fn fitness(&mut self, owner: usize, pose: &Pose) -> f64 {
+    fn fitness(&self, memo: &mut Memo, owner: usize, pose: &Pose) -> f64 {
         let key = (owner, pose[0].to_bits(), pose[1].to_bits());
         let assoc = self.associations[owner];
-        if self.memo != Some(key) {
+        if memo.key != Some(key) {
             let map = &self.particles[owner].map;
-            self.terms.clear();
-            self.terms.extend(
+            memo.terms.clear();
+            memo.terms.extend(
                 assoc
                     .known
                     .iter()
                     .map(|(_, slot)| self.step.position_term(&map[*slot], pose)),
             );
-            self.memo = Some(key);
+            memo.key = Some(key);
         }
         let mut like = 0.0;
-        for ((z, _), term) in assoc.known.iter().zip(&self.terms) {
+        for ((z, _), term) in assoc.known.iter().zip(&memo.terms) {
             like += self.step.factor(term, z, pose[2]);
         }
         if self.with_prior {
@@ -104,18 +117,48 @@ impl SlamObjective<'_, '_> {
             like
         }
     }
-}
 
-impl Objective for SlamObjective<'_, '_> {
-    fn evaluate(&mut self, candidates: &[f64], owners: &[usize], fitness: &mut [f64]) {
+    /// [`SlamObjective::fitness`] of candidates `owners.len()` rows of `candidates`.
+    fn evaluate_rows(
+        &self,
+        memo: &mut Memo,
+        candidates: &[f64],
+        owners: &[usize],
+        out: &mut [f64],
+    ) {
         for (k, &owner) in owners.iter().enumerate() {
             let pose = Pose::new(
                 candidates[3 * k],
                 candidates[3 * k + 1],
                 wrap_angle(candidates[3 * k + 2]),
             );
-            let f = self.fitness(owner, &pose);
-            fitness[k] = if f.is_nan() { f64::NEG_INFINITY } else { f };
+            let f = self.fitness(memo, owner, &pose);
+            out[k] = if f.is_nan() { f64::NEG_INFINITY } else { f };
+        }
+    }
+}
+
+impl Objective for SlamObjective<'_, '_> {
+    fn evaluate(&mut self, candidates: &[f64], owners: &[usize], fitness: &mut [f64]) {
+        if !self.parallel || owners.len() < 2 * EVALUATION_CHUNK {
+            let mut memo = std::mem::take(&mut self.memo);
+            self.evaluate_rows(&mut memo, candidates, owners, fitness);
+            self.memo = memo;
+            return;
+        }
+        let this = &*self;
+        let mut work = move || {
+            fitness
+                .par_chunks_mut(EVALUATION_CHUNK)
+                .zip(owners.par_chunks(EVALUATION_CHUNK))
+                .zip(candidates.par_chunks(3 * EVALUATION_CHUNK))
+                .for_each(|((out, owners), candidates)| {
+                    this.evaluate_rows(&mut Memo::default(), candidates, owners, out);
+                });
+        };
+        match this.pool {
+            Some(pool) => pool.install(work),
+            None => work(),
         }
     }
 }
@@ -132,6 +175,8 @@ pub(super) fn move_particles(
     proposals: &[Proposed],
     filter_seed: u64,
     draw: u64,
+    pool: Option<&rayon::ThreadPool>,
+    parallel: bool,
 ) -> (Vec<Pose>, Vec<IterationState>) {
     let n = particles.len();
     let mut objective = SlamObjective {
@@ -140,8 +185,9 @@ pub(super) fn move_particles(
         associations,
         proposals,
         with_prior: fitness_kind == SwarmFitness::Posterior,
-        memo: None,
-        terms: Vec::new(),
+        pool,
+        parallel,
+        memo: Memo::default(),
     };
     let mut positions: Vec<f64> = proposals
         .iter()
@@ -150,7 +196,7 @@ pub(super) fn move_particles(
     let mut fitness: Vec<f64> = match fitness_kind {
         SwarmFitness::Likelihood => proposals.iter().map(|p| p.log_likelihood).collect(),
         SwarmFitness::Posterior => (0..n)
-            .map(|i| objective.fitness(i, &proposals[i].sample))
+            .map(|i| objective.fitness(&mut Memo::default(), i, &proposals[i].sample))
             .collect(),
     };
     let mut rng = keyed(
@@ -249,15 +295,17 @@ mod tests {
         };
         let particles = vec![particle];
         let associations = vec![&assoc];
-        let mut objective = SlamObjective {
+        let objective = SlamObjective {
             step: &step,
             particles: &particles,
             associations: &associations,
             proposals: &[],
             with_prior: false,
-            memo: None,
-            terms: Vec::new(),
+            pool: None,
+            parallel: false,
+            memo: Memo::default(),
         };
+        let mut memo = Memo::default();
         let poses = [
             Pose::new(0.1, -0.2, 0.05),
             Pose::new(0.1, -0.2, 0.07),
@@ -269,7 +317,7 @@ mod tests {
             let direct = step.log_likelihood(&particles[0].map, &pose, &assoc);
             assert!(direct.is_finite());
             assert_eq!(
-                objective.fitness(0, &pose).to_bits(),
+                objective.fitness(&mut memo, 0, &pose).to_bits(),
                 direct.to_bits(),
                 "{pose:?}"
             );
