@@ -111,9 +111,37 @@ pub fn update_pose_proposal<O: ObservationModel>(
         pose[1] + step[1],
         wrap_angle(pose[2] + step[2]),
     );
-    let i_kh = Matrix3::identity() - gain * hv;
-    *pose_cov = symmetrised(&(i_kh * *pose_cov * i_kh.transpose() + gain * sf * gain.transpose()));
+    *pose_cov = joseph3(pose_cov, &gain, &hv, &sf);
     Some(Innovation { residual, cov: s })
+}
+
+/// The Joseph form `(I - K H) P (I - K H)' + K R K'` for a 3-D state and a 2-D measurement,
+/// computed on its lower triangle and mirrored: exactly symmetric, and positive
+/// semi-definite for any gain (the Joseph form; Bucy and Joseph 1968), in 87 products instead
+/// of the 111 of the full matrix products and the symmetrisation.
+#[inline]
+fn joseph3(
+    p: &Matrix3<f64>,
+    k: &nalgebra::Matrix3x2<f64>,
+    h: &nalgebra::Matrix2x3<f64>,
+    r: &Matrix2<f64>,
+) -> Matrix3<f64> {
+    let a = Matrix3::identity() - k * h;
+    let ap = a * p;
+    let kr = k * r;
+    let mut out = Matrix3::zeros();
+    for i in 0..3 {
+        for j in 0..=i {
+            let v = ap[(i, 0)] * a[(j, 0)]
+                + ap[(i, 1)] * a[(j, 1)]
+                + ap[(i, 2)] * a[(j, 2)]
+                + kr[(i, 0)] * k[(j, 0)]
+                + kr[(i, 1)] * k[(j, 1)];
+            out[(i, j)] = v;
+            out[(j, i)] = v;
+        }
+    }
+    out
 }
 
 /// A landmark measurement's innovation covariance `S = Hf (Pf Hf') + R`, symmetrised, from
@@ -155,5 +183,26 @@ pub fn landmark_innovation<O: ObservationModel>(
     Innovation {
         residual: sensor.residual(z, &jac.predicted),
         cov: innovation_cov(&hf, &(landmark.cov * hf.transpose()), observation_cov),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+    use nalgebra::{Matrix2x3, Matrix3x2};
+
+    #[test]
+    fn joseph3_is_the_full_joseph_form_exactly_symmetric() {
+        let p = Matrix3::new(0.5, 0.1, 0.02, 0.1, 0.3, -0.01, 0.02, -0.01, 0.004);
+        let h = Matrix2x3::new(-0.6, -0.8, 0.0, 0.04, -0.03, -1.0);
+        let r = Matrix2::new(0.02, 0.001, 0.001, 0.0004);
+        // Any gain, not only the optimal one.
+        let k = Matrix3x2::new(0.3, -0.1, 0.2, 0.05, -0.02, 0.4);
+        let i_kh = Matrix3::identity() - k * h;
+        let full = i_kh * p * i_kh.transpose() + k * r * k.transpose();
+        let ours = joseph3(&p, &k, &h, &r);
+        assert_relative_eq!(ours, full, epsilon = 1e-15);
+        assert_eq!(ours, ours.transpose());
     }
 }
