@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -20,8 +21,12 @@ MATCH_DISTANCE = 5.0
 NEES_BAND_3DOF = (0.2158, 9.3484)
 
 
+@functools.lru_cache(maxsize=16)
 def nees_band(dof: int = 3) -> tuple[float, float]:
-    """Two-sided 95% interval of chi-square(``dof``): scipy's if importable, else the 3-dof constants."""
+    """Two-sided 95% interval of chi-square(``dof``): scipy's if importable, else the 3-dof constants.
+
+    Cached: ``evaluate`` asks for it on every run, and scipy's ``ppf`` costs more than the
+    rest of the NEES summary."""
     try:
         from scipy.stats import chi2
     except ImportError:
