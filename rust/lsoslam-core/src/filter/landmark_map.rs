@@ -192,10 +192,47 @@ impl LandmarkMap {
         self.iter().copied().collect()
     }
 
+    /// Asks the processor to start loading the nodes on the path to `slot`, one level at a
+    /// time: call it a few particles ahead of the particle that will read the slot.
+    /// `levels` bounds how deep it reads (0: only the root, which it does not read).
+    #[inline]
+    pub fn prefetch(&self, slot: usize, levels: u32) {
+        let mut node = &*self.root;
+        prefetch_node(node);
+        let mut shift = self.shift;
+        let mut depth = 0;
+        while depth < levels {
+            match node {
+                Node::Branch { children, .. } => match &children[(slot >> shift) & MASK] {
+                    Some(child) => {
+                        node = child;
+                        prefetch_node(node);
+                        shift = shift.saturating_sub(BITS);
+                    }
+                    None => return,
+                },
+                Node::Leaf { .. } => return,
+            }
+            depth += 1;
+        }
+    }
+
     /// Whether two maps share their whole storage (a clone that neither has written to).
     pub fn shares_storage_with(&self, other: &Self) -> bool {
         Arc::ptr_eq(&self.root, &other.root)
     }
+}
+
+#[inline]
+fn prefetch_node(node: &Node) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let p = (node as *const Node).cast::<i8>();
+        // SAFETY: a prefetch is a hint; it never faults and reads nothing into the program.
+        unsafe { std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = node;
 }
 
 /// A chain of single-child branches ending in an empty leaf, `shift / BITS` branches deep.
@@ -301,6 +338,20 @@ mod tests {
             .filter(|(x, y)| std::ptr::eq(x.as_ptr(), y.as_ptr()))
             .count();
         assert_eq!(shared, a.len() - 1);
+    }
+
+    #[test]
+    fn prefetch_reads_nothing_out_of_range_and_changes_nothing() {
+        for n in [0, 1, 17, 300, 5000] {
+            let map: LandmarkMap = (0..n).map(lm).collect();
+            let before = map.to_vec();
+            for slot in [0, 1, 15, 16, 299, 4999, 5000, 70_000, usize::MAX] {
+                for levels in 0..6 {
+                    map.prefetch(slot, levels);
+                }
+            }
+            assert_eq!(map.to_vec(), before);
+        }
     }
 
     #[test]

@@ -53,6 +53,9 @@ use crate::{Control, Measurement, Point, Pose};
 /// than the work. Results are the same either way.
 const PARALLEL_MIN_PREDICT: usize = 512;
 const PARALLEL_MIN_UPDATE: usize = 256;
+/// Particle count from which the update prefetches each particle's map path ahead of use
+/// (at 1000 particles the maps are cache-resident and the prefetch is overhead).
+const PREFETCH_MIN_PARTICLES: usize = 4096;
 
 /// Largest accepted magnitude of a range (m), a control component and a time step (s):
 /// beyond it squares overflow and a filter's state would turn into inf and NaN.
@@ -641,11 +644,22 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         match swarm {
             None => {
                 let trig = &self.heading_trig;
-                for_each_particle(
+                // Prefetching pays once the maps outgrow the caches; below, it is overhead.
+                let first_slot = associations
+                    .first()
+                    .and_then(|a| a.known.first())
+                    .map(|k| k.1)
+                    .filter(|_| self.particles.len() >= PREFETCH_MIN_PARTICLES);
+                for_each_particle_ahead(
                     self.pool.as_deref(),
                     parallel,
                     &mut self.particles,
                     &mut self.log_weights,
+                    |ahead: &Particle, levels: u32| {
+                        if let Some(slot) = first_slot {
+                            ahead.map.prefetch(slot, levels);
+                        }
+                    },
                     |i, p, log_w| {
                         let frame = pending.as_ref().and_then(|pd| pd.apply_to(p, trig[i]));
                         let mut rng = streams.get(i as u64);
@@ -1521,6 +1535,45 @@ where
             .with_min_len(MIN_TASK)
             .map(|(i, p)| f(i, p))
             .collect()
+    };
+    in_pool(pool, work)
+}
+
+/// As [`for_each_particle`], calling `ahead(particle k + 2, 0)` and `ahead(particle k + 1, 1)`
+/// before particle `k`: prefetches that start each particle's memory loads early.
+fn for_each_particle_ahead<T, A, F>(
+    pool: Option<&rayon::ThreadPool>,
+    parallel: bool,
+    particles: &mut [Particle],
+    log_weights: &mut [T],
+    ahead: A,
+    f: F,
+) where
+    T: Send,
+    A: Fn(&Particle, u32) + Send + Sync,
+    F: Fn(usize, &mut Particle, &mut T) + Send + Sync,
+{
+    let run = |start: usize, ps: &mut [Particle], ws: &mut [T]| {
+        for k in 0..ps.len() {
+            if let Some(p) = ps.get(k + 2) {
+                ahead(p, 0);
+            }
+            if let Some(p) = ps.get(k + 1) {
+                ahead(p, 1);
+            }
+            f(start + k, &mut ps[k], &mut ws[k]);
+        }
+    };
+    if !parallel {
+        run(0, particles, log_weights);
+        return;
+    }
+    let work = || {
+        particles
+            .par_chunks_mut(MIN_TASK)
+            .zip(log_weights.par_chunks_mut(MIN_TASK))
+            .enumerate()
+            .for_each(|(c, (ps, ws))| run(c * MIN_TASK, ps, ws))
     };
     in_pool(pool, work)
 }
