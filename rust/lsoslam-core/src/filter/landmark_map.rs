@@ -12,7 +12,7 @@
 //! map clones one `Arc`. A write through [`LandmarkMap::get_mut`] copies each node on its
 //! path that another map still shares, and nothing else.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use super::ekf::Landmark;
 
@@ -192,29 +192,49 @@ impl LandmarkMap {
         self.iter().copied().collect()
     }
 
-    /// Asks the processor to start loading the nodes on the path to `slot`, one level at a
-    /// time: call it a few particles ahead of the particle that will read the slot.
-    /// `levels` bounds how deep it reads (0: only the root, which it does not read).
+    /// Asks the processor to start loading what a read of `slot` will touch in the node
+    /// `levels` below the root (0: the root): the node's first cache line and the line or
+    /// lines of its entry for `slot`. The nodes above it are read, so call it with growing
+    /// `levels` a few particles ahead of the particle that reads the slot, each level once
+    /// the one above has had time to arrive.
     #[inline]
     pub fn prefetch(&self, slot: usize, levels: u32) {
-        let mut node = &*self.root;
-        prefetch_node(node);
-        let mut shift = self.shift;
-        let mut depth = 0;
-        while depth < levels {
-            match node {
-                Node::Branch { children, .. } => match &children[(slot >> shift) & MASK] {
-                    Some(child) => {
-                        node = child;
-                        prefetch_node(node);
-                        shift = shift.saturating_sub(BITS);
-                    }
-                    None => return,
-                },
-                Node::Leaf { .. } => return,
-            }
-            depth += 1;
+        if let Some((node, entry, len)) = self.prefetch_target(slot, levels) {
+            prefetch_line(node);
+            prefetch_line(entry);
+            prefetch_line(entry.wrapping_add(len - 1));
         }
+    }
+
+    /// The node `levels` below the root on the path to `slot`, the start of its entry for
+    /// `slot` and the entry's size in bytes; `None` when the path ends above that level.
+    /// The entry's address comes from the node's address and its level alone: the node
+    /// itself is not read (it is what is being prefetched).
+    fn prefetch_target(&self, slot: usize, levels: u32) -> Option<(*const u8, *const u8, usize)> {
+        let mut node = &*self.root;
+        let mut shift = self.shift;
+        for _ in 0..levels {
+            match node {
+                Node::Branch { children, .. } => {
+                    node = children[(slot >> shift) & MASK].as_deref()?;
+                    shift = shift.checked_sub(BITS)?;
+                }
+                Node::Leaf { .. } => return None,
+            }
+        }
+        let base = (node as *const Node).cast::<u8>();
+        let layout = node_layout();
+        let digit = (slot >> shift) & MASK;
+        // Invariant: the nodes at shift 0 are the leaves, all others branches.
+        let (offset, len) = if shift == 0 {
+            let len = std::mem::size_of::<Landmark>();
+            (layout.items + digit * len, len)
+        } else {
+            let len = std::mem::size_of::<Option<Arc<Node>>>();
+            (layout.children + digit * len, len)
+        };
+        // In bounds of the node: the entry is one of its fields.
+        Some((base, base.wrapping_add(offset), len))
     }
 
     /// Whether two maps share their whole storage (a clone that neither has written to).
@@ -223,16 +243,49 @@ impl LandmarkMap {
     }
 }
 
+/// Byte offsets, within a `Node`, of a leaf's first landmark and a branch's first child
+/// (the compiler lays the enum out; measured once per process).
+struct NodeLayout {
+    items: usize,
+    children: usize,
+}
+
+fn node_layout() -> &'static NodeLayout {
+    static LAYOUT: OnceLock<NodeLayout> = OnceLock::new();
+    LAYOUT.get_or_init(|| {
+        let offset = |node: &Node, field: *const u8| {
+            field as usize - (node as *const Node).cast::<u8>() as usize
+        };
+        let leaf = empty_leaf();
+        let branch = Node::Branch {
+            children: Default::default(),
+            len: 0,
+        };
+        NodeLayout {
+            items: match &leaf {
+                Node::Leaf { items, .. } => offset(&leaf, items.as_ptr().cast()),
+                Node::Branch { .. } => 0,
+            },
+            children: match &branch {
+                Node::Branch { children, .. } => offset(&branch, children.as_ptr().cast()),
+                Node::Leaf { .. } => 0,
+            },
+        }
+    })
+}
+
+/// A hint to load the cache line holding `p`.
 #[inline]
-fn prefetch_node(node: &Node) {
+fn prefetch_line(p: *const u8) {
     #[cfg(target_arch = "x86_64")]
-    {
-        let p = (node as *const Node).cast::<i8>();
-        // SAFETY: a prefetch is a hint; it never faults and reads nothing into the program.
-        unsafe { std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p) };
-    }
+    // SAFETY: `_mm_prefetch` needs SSE, which every x86_64 processor has (it is in the
+    // target's baseline), and it neither faults nor reads into the program, whatever `p` is;
+    // the callers pass addresses inside a live node.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p.cast::<i8>())
+    };
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = node;
+    let _ = p;
 }
 
 /// A chain of single-child branches ending in an empty leaf, `shift / BITS` branches deep.
@@ -340,17 +393,42 @@ mod tests {
         assert_eq!(shared, a.len() - 1);
     }
 
+    /// The address a prefetch computes from a node's address alone is that of the entry a
+    /// read goes through: the landmark itself at the leaves, the child pointer above.
     #[test]
-    fn prefetch_reads_nothing_out_of_range_and_changes_nothing() {
-        for n in [0, 1, 17, 300, 5000] {
+    fn prefetch_targets_the_entry_a_read_touches() {
+        for n in [1, 17, 300, 5000] {
             let map: LandmarkMap = (0..n).map(lm).collect();
-            let before = map.to_vec();
-            for slot in [0, 1, 15, 16, 299, 4999, 5000, 70_000, usize::MAX] {
-                for levels in 0..6 {
-                    map.prefetch(slot, levels);
+            let depth = map.shift / BITS;
+            for slot in [0, 1, 15, 16, 17, 255, 256, 299, 4095, 4999] {
+                if slot >= n {
+                    continue;
                 }
+                let (_, entry, len) = map.prefetch_target(slot, depth).unwrap();
+                let landmark: *const Landmark = &map[slot];
+                assert_eq!(entry, landmark.cast::<u8>(), "n {n} slot {slot}");
+                assert_eq!(len, std::mem::size_of::<Landmark>());
+                if depth > 0 {
+                    let (root, entry, _) = map.prefetch_target(slot, 0).unwrap();
+                    assert_eq!(root, Arc::as_ptr(&map.root).cast::<u8>());
+                    let Node::Branch { children, .. } = &*map.root else {
+                        panic!("a map of {n} has a branch at its root");
+                    };
+                    let child: *const Option<Arc<Node>> = &children[(slot >> map.shift) & MASK];
+                    assert_eq!(entry, child.cast::<u8>(), "n {n} slot {slot}");
+                }
+                // Below the leaves there is nothing to prefetch.
+                assert!(map.prefetch_target(slot, depth + 1).is_none());
+                map.prefetch(slot, depth + 1);
+                map.prefetch(slot, depth);
             }
-            assert_eq!(map.to_vec(), before);
+        }
+        // Slots past the end stop at a missing child or still fall inside a node.
+        let map: LandmarkMap = (0..300).map(lm).collect();
+        for slot in [300, 70_000, usize::MAX] {
+            for levels in 0..4 {
+                map.prefetch(slot, levels);
+            }
         }
     }
 

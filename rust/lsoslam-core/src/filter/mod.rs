@@ -53,9 +53,10 @@ use crate::{Control, Measurement, Point, Pose};
 /// than the work. Results are the same either way.
 const PARALLEL_MIN_PREDICT: usize = 512;
 const PARALLEL_MIN_UPDATE: usize = 256;
-/// Particle count from which the update prefetches each particle's map path ahead of use
-/// (at 1000 particles the maps are cache-resident and the prefetch is overhead).
-const PREFETCH_MIN_PARTICLES: usize = 4096;
+/// Particle count from which the update prefetches each particle's map path ahead of use:
+/// about where the webmap's maps (3.6 KiB a particle before sharing) outgrow a 2 MiB L2.
+/// Measured, two loops: no change at 100 and 600 particles, faster at 1000 and more.
+const PREFETCH_MIN_PARTICLES: usize = 1000;
 
 /// Largest accepted magnitude of a range (m), a control component and a time step (s):
 /// beyond it squares overflow and a filter's state would turn into inf and NaN.
@@ -645,6 +646,10 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             None => {
                 let trig = &self.heading_trig;
                 // Prefetching pays once the maps outgrow the caches; below, it is overhead.
+                // The slot of particle 0's first known observation is every particle's with
+                // known association; under maximum likelihood another particle's may differ,
+                // and a wrong hint only costs the loads it asked for. Two levels reach the
+                // leaves of maps of up to 256 landmarks; deeper maps get their top two.
                 let first_slot = associations
                     .first()
                     .and_then(|a| a.known.first())
@@ -1554,7 +1559,8 @@ fn for_each_particle_ahead<T, A, F>(
     F: Fn(usize, &mut Particle, &mut T) + Send + Sync,
 {
     let run = |start: usize, ps: &mut [Particle], ws: &mut [T]| {
-        for k in 0..ps.len() {
+        debug_assert_eq!(ps.len(), ws.len());
+        for k in 0..ps.len().min(ws.len()) {
             if let Some(p) = ps.get(k + 2) {
                 ahead(p, 0);
             }
