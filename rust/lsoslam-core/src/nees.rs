@@ -11,12 +11,17 @@ use crate::filter::gaussian::cholesky3;
 /// has no NEES.
 pub const MIN_CONDITION: f64 = 1e-12;
 
+/// The bound `4 det P / (tr P)^3` on `l3 / l1` above which [`pose_nees`] trusts the Cholesky
+/// factor: a million times `MIN_CONDITION`, far above the factor's round-off.
+const CHOLESKY_CONDITION: f64 = 1e-6;
+
 /// `e' P^-1 e`, or NaN when `e` or `P` is not finite or `P` is numerically singular
 /// (smallest eigenvalue `<= MIN_CONDITION` times the largest, or not positive).
 ///
 /// Most covariances are decided without eigenvalues: when the Cholesky factor of `P` exists,
-/// its eigenvalues `l1 >= l2 >= l3` satisfy `l1 <= tr P` and `l3 = det P / (l1 l2) >=
-/// 4 det P / (tr P)^2`, so `4 det P / (tr P)^3 > 1e-6` proves the condition with room for
+/// its eigenvalues `l1 >= l2 >= l3 > 0` satisfy `l1 <= tr P` and, since `l1 l2 <= ((l1 +
+/// l2) / 2)^2 <= (tr P / 2)^2` (AM-GM), `l3 = det P / (l1 l2) >= 4 det P / (tr P)^2`; so
+/// `4 det P / (tr P)^3 > CHOLESKY_CONDITION` proves `l3 / l1 > MIN_CONDITION` with room for
 /// round-off, and the factor gives the quadratic form. The others take the eigenvalues.
 pub fn pose_nees(error: &Vector3<f64>, cov: &Matrix3<f64>) -> f64 {
     if !(error.iter().all(|v| v.is_finite()) && cov.iter().all(|v| v.is_finite())) {
@@ -25,7 +30,7 @@ pub fn pose_nees(error: &Vector3<f64>, cov: &Matrix3<f64>) -> f64 {
     if let Some(l) = cholesky3(cov) {
         let root_det = l[(0, 0)] * l[(1, 1)] * l[(2, 2)];
         let trace = cov.trace();
-        if 4.0 * root_det * root_det > 1e-6 * trace * trace * trace {
+        if 4.0 * root_det * root_det > CHOLESKY_CONDITION * trace * trace * trace {
             let y0 = error[0] / l[(0, 0)];
             let y1 = (error[1] - l[(1, 0)] * y0) / l[(1, 1)];
             let y2 = (error[2] - l[(2, 0)] * y0 - l[(2, 1)] * y1) / l[(2, 2)];
@@ -48,7 +53,8 @@ pub fn pose_nees(error: &Vector3<f64>, cov: &Matrix3<f64>) -> f64 {
         .map_or(f64::NAN, |solution| error.dot(&solution))
 }
 
-/// [`pose_nees`] of each step.
+/// [`pose_nees`] of each step; as many values as the shorter of the two inputs (the binding
+/// checks that they have the same length).
 pub fn pose_nees_all(errors: &[Vector3<f64>], covariances: &[Matrix3<f64>]) -> Vec<f64> {
     errors
         .iter()

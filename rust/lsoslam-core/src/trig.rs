@@ -206,6 +206,18 @@ mod tests {
     }
 
     #[test]
+    fn atan2_within_two_ulps_near_the_top_of_the_range() {
+        for (y, x) in [
+            (1e308, 1.5e308),
+            (-1.7e308, 1e308),
+            (1e308, -1e300),
+            (5e299, 9e299),
+        ] {
+            assert!(ulps(atan2(y, x), y.atan2(x)) <= 2.0, "atan2({y}, {x})");
+        }
+    }
+
+    #[test]
     fn exact_at_quadrant_points_and_falls_back_far_out() {
         assert_eq!(sin_cos(0.0), (0.0, 1.0));
         let (s, c) = sin_cos(std::f64::consts::FRAC_PI_2);
@@ -217,14 +229,5 @@ mod tests {
         assert!(s.is_nan() && c.is_nan());
         let (s, c) = sin_cos(f64::INFINITY);
         assert!(s.is_nan() && c.is_nan());
-        // atan2 near the top of the range.
-        for (y, x) in [
-            (1e308, 1.5e308),
-            (-1.7e308, 1e308),
-            (1e308, -1e300),
-            (5e299, 9e299),
-        ] {
-            assert!(ulps(atan2(y, x), y.atan2(x)) <= 2.0, "atan2({y}, {x})");
-        }
     }
 }

@@ -1,8 +1,10 @@
 //! The EKF steps of FastSLAM, as free functions on plain values so each can be checked on its
 //! own (the Python tests compare them with filterpy's `ExtendedKalmanFilter`).
 //!
-//! Covariance updates use the Joseph form `(I - K H) P (I - K H)' + K R K'`, followed by
-//! symmetrisation, so a covariance stays symmetric positive definite under round-off.
+//! Covariance updates use the Joseph form `(I - K H) P (I - K H)' + K R K'`, made exactly
+//! symmetric (the 2x2 landmark update by averaging with its transpose, the 3x3 pose proposal
+//! by computing the lower triangle and mirroring it), so a covariance stays symmetric
+//! positive definite under round-off.
 
 use nalgebra::{Matrix2, Matrix3, Vector2};
 

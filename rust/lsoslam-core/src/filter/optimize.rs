@@ -147,7 +147,7 @@ impl Objective for SlamObjective<'_, '_> {
             return;
         }
         let this = &*self;
-        let mut work = move || {
+        let work = move || {
             fitness
                 .par_chunks_mut(EVALUATION_CHUNK)
                 .zip(owners.par_chunks(EVALUATION_CHUNK))
@@ -156,10 +156,7 @@ impl Objective for SlamObjective<'_, '_> {
                     this.evaluate_rows(&mut Memo::default(), candidates, owners, out);
                 });
         };
-        match this.pool {
-            Some(pool) => pool.install(work),
-            None => work(),
-        }
+        super::in_pool(this.pool, work);
     }
 }
 

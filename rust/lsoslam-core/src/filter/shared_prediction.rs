@@ -110,7 +110,8 @@ impl SharedPrediction {
 }
 
 /// The motion prior's density for the particles whose whole covariance is the shared one,
-/// `P_i = B_i P_k B_i'` (their own was zero when the steps began, as every update leaves it).
+/// `P_i = B_i P_k B_i'` (their own was zero when the steps began, as an update that samples
+/// a pose leaves it; `apply_to` checks).
 /// Then `log det P_i = log det P_k` and `d' P_i^-1 d = (B_i' d)' P_k^-1 (B_i' d)`: one
 /// Cholesky factor and one logarithm per update instead of one per particle.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -555,6 +555,9 @@ impl Observer for Recorder<'_, '_> {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+    use crate::swarm::objectives;
+
     #[test]
     fn rank_order_is_the_total_order_best_first_ties_by_index() {
         let fitness = [
@@ -576,12 +579,9 @@ mod tests {
                 .total_cmp(&rank(fitness[a]))
                 .then(a.cmp(&b))
         });
-        assert_eq!(super::rank_order(&fitness), expected);
+        assert_eq!(rank_order(&fitness), expected);
         assert_eq!(expected[..3], [4, 0, 5]);
     }
-
-    use super::*;
-    use crate::swarm::objectives;
 
     fn solve(
         name: &str,
