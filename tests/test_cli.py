@@ -1,5 +1,7 @@
 """The `lsoslam` command's run and bench subcommands (compare is in test_experiments.py)."""
 
+import pytest
+
 import lsoslam
 from lsoslam import cli
 
@@ -30,6 +32,21 @@ def test_bench_prints_a_table(capsys):
     assert [(r[1], r[2]) for r in rows] == [("10", "1"), ("10", "2"), ("20", "1"), ("20", "2")]
     # Two-thread rows carry a speed-up and the check that the bits did not change.
     assert all(r[-1] == "yes" and r[-2].endswith("x") for r in rows if r[2] == "2")
+
+
+def test_bench_rounds_interleave_configurations_and_pool_their_runs():
+    from lsoslam import bench
+
+    rows = bench.run_benchmark([10], ["fastslam2"], loops=1, repeats=2, threads=[1, 2], isolate=False, rounds=3,
+                               extra=[("gfa", 10, 1), ("fastslam2", 10, 1)])
+    # The duplicate extra is timed once; every configuration ran in each of the three rounds.
+    assert [(r["algorithm"], r["threads"]) for r in rows] == [("fastslam2", 1), ("fastslam2", 2), ("gfa", 1)]
+    assert [r["runs"] for r in rows] == [6, 6, 6]
+    assert all(0 < r["best_s"] <= r["time_s"] for r in rows)
+    assert rows[1]["identical"] is True and rows[1]["speedup"] > 0
+    assert rows[2]["speedup"] is None
+    with pytest.raises(ValueError, match="rounds"):
+        bench.run_benchmark([10], ["fastslam2"], loops=1, repeats=1, threads=[1], isolate=False, rounds=0)
 
 
 def test_bench_extras_compare_the_python_loop_and_map_sizes():

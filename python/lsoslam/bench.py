@@ -95,6 +95,8 @@ def run_benchmark(
     max_seconds: float = 30.0,
     isolate: bool = True,
     preset: str = "paper",
+    rounds: int = 1,
+    extra: Sequence[tuple[str, int, int]] = (),
 ) -> list[dict]:
     """Time whole runs of the paper scenario; one row per (algorithm, N, threads).
 
@@ -121,46 +123,67 @@ def run_benchmark(
         Run each configuration in a fresh process, so the peak RSS column is that
         configuration's (default). Otherwise in this process, where the column is the peak
         since the last reset the kernel allows and may include memory kept from before.
+    rounds : int
+        How many times the whole set of configurations runs, one configuration after the
+        other (default 1). On a machine whose speed drifts, more rounds spread every
+        configuration's runs over the whole benchmark, so the ratios between rows (thread
+        speed-ups, the swarm's cost) compare runs made at about the same times. Each row then
+        reports the median and best of all its rounds' runs (``runs`` of them) and the largest
+        peak RSS of its rounds.
+    extra : sequence of (algorithm, N, threads)
+        Further configurations, timed in the same rounds (``lsoslam bench`` times the swarm
+        filters at their own N this way), after the ones above.
 
     Returns
     -------
     list of dict
     """
-    rows = []
-    for name in algorithms:
-        for n in particles:
-            single = None
-            for t in threads:
-                args = (name, n, t, loops, repeats, seed, max_seconds, preset)
-                if isolate:
-                    import multiprocessing as mp
-                    from concurrent.futures import ProcessPoolExecutor
+    if rounds < 1:
+        raise ValueError(f"rounds must be an integer >= 1, got {rounds!r}")
+    configs = [(name, n, t) for name in algorithms for n in particles for t in threads]
+    configs += [c for c in extra if c not in configs]
+    outs: dict[tuple, dict] = {}
+    for _ in range(rounds):
+        for name, n, t in configs:
+            args = (name, n, t, loops, repeats, seed, max_seconds, preset)
+            if isolate:
+                import multiprocessing as mp
+                from concurrent.futures import ProcessPoolExecutor
 
-                    with ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn")) as pool:
-                        out = pool.submit(_time_config, *args).result()
-                else:
-                    _reset_peak_rss()
-                    out = _time_config(*args)
-                times = out["times"]
-                med = statistics.median(times)
-                row = {
-                    "algorithm": _LABELS.get(name, name),
-                    "particles": n,
-                    "threads": t,
-                    "steps": out["steps"],
-                    "time_s": med,
-                    "best_s": min(times),
-                    "ns_per_particle_step": 1e9 * med / (n * out["steps"]),
-                    "peak_rss_mib": out["peak_rss_mib"],
-                    "speedup": None,
-                    "identical": None,
-                }
-                if single is None:
-                    single = (med, out["estimates"])
-                else:
-                    row["speedup"] = single[0] / med
-                    row["identical"] = bool(np.array_equal(single[1], out["estimates"]))
-                rows.append(row)
+                with ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn")) as pool:
+                    out = pool.submit(_time_config, *args).result()
+            else:
+                _reset_peak_rss()
+                out = _time_config(*args)
+            kept = outs.setdefault((name, n, t), {"times": [], "peak_rss_mib": out["peak_rss_mib"],
+                                                  "steps": out["steps"], "estimates": out["estimates"]})
+            kept["times"] += out["times"]
+            kept["peak_rss_mib"] = max(kept["peak_rss_mib"], out["peak_rss_mib"])
+    rows = []
+    single: dict[tuple[str, int], tuple[float, np.ndarray]] = {}
+    for name, n, t in configs:
+        out = outs[(name, n, t)]
+        times = out["times"]
+        med = statistics.median(times)
+        row = {
+            "algorithm": _LABELS.get(name, name),
+            "particles": n,
+            "threads": t,
+            "steps": out["steps"],
+            "runs": len(times),
+            "time_s": med,
+            "best_s": min(times),
+            "ns_per_particle_step": 1e9 * med / (n * out["steps"]),
+            "peak_rss_mib": out["peak_rss_mib"],
+            "speedup": None,
+            "identical": None,
+        }
+        # Speed-up and identity against the first thread count timed for this (algorithm, N).
+        first = single.setdefault((name, n), (med, out["estimates"]))
+        if first[1] is not out["estimates"]:
+            row["speedup"] = first[0] / med
+            row["identical"] = bool(np.array_equal(first[1], out["estimates"]))
+        rows.append(row)
     return rows
 
 
@@ -300,7 +323,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--loops", type=int, default=2)
     parser.add_argument("--preset", choices=["paper", "bailey"], default="paper",
                         help="simulator preset; 'bailey' is the configuration of benchmarks/thirdparty")
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=3, help="runs of a configuration in a row (default 3)")
+    parser.add_argument("--rounds", type=int, default=1,
+                        help="run the whole set of configurations this many times, interleaved; each row "
+                             "reports the median of all its runs (default 1)")
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--max-seconds", type=float, default=30.0, help="do not repeat a run longer than this")
     parser.add_argument("--map-sizes", type=int, nargs="+", default=[35, 10000])
@@ -313,16 +339,16 @@ def run(args: argparse.Namespace) -> int:
     plain = [a for a in args.algorithms if a in ("fastslam1", "fastslam2")]
     swarm = [a for a in args.algorithms if a in ("lso", "gfa")]
     iso = not args.in_process
-    rows = run_benchmark(args.particles, plain, args.loops, args.repeats, args.threads, max_seconds=args.max_seconds,
-                         isolate=iso, preset=args.preset)
-    if swarm:
-        if "fastslam2" not in plain or not set(args.swarm_particles) <= set(args.particles):
-            rows += run_benchmark(args.swarm_particles, ["fastslam2"], args.loops, args.repeats, [1],
-                                  max_seconds=args.max_seconds, isolate=iso, preset=args.preset)
-        rows += run_benchmark(args.swarm_particles, swarm, args.loops, args.repeats, [1], max_seconds=args.max_seconds,
-                              isolate=iso, preset=args.preset)
+    if args.rounds < 1 or args.repeats < 1:
+        raise SystemExit("lsoslam bench: --rounds and --repeats take integers >= 1")
+    common = dict(max_seconds=args.max_seconds, isolate=iso, preset=args.preset, rounds=args.rounds)
+    # The swarm filters and their FastSLAM 2.0 reference at the swarm's N, one thread, in the
+    # same rounds as the rest.
+    extra = [(name, n, 1) for name in ["fastslam2", *swarm] for n in args.swarm_particles] if swarm else []
+    rows = run_benchmark(args.particles, plain, args.loops, args.repeats, args.threads, extra=extra, **common)
     print(f"machine: {machine()}")
-    print(f"whole runs, webmap, preset {args.preset!r}, {args.loops} loop(s), median of {args.repeats}:")
+    runs = f"{args.repeats} x {args.rounds} rounds" if args.rounds > 1 else f"{args.repeats}"
+    print(f"whole runs, webmap, preset {args.preset!r}, {args.loops} loop(s), median of {runs}:")
     print(format_table(rows))
     ratios = format_ratios(rows)
     if ratios:
