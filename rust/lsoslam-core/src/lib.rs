@@ -11,6 +11,11 @@
 //! - a bicycle control is `[speed, steer]` in m/s and radians (steer relative to the body);
 //! - an observation is `[range, bearing]` in metres and radians;
 //! - noise is given as standard deviations of independent components ([`Noise2`]).
+//!
+//! The crate has one `unsafe` block, the cache prefetch hint of the landmark maps; the lint
+//! below keeps it the only one.
+
+#![deny(unsafe_code)]
 
 pub mod angle;
 pub mod ekf_slam;

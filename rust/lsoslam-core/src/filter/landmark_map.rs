@@ -276,6 +276,7 @@ fn node_layout() -> &'static NodeLayout {
 
 /// A hint to load the cache line holding `p`.
 #[inline]
+#[allow(unsafe_code)]
 fn prefetch_line(p: *const u8) {
     #[cfg(target_arch = "x86_64")]
     // SAFETY: `_mm_prefetch` needs SSE, which every x86_64 processor has (it is in the
