@@ -12,7 +12,8 @@
 //! map clones one `Arc`. A write through [`LandmarkMap::get_mut`] copies each node on its
 //! path that another map still shares, and nothing else.
 
-use std::sync::{Arc, OnceLock};
+use std::mem::{offset_of, size_of};
+use std::sync::Arc;
 
 use super::ekf::Landmark;
 
@@ -20,21 +21,27 @@ const BITS: u32 = 4;
 const WIDTH: usize = 1 << BITS;
 const MASK: usize = WIDTH - 1;
 
-/// A node holds its entries inline (no second allocation), so reaching a landmark costs one
-/// pointer per level: with many particles the maps do not fit in cache and each pointer is a
-/// likely miss. (Branches take a leaf's size; there is one per 16 leaves, and boxing the
-/// leaves would bring back the indirection.)
-#[allow(clippy::large_enum_variant)]
+/// Up to 16 landmarks, inline: with many particles the maps do not fit in cache, and each
+/// pointer on the way to a landmark is a likely miss.
+#[derive(Debug, Clone)]
+struct Leaf {
+    items: [Landmark; WIDTH],
+    len: usize,
+}
+
+/// Up to 16 subtrees. A branch is its own type, not a leaf-sized enum, so the copy of a
+/// shared branch on write is about 270 bytes, not a leaf's 900.
+#[derive(Debug, Clone)]
+struct Branch {
+    children: [Option<Node>; WIDTH],
+    len: usize,
+}
+
+/// A subtree, shared between maps copy-on-write. Leaves are the nodes at shift 0.
 #[derive(Debug, Clone)]
 enum Node {
-    Leaf {
-        items: [Landmark; WIDTH],
-        len: usize,
-    },
-    Branch {
-        children: [Option<Arc<Node>>; WIDTH],
-        len: usize,
-    },
+    Leaf(Arc<Leaf>),
+    Branch(Arc<Branch>),
 }
 
 /// Filler for the unused entries of a leaf (never read: `len` bounds every access).
@@ -45,22 +52,22 @@ const UNUSED: Landmark = Landmark {
 };
 
 fn empty_leaf() -> Node {
-    Node::Leaf {
+    Node::Leaf(Arc::new(Leaf {
         items: [UNUSED; WIDTH],
         len: 0,
-    }
+    }))
 }
 
-fn branch_of(child: Arc<Node>) -> Node {
-    let mut children: [Option<Arc<Node>>; WIDTH] = Default::default();
+fn branch_of(child: Node) -> Node {
+    let mut children: [Option<Node>; WIDTH] = Default::default();
     children[0] = Some(child);
-    Node::Branch { children, len: 1 }
+    Node::Branch(Arc::new(Branch { children, len: 1 }))
 }
 
 /// A particle's landmarks, indexed by slot `0..len`.
 #[derive(Debug, Clone)]
 pub struct LandmarkMap {
-    root: Arc<Node>,
+    root: Node,
     len: usize,
     /// `BITS` times the number of branch levels above the leaves.
     shift: u32,
@@ -69,7 +76,7 @@ pub struct LandmarkMap {
 impl Default for LandmarkMap {
     fn default() -> Self {
         Self {
-            root: Arc::new(empty_leaf()),
+            root: empty_leaf(),
             len: 0,
             shift: 0,
         }
@@ -98,23 +105,23 @@ impl LandmarkMap {
         if slot >= self.len {
             return None;
         }
-        let mut node = &*self.root;
+        let mut node = &self.root;
         let mut shift = self.shift;
         loop {
             match node {
-                Node::Branch { children, .. } => {
-                    node = children[(slot >> shift) & MASK].as_deref()?;
+                Node::Branch(branch) => {
+                    node = branch.children[(slot >> shift) & MASK].as_ref()?;
                     shift -= BITS;
                 }
-                Node::Leaf { items, len } => {
+                Node::Leaf(leaf) => {
                     let k = slot & MASK;
-                    return (k < *len).then(|| &items[k]);
+                    return (k < leaf.len).then(|| &leaf.items[k]);
                 }
             }
         }
     }
 
-    /// The landmark in `slot` for writing: copies the nodes on its path that other maps
+    /// The landmark in `slot` for writing; copies the nodes on its path that other maps
     /// share. Panics if `slot >= len` (like a slice).
     #[inline]
     pub fn get_mut(&mut self, slot: usize) -> &mut Landmark {
@@ -123,18 +130,18 @@ impl LandmarkMap {
             "slot {slot} out of range for {} landmarks",
             self.len
         );
-        let mut node = Arc::make_mut(&mut self.root);
+        let mut node = &mut self.root;
         let mut shift = self.shift;
         loop {
             match node {
-                Node::Branch { children, .. } => {
-                    match &mut children[(slot >> shift) & MASK] {
-                        Some(child) => node = Arc::make_mut(child),
+                Node::Branch(branch) => {
+                    match &mut Arc::make_mut(branch).children[(slot >> shift) & MASK] {
+                        Some(child) => node = child,
                         None => panic!("slot {slot}: missing node (map invariant broken)"),
                     }
                     shift -= BITS;
                 }
-                Node::Leaf { items, .. } => return &mut items[slot & MASK],
+                Node::Leaf(leaf) => return &mut Arc::make_mut(leaf).items[slot & MASK],
             }
         }
     }
@@ -144,29 +151,31 @@ impl LandmarkMap {
         let slot = self.len;
         // The tree is full when slot needs a digit above the root's.
         if slot > 0 && (slot >> self.shift) >= WIDTH {
-            let old = std::mem::replace(&mut self.root, Arc::new(empty_leaf()));
-            self.root = Arc::new(branch_of(old));
+            let old = std::mem::replace(&mut self.root, empty_leaf());
+            self.root = branch_of(old);
             self.shift += BITS;
         }
-        let mut node = Arc::make_mut(&mut self.root);
+        let mut node = &mut self.root;
         let mut shift = self.shift;
         loop {
             match node {
-                Node::Branch { children, len } => {
+                Node::Branch(branch) => {
+                    let branch = Arc::make_mut(branch);
                     let digit = (slot >> shift) & MASK;
-                    if digit == *len {
-                        children[digit] = Some(Arc::new(empty_path(shift - BITS)));
-                        *len += 1;
+                    if digit == branch.len {
+                        branch.children[digit] = Some(empty_path(shift - BITS));
+                        branch.len += 1;
                     }
-                    match &mut children[digit] {
-                        Some(child) => node = Arc::make_mut(child),
+                    match &mut branch.children[digit] {
+                        Some(child) => node = child,
                         None => panic!("slot {slot}: missing node (map invariant broken)"),
                     }
                     shift -= BITS;
                 }
-                Node::Leaf { items, len } => {
-                    items[*len] = landmark;
-                    *len += 1;
+                Node::Leaf(leaf) => {
+                    let leaf = Arc::make_mut(leaf);
+                    leaf.items[leaf.len] = landmark;
+                    leaf.len += 1;
                     break;
                 }
             }
@@ -193,85 +202,73 @@ impl LandmarkMap {
     }
 
     /// Asks the processor to start loading what a read of `slot` will touch in the node
-    /// `levels` below the root (0: the root): the node's first cache line and the line or
-    /// lines of its entry for `slot`. The nodes above it are read, so call it with growing
-    /// `levels` a few particles ahead of the particle that reads the slot, each level once
-    /// the one above has had time to arrive.
+    /// `levels` below the root (0: the root): the line or two of its entry for `slot` and
+    /// the line of its `len`. The nodes above it are read, so call it with growing `levels`
+    /// a few particles ahead of the particle that reads the slot, each level once the one
+    /// above has had time to arrive.
     #[inline]
     pub fn prefetch(&self, slot: usize, levels: u32) {
-        if let Some((node, entry, len)) = self.prefetch_target(slot, levels) {
-            prefetch_line(node);
-            prefetch_line(entry);
-            prefetch_line(entry.wrapping_add(len - 1));
+        if let Some(target) = self.prefetch_target(slot, levels) {
+            prefetch_line(target.entry);
+            prefetch_line(target.entry.wrapping_add(target.entry_len - 1));
+            prefetch_line(target.len_field);
         }
     }
 
-    /// The node `levels` below the root on the path to `slot`, the start of its entry for
-    /// `slot` and the entry's size in bytes; `None` when the path ends above that level.
-    /// The entry's address comes from the node's address and its level alone: the node
-    /// itself is not read (it is what is being prefetched).
-    fn prefetch_target(&self, slot: usize, levels: u32) -> Option<(*const u8, *const u8, usize)> {
-        let mut node = &*self.root;
+    /// What [`LandmarkMap::prefetch`] asks for; `None` when the path ends above `levels`.
+    /// The addresses come from the node's address and type, which its parent holds: the
+    /// node itself is not read (it is what is being prefetched).
+    fn prefetch_target(&self, slot: usize, levels: u32) -> Option<PrefetchTarget> {
+        let mut node = &self.root;
         let mut shift = self.shift;
         for _ in 0..levels {
             match node {
-                Node::Branch { children, .. } => {
-                    node = children[(slot >> shift) & MASK].as_deref()?;
+                Node::Branch(branch) => {
+                    node = branch.children[(slot >> shift) & MASK].as_ref()?;
                     shift = shift.checked_sub(BITS)?;
                 }
-                Node::Leaf { .. } => return None,
+                Node::Leaf(_) => return None,
             }
         }
-        let base = (node as *const Node).cast::<u8>();
-        let layout = node_layout();
         let digit = (slot >> shift) & MASK;
-        // Invariant: the nodes at shift 0 are the leaves, all others branches.
-        let (offset, len) = if shift == 0 {
-            let len = std::mem::size_of::<Landmark>();
-            (layout.items + digit * len, len)
-        } else {
-            let len = std::mem::size_of::<Option<Arc<Node>>>();
-            (layout.children + digit * len, len)
-        };
-        // In bounds of the node: the entry is one of its fields.
-        Some((base, base.wrapping_add(offset), len))
+        // Each address is a field of the live node, so it is in bounds of its allocation.
+        Some(match node {
+            Node::Leaf(leaf) => {
+                let base = Arc::as_ptr(leaf).cast::<u8>();
+                PrefetchTarget {
+                    entry: base
+                        .wrapping_add(offset_of!(Leaf, items) + digit * size_of::<Landmark>()),
+                    entry_len: size_of::<Landmark>(),
+                    len_field: base.wrapping_add(offset_of!(Leaf, len)),
+                }
+            }
+            Node::Branch(branch) => {
+                let base = Arc::as_ptr(branch).cast::<u8>();
+                let size = size_of::<Option<Node>>();
+                PrefetchTarget {
+                    entry: base.wrapping_add(offset_of!(Branch, children) + digit * size),
+                    entry_len: size,
+                    len_field: base.wrapping_add(offset_of!(Branch, len)),
+                }
+            }
+        })
     }
 
     /// Whether two maps share their whole storage (a clone that neither has written to).
     pub fn shares_storage_with(&self, other: &Self) -> bool {
-        Arc::ptr_eq(&self.root, &other.root)
+        match (&self.root, &other.root) {
+            (Node::Leaf(a), Node::Leaf(b)) => Arc::ptr_eq(a, b),
+            (Node::Branch(a), Node::Branch(b)) => Arc::ptr_eq(a, b),
+            _ => false,
+        }
     }
 }
 
-/// Byte offsets, within a `Node`, of a leaf's first landmark and a branch's first child
-/// (the compiler lays the enum out; measured once per process).
-struct NodeLayout {
-    items: usize,
-    children: usize,
-}
-
-fn node_layout() -> &'static NodeLayout {
-    static LAYOUT: OnceLock<NodeLayout> = OnceLock::new();
-    LAYOUT.get_or_init(|| {
-        let offset = |node: &Node, field: *const u8| {
-            field as usize - (node as *const Node).cast::<u8>() as usize
-        };
-        let leaf = empty_leaf();
-        let branch = Node::Branch {
-            children: Default::default(),
-            len: 0,
-        };
-        NodeLayout {
-            items: match &leaf {
-                Node::Leaf { items, .. } => offset(&leaf, items.as_ptr().cast()),
-                Node::Branch { .. } => 0,
-            },
-            children: match &branch {
-                Node::Branch { children, .. } => offset(&branch, children.as_ptr().cast()),
-                Node::Leaf { .. } => 0,
-            },
-        }
-    })
+/// The cache lines a read of one slot touches in one node.
+struct PrefetchTarget {
+    entry: *const u8,
+    entry_len: usize,
+    len_field: *const u8,
 }
 
 /// A hint to load the cache line holding `p`.
@@ -292,18 +289,16 @@ fn prefetch_line(p: *const u8) {
 /// A chain of single-child branches ending in an empty leaf, `shift / BITS` branches deep.
 fn empty_path(shift: u32) -> Node {
     let mut node = empty_leaf();
-    let mut levels = shift / BITS;
-    while levels > 0 {
-        node = branch_of(Arc::new(node));
-        levels -= 1;
+    for _ in 0..shift / BITS {
+        node = branch_of(node);
     }
     node
 }
 
 fn collect_leaves<'a>(node: &'a Node, out: &mut Vec<&'a [Landmark]>) {
     match node {
-        Node::Leaf { items, len } => out.push(&items[..*len]),
-        Node::Branch { children, len } => children[..*len]
+        Node::Leaf(leaf) => out.push(&leaf.items[..leaf.len]),
+        Node::Branch(branch) => branch.children[..branch.len]
             .iter()
             .flatten()
             .for_each(|c| collect_leaves(c, out)),
@@ -394,8 +389,8 @@ mod tests {
         assert_eq!(shared, a.len() - 1);
     }
 
-    /// The address a prefetch computes from a node's address alone is that of the entry a
-    /// read goes through: the landmark itself at the leaves, the child pointer above.
+    /// The addresses a prefetch computes from a node's address alone are those a read goes
+    /// through: the landmark itself and the leaf's `len`, the child pointer above.
     #[test]
     fn prefetch_targets_the_entry_a_read_touches() {
         for n in [1, 17, 300, 5000] {
@@ -405,18 +400,23 @@ mod tests {
                 if slot >= n {
                     continue;
                 }
-                let (_, entry, len) = map.prefetch_target(slot, depth).unwrap();
+                let target = map.prefetch_target(slot, depth).unwrap();
                 let landmark: *const Landmark = &map[slot];
-                assert_eq!(entry, landmark.cast::<u8>(), "n {n} slot {slot}");
-                assert_eq!(len, std::mem::size_of::<Landmark>());
-                if depth > 0 {
-                    let (root, entry, _) = map.prefetch_target(slot, 0).unwrap();
-                    assert_eq!(root, Arc::as_ptr(&map.root).cast::<u8>());
-                    let Node::Branch { children, .. } = &*map.root else {
-                        panic!("a map of {n} has a branch at its root");
-                    };
-                    let child: *const Option<Arc<Node>> = &children[(slot >> map.shift) & MASK];
-                    assert_eq!(entry, child.cast::<u8>(), "n {n} slot {slot}");
+                assert_eq!(target.entry, landmark.cast::<u8>(), "n {n} slot {slot}");
+                assert_eq!(target.entry_len, size_of::<Landmark>());
+                let Some(Node::Leaf(leaf)) = leaf_of(&map, slot) else {
+                    panic!("slot {slot} of {n} has no leaf");
+                };
+                let len: *const usize = &leaf.len;
+                assert_eq!(target.len_field, len.cast::<u8>());
+                if let Node::Branch(branch) = &map.root {
+                    let root = map.prefetch_target(slot, 0).unwrap();
+                    let child: *const Option<Node> = &branch.children[(slot >> map.shift) & MASK];
+                    assert_eq!(root.entry, child.cast::<u8>(), "n {n} slot {slot}");
+                    let len: *const usize = &branch.len;
+                    assert_eq!(root.len_field, len.cast::<u8>());
+                } else {
+                    assert_eq!(depth, 0, "a map of {n} has a branch at its root");
                 }
                 // Below the leaves there is nothing to prefetch.
                 assert!(map.prefetch_target(slot, depth + 1).is_none());
@@ -431,6 +431,17 @@ mod tests {
                 map.prefetch(slot, levels);
             }
         }
+    }
+
+    /// The leaf node holding `slot`.
+    fn leaf_of(map: &LandmarkMap, slot: usize) -> Option<&Node> {
+        let mut node = &map.root;
+        let mut shift = map.shift;
+        while let Node::Branch(branch) = node {
+            node = branch.children[(slot >> shift) & MASK].as_ref()?;
+            shift -= BITS;
+        }
+        Some(node)
     }
 
     #[test]
