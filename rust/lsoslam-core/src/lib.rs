@@ -12,8 +12,8 @@
 //! - an observation is `[range, bearing]` in metres and radians;
 //! - noise is given as standard deviations of independent components ([`Noise2`]).
 //!
-//! The crate has one `unsafe` block, the cache prefetch hint of the landmark maps; the lint
-//! below keeps it the only one.
+//! The crate has one `unsafe` block, the cache prefetch hint of the landmark maps; under the
+//! lint below any other would need an explicit allow.
 
 #![deny(unsafe_code)]
 

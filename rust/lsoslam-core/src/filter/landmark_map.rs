@@ -8,9 +8,9 @@
 //! 10,000-landmark map is four levels deep.
 //!
 //! Invariant: every node but the last of its level is full, and slot `i` lives in leaf
-//! `i / 16`, entry `i % 16`; cloning a
-//! map clones one `Arc`. A write through [`LandmarkMap::get_mut`] copies each node on its
-//! path that another map still shares, and nothing else.
+//! `i / 16`, entry `i % 16`; cloning a map clones one `Arc`. A write through
+//! [`LandmarkMap::get_mut`] copies each node on its path that another map still shares, and
+//! nothing else.
 
 use std::mem::{offset_of, size_of};
 use std::sync::Arc;
@@ -22,19 +22,23 @@ const WIDTH: usize = 1 << BITS;
 const MASK: usize = WIDTH - 1;
 
 /// Up to 16 landmarks, inline: with many particles the maps do not fit in cache, and each
-/// pointer on the way to a landmark is a likely miss.
+/// pointer on the way to a landmark is a likely miss. `len` comes first (`repr(C)`) so that
+/// it shares a cache line with the `Arc`'s reference counts just before it, which a write
+/// checks: one prefetch covers both.
 #[derive(Debug, Clone)]
+#[repr(C)]
 struct Leaf {
-    items: [Landmark; WIDTH],
     len: usize,
+    items: [Landmark; WIDTH],
 }
 
 /// Up to 16 subtrees. A branch is its own type, not a leaf-sized enum, so the copy of a
-/// shared branch on write is about 270 bytes, not a leaf's 900.
+/// shared branch on write is 264 bytes, not a leaf's 904. `len` first as in [`Leaf`].
 #[derive(Debug, Clone)]
+#[repr(C)]
 struct Branch {
-    children: [Option<Node>; WIDTH],
     len: usize,
+    children: [Option<Node>; WIDTH],
 }
 
 /// A subtree, shared between maps copy-on-write. Leaves are the nodes at shift 0.
@@ -53,15 +57,15 @@ const UNUSED: Landmark = Landmark {
 
 fn empty_leaf() -> Node {
     Node::Leaf(Arc::new(Leaf {
-        items: [UNUSED; WIDTH],
         len: 0,
+        items: [UNUSED; WIDTH],
     }))
 }
 
 fn branch_of(child: Node) -> Node {
     let mut children: [Option<Node>; WIDTH] = Default::default();
     children[0] = Some(child);
-    Node::Branch(Arc::new(Branch { children, len: 1 }))
+    Node::Branch(Arc::new(Branch { len: 1, children }))
 }
 
 /// A particle's landmarks, indexed by slot `0..len`.
@@ -201,17 +205,17 @@ impl LandmarkMap {
         self.iter().copied().collect()
     }
 
-    /// Asks the processor to start loading what a read of `slot` will touch in the node
-    /// `levels` below the root (0: the root): the line or two of its entry for `slot` and
-    /// the line of its `len`. The nodes above it are read, so call it with growing `levels`
-    /// a few particles ahead of the particle that reads the slot, each level once the one
-    /// above has had time to arrive.
+    /// Asks the processor to start loading what a read or write of `slot` will touch in the
+    /// node `levels` below the root (0: the root): the line or two of its entry for `slot`
+    /// and its first line (`len`, and usually the reference counts a write checks). The
+    /// nodes above it are read, so call it with growing `levels` a few particles ahead of
+    /// the particle that uses the slot, each level once the one above has had time to arrive.
     #[inline]
     pub fn prefetch(&self, slot: usize, levels: u32) {
         if let Some(target) = self.prefetch_target(slot, levels) {
+            prefetch_line(target.head);
             prefetch_line(target.entry);
             prefetch_line(target.entry.wrapping_add(target.entry_len - 1));
-            prefetch_line(target.len_field);
         }
     }
 
@@ -239,7 +243,7 @@ impl LandmarkMap {
                     entry: base
                         .wrapping_add(offset_of!(Leaf, items) + digit * size_of::<Landmark>()),
                     entry_len: size_of::<Landmark>(),
-                    len_field: base.wrapping_add(offset_of!(Leaf, len)),
+                    head: base.wrapping_add(offset_of!(Leaf, len)),
                 }
             }
             Node::Branch(branch) => {
@@ -248,7 +252,7 @@ impl LandmarkMap {
                 PrefetchTarget {
                     entry: base.wrapping_add(offset_of!(Branch, children) + digit * size),
                     entry_len: size,
-                    len_field: base.wrapping_add(offset_of!(Branch, len)),
+                    head: base.wrapping_add(offset_of!(Branch, len)),
                 }
             }
         })
@@ -264,25 +268,26 @@ impl LandmarkMap {
     }
 }
 
-/// The cache lines a read of one slot touches in one node.
+/// The cache lines a read or write of one slot touches in one node: its first field and the
+/// entry for the slot.
 struct PrefetchTarget {
+    head: *const u8,
     entry: *const u8,
     entry_len: usize,
-    len_field: *const u8,
 }
 
 /// A hint to load the cache line holding `p`.
 #[inline]
 #[allow(unsafe_code)]
 fn prefetch_line(p: *const u8) {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: `_mm_prefetch` needs SSE, which every x86_64 processor has (it is in the
-    // target's baseline), and it neither faults nor reads into the program, whatever `p` is;
-    // the callers pass addresses inside a live node.
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse"))]
+    // SAFETY: `_mm_prefetch` needs SSE, which the cfg above makes the compiler check, and it
+    // neither faults nor reads into the program, whatever `p` is; the callers pass addresses
+    // inside a live node.
     unsafe {
         std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p.cast::<i8>())
     };
-    #[cfg(not(target_arch = "x86_64"))]
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "sse")))]
     let _ = p;
 }
 
@@ -368,80 +373,128 @@ mod tests {
         }
     }
 
+    /// Every node of a map, in depth-first order, by address.
+    fn nodes(node: &Node, out: &mut Vec<*const u8>) {
+        match node {
+            Node::Leaf(leaf) => out.push(Arc::as_ptr(leaf).cast()),
+            Node::Branch(branch) => {
+                out.push(Arc::as_ptr(branch).cast());
+                branch.children.iter().flatten().for_each(|c| nodes(c, out));
+            }
+        }
+    }
+
+    fn all_nodes(map: &LandmarkMap) -> Vec<*const u8> {
+        let mut out = Vec::new();
+        nodes(&map.root, &mut out);
+        out
+    }
+
+    /// The nodes from the root along `slot`'s digits, as far as they exist.
+    fn path(map: &LandmarkMap, slot: usize) -> Vec<&Node> {
+        let mut out = vec![&map.root];
+        let mut shift = map.shift;
+        while let Some(Node::Branch(branch)) = out.last() {
+            match &branch.children[(slot >> shift) & MASK] {
+                Some(child) => out.push(child),
+                None => break,
+            }
+            shift -= BITS;
+        }
+        out
+    }
+
     #[test]
     fn a_write_copies_only_its_path_and_leaves_the_clone_alone() {
         let original: LandmarkMap = (0..10_000).map(lm).collect();
+        let depth = (original.shift / BITS) as usize;
         let mut copy = original.clone();
         assert!(copy.shares_storage_with(&original));
         copy.get_mut(4321).mean = Point::new(7.0, 7.0);
         assert!(!copy.shares_storage_with(&original));
         assert_eq!(original[4321], lm(4321));
         assert_eq!(copy[4321].mean, Point::new(7.0, 7.0));
-        // Every leaf but the written one is still shared.
-        let (mut a, mut b) = (Vec::new(), Vec::new());
-        collect_leaves(&original.root, &mut a);
-        collect_leaves(&copy.root, &mut b);
-        let shared = a
-            .iter()
-            .zip(&b)
-            .filter(|(x, y)| std::ptr::eq(x.as_ptr(), y.as_ptr()))
-            .count();
-        assert_eq!(shared, a.len() - 1);
+        // Exactly the root-to-leaf path of the written slot is new.
+        let before = all_nodes(&original);
+        let after = all_nodes(&copy);
+        assert_eq!(after.len(), before.len());
+        let new: Vec<_> = after.iter().filter(|p| !before.contains(p)).collect();
+        assert_eq!(new.len(), depth + 1);
+        // The path is now the copy's own: further writes to it copy nothing.
+        copy.get_mut(4320).evidence = 3.0;
+        assert_eq!(all_nodes(&copy), after);
+        // A push on a shared clone leaves the original as it was.
+        let mut grown = original.clone();
+        grown.push(lm(10_000));
+        assert_eq!((original.len(), grown.len()), (10_000, 10_001));
+        assert_eq!(original.to_vec(), (0..10_000).map(lm).collect::<Vec<_>>());
+        assert_eq!(grown[10_000], lm(10_000));
+        assert_eq!(grown.iter().count(), 10_001);
     }
 
-    /// The addresses a prefetch computes from a node's address alone are those a read goes
-    /// through: the landmark itself and the leaf's `len`, the child pointer above.
+    /// The addresses a prefetch computes from a node's address and type are those a read or
+    /// write goes through, at every level: the node's `len` and its entry for the slot (the
+    /// landmark itself at the leaves, the child pointer above); `None` once the path ends.
     #[test]
     fn prefetch_targets_the_entry_a_read_touches() {
-        for n in [1, 17, 300, 5000] {
+        for n in [1, 17, 256, 257, 300, 4096, 4097, 5000] {
             let map: LandmarkMap = (0..n).map(lm).collect();
             let depth = map.shift / BITS;
-            for slot in [0, 1, 15, 16, 17, 255, 256, 299, 4095, 4999] {
-                if slot >= n {
-                    continue;
+            for slot in [
+                0,
+                1,
+                15,
+                16,
+                17,
+                255,
+                256,
+                299,
+                300,
+                4095,
+                4096,
+                4999,
+                70_000,
+                usize::MAX,
+            ] {
+                let nodes = path(&map, slot);
+                for levels in 0..=depth + 1 {
+                    let Some(target) = map.prefetch_target(slot, levels) else {
+                        assert!(
+                            levels as usize >= nodes.len(),
+                            "n {n} slot {slot} level {levels}"
+                        );
+                        continue;
+                    };
+                    let shift = map.shift - BITS * levels;
+                    let digit = (slot >> shift) & MASK;
+                    let (head, entry, len): (*const usize, *const u8, usize) =
+                        match nodes[levels as usize] {
+                            Node::Leaf(leaf) => (
+                                &leaf.len,
+                                (&leaf.items[digit] as *const Landmark).cast(),
+                                size_of::<Landmark>(),
+                            ),
+                            Node::Branch(branch) => (
+                                &branch.len,
+                                (&branch.children[digit] as *const Option<Node>).cast(),
+                                size_of::<Option<Node>>(),
+                            ),
+                        };
+                    assert_eq!(
+                        target.head,
+                        head.cast::<u8>(),
+                        "n {n} slot {slot} level {levels}"
+                    );
+                    assert_eq!(target.entry, entry, "n {n} slot {slot} level {levels}");
+                    assert_eq!(target.entry_len, len);
+                    if levels == depth && slot < n {
+                        let landmark: *const Landmark = &map[slot];
+                        assert_eq!(target.entry, landmark.cast::<u8>());
+                    }
+                    map.prefetch(slot, levels);
                 }
-                let target = map.prefetch_target(slot, depth).unwrap();
-                let landmark: *const Landmark = &map[slot];
-                assert_eq!(target.entry, landmark.cast::<u8>(), "n {n} slot {slot}");
-                assert_eq!(target.entry_len, size_of::<Landmark>());
-                let Some(Node::Leaf(leaf)) = leaf_of(&map, slot) else {
-                    panic!("slot {slot} of {n} has no leaf");
-                };
-                let len: *const usize = &leaf.len;
-                assert_eq!(target.len_field, len.cast::<u8>());
-                if let Node::Branch(branch) = &map.root {
-                    let root = map.prefetch_target(slot, 0).unwrap();
-                    let child: *const Option<Node> = &branch.children[(slot >> map.shift) & MASK];
-                    assert_eq!(root.entry, child.cast::<u8>(), "n {n} slot {slot}");
-                    let len: *const usize = &branch.len;
-                    assert_eq!(root.len_field, len.cast::<u8>());
-                } else {
-                    assert_eq!(depth, 0, "a map of {n} has a branch at its root");
-                }
-                // Below the leaves there is nothing to prefetch.
-                assert!(map.prefetch_target(slot, depth + 1).is_none());
-                map.prefetch(slot, depth + 1);
-                map.prefetch(slot, depth);
             }
         }
-        // Slots past the end stop at a missing child or still fall inside a node.
-        let map: LandmarkMap = (0..300).map(lm).collect();
-        for slot in [300, 70_000, usize::MAX] {
-            for levels in 0..4 {
-                map.prefetch(slot, levels);
-            }
-        }
-    }
-
-    /// The leaf node holding `slot`.
-    fn leaf_of(map: &LandmarkMap, slot: usize) -> Option<&Node> {
-        let mut node = &map.root;
-        let mut shift = map.shift;
-        while let Node::Branch(branch) = node {
-            node = branch.children[(slot >> shift) & MASK].as_ref()?;
-            shift -= BITS;
-        }
-        Some(node)
     }
 
     #[test]
