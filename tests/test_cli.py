@@ -1,5 +1,6 @@
 """The `lsoslam` command's run and bench subcommands (compare is in test_experiments.py)."""
 
+import numpy as np
 import pytest
 
 import lsoslam
@@ -34,19 +35,43 @@ def test_bench_prints_a_table(capsys):
     assert all(r[-1] == "yes" and r[-2].endswith("x") for r in rows if r[2] == "2")
 
 
-def test_bench_rounds_interleave_configurations_and_pool_their_runs():
+def test_bench_rounds_interleave_configurations_and_pool_their_runs(monkeypatch):
     from lsoslam import bench
 
-    rows = bench.run_benchmark([10], ["fastslam2"], loops=1, repeats=2, threads=[1, 2], isolate=False, rounds=3,
-                               extra=[("gfa", 10, 1), ("fastslam2", 10, 1)])
-    # The duplicate extra is timed once; every configuration ran in each of the three rounds.
+    calls = []
+    estimate = {}
+
+    def fake(name, n, t, loops, repeats, seed, max_seconds, preset):
+        calls.append((name, t))
+        k = sum(1 for c in calls if c == (name, t))  # this configuration's round, from 1
+        # One thread takes 4 s a run, two threads 1 s, GFA 10 s; runs get slower each round.
+        base = {("fastslam2", 1): 4.0, ("fastslam2", 2): 1.0, ("gfa", 1): 10.0}[(name, t)]
+        est = estimate.setdefault(name, np.arange(3.0))
+        return {"times": [base * k] * repeats, "steps": 10, "estimates": est.copy(),
+                "peak_rss_mib": 100.0 + 10 * k * t}
+
+    monkeypatch.setattr(bench, "_time_config", fake)
+    rows = bench.run_benchmark([10], ["fastslam2"], loops=1, repeats=2, threads=[2, 1], isolate=False, rounds=3,
+                               extra=[("gfa", 10, 1), ("fastslam2", 10, 1), ("gfa", 10, 1)])
+    # Each configuration once per round, the rounds one after the other, duplicates dropped.
+    one_round = [("fastslam2", 2), ("fastslam2", 1), ("gfa", 1)]
+    assert calls == one_round * 3
+    # Rows in order of threads; every run of every round pooled; the largest RSS kept.
     assert [(r["algorithm"], r["threads"]) for r in rows] == [("fastslam2", 1), ("fastslam2", 2), ("gfa", 1)]
     assert [r["runs"] for r in rows] == [6, 6, 6]
-    assert all(0 < r["best_s"] <= r["time_s"] for r in rows)
-    assert rows[1]["identical"] is True and rows[1]["speedup"] > 0
-    assert rows[2]["speedup"] is None
-    with pytest.raises(ValueError, match="rounds"):
-        bench.run_benchmark([10], ["fastslam2"], loops=1, repeats=1, threads=[1], isolate=False, rounds=0)
+    assert [(r["time_s"], r["best_s"]) for r in rows] == [(8.0, 4.0), (2.0, 1.0), (20.0, 10.0)]
+    assert [r["peak_rss_mib"] for r in rows] == [130.0, 160.0, 130.0]
+    # The speed-up is taken against the one-thread row, whatever order the threads came in.
+    assert rows[0]["speedup"] is None and rows[2]["speedup"] is None
+    assert rows[1]["speedup"] == 4.0 and rows[1]["identical"] is True
+    for bad in ({"rounds": 0}, {"repeats": 0}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            bench.run_benchmark([10], ["fastslam2"], loops=1, threads=[1], isolate=False, **bad)
+
+
+def test_bench_bad_rounds_are_an_error_not_a_traceback(capsys):
+    assert cli.main(["bench", "--rounds", "0", "--skip-extras"]) == 2
+    assert "rounds" in capsys.readouterr().err
 
 
 def test_bench_extras_compare_the_python_loop_and_map_sizes():

@@ -112,8 +112,9 @@ def run_benchmark(
         Runs per configuration; the median and the best are reported. A configuration whose
         first run takes longer than ``max_seconds`` is not repeated.
     threads : sequence of int
-        Thread counts; rows with more than one thread report the speed-up over one thread
-        and whether the results were identical.
+        Thread counts. Every row but the one with the fewest threads of its (algorithm, N)
+        reports the speed-up over that row (one thread, normally) and whether the results
+        were identical; the rows of an (algorithm, N) come in order of threads.
     seed : int
         Seed of the simulator and the filters.
     preset : str
@@ -138,10 +139,12 @@ def run_benchmark(
     -------
     list of dict
     """
-    if rounds < 1:
-        raise ValueError(f"rounds must be an integer >= 1, got {rounds!r}")
-    configs = [(name, n, t) for name in algorithms for n in particles for t in threads]
-    configs += [c for c in extra if c not in configs]
+    for name, value in (("rounds", rounds), ("repeats", repeats)):
+        if not isinstance(value, int) or value < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    # Each configuration once, in order: the grid, then the extra ones it does not hold.
+    grid = [(name, n, t) for name in algorithms for n in particles for t in threads]
+    configs = list(dict.fromkeys([*grid, *(tuple(c) for c in extra)]))
     outs: dict[tuple, dict] = {}
     for _ in range(rounds):
         for name, n, t in configs:
@@ -159,9 +162,15 @@ def run_benchmark(
                                                   "steps": out["steps"], "estimates": out["estimates"]})
             kept["times"] += out["times"]
             kept["peak_rss_mib"] = max(kept["peak_rss_mib"], out["peak_rss_mib"])
+    # Speed-up and identity against the fewest threads timed for the same (algorithm, N).
+    reference = {}
+    for name, n, t in sorted(configs, key=lambda c: c[2]):
+        reference.setdefault((name, n), (name, n, t))
+    group = {}
+    for name, n, _ in configs:
+        group.setdefault((name, n), len(group))
     rows = []
-    single: dict[tuple[str, int], tuple[float, np.ndarray]] = {}
-    for name, n, t in configs:
+    for name, n, t in sorted(configs, key=lambda c: (group[(c[0], c[1])], c[2])):
         out = outs[(name, n, t)]
         times = out["times"]
         med = statistics.median(times)
@@ -178,11 +187,11 @@ def run_benchmark(
             "speedup": None,
             "identical": None,
         }
-        # Speed-up and identity against the first thread count timed for this (algorithm, N).
-        first = single.setdefault((name, n), (med, out["estimates"]))
-        if first[1] is not out["estimates"]:
-            row["speedup"] = first[0] / med
-            row["identical"] = bool(np.array_equal(first[1], out["estimates"]))
+        ref = reference[(name, n)]
+        if ref != (name, n, t):
+            base = outs[ref]
+            row["speedup"] = statistics.median(base["times"]) / med
+            row["identical"] = bool(np.array_equal(base["estimates"], out["estimates"]))
         rows.append(row)
     return rows
 
@@ -339,8 +348,6 @@ def run(args: argparse.Namespace) -> int:
     plain = [a for a in args.algorithms if a in ("fastslam1", "fastslam2")]
     swarm = [a for a in args.algorithms if a in ("lso", "gfa")]
     iso = not args.in_process
-    if args.rounds < 1 or args.repeats < 1:
-        raise SystemExit("lsoslam bench: --rounds and --repeats take integers >= 1")
     common = dict(max_seconds=args.max_seconds, isolate=iso, preset=args.preset, rounds=args.rounds)
     # The swarm filters and their FastSLAM 2.0 reference at the swarm's N, one thread, in the
     # same rounds as the rest.
