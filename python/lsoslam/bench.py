@@ -162,13 +162,12 @@ def run_benchmark(
                                                   "steps": out["steps"], "estimates": out["estimates"]})
             kept["times"] += out["times"]
             kept["peak_rss_mib"] = max(kept["peak_rss_mib"], out["peak_rss_mib"])
-    # Speed-up and identity against the fewest threads timed for the same (algorithm, N).
-    reference = {}
-    for name, n, t in sorted(configs, key=lambda c: c[2]):
-        reference.setdefault((name, n), (name, n, t))
+    # Rows grouped by (algorithm, N) in first-timed order, by threads within a group; the
+    # first row of a group (the fewest threads) is the reference of the group's speed-ups.
     group = {}
     for name, n, _ in configs:
         group.setdefault((name, n), len(group))
+    reference = {}
     rows = []
     for name, n, t in sorted(configs, key=lambda c: (group[(c[0], c[1])], c[2])):
         out = outs[(name, n, t)]
@@ -187,7 +186,7 @@ def run_benchmark(
             "speedup": None,
             "identical": None,
         }
-        ref = reference[(name, n)]
+        ref = reference.setdefault((name, n), (name, n, t))
         if ref != (name, n, t):
             base = outs[ref]
             row["speedup"] = statistics.median(base["times"]) / med
