@@ -114,7 +114,7 @@ impl LandmarkMap {
         loop {
             match node {
                 Node::Branch(branch) => {
-                    node = branch.children[(slot >> shift) & MASK].as_ref()?;
+                    node = branch.children[digit(slot, shift)].as_ref()?;
                     shift -= BITS;
                 }
                 Node::Leaf(leaf) => {
@@ -139,7 +139,7 @@ impl LandmarkMap {
         loop {
             match node {
                 Node::Branch(branch) => {
-                    match &mut Arc::make_mut(branch).children[(slot >> shift) & MASK] {
+                    match &mut Arc::make_mut(branch).children[digit(slot, shift)] {
                         Some(child) => node = child,
                         None => panic!("slot {slot}: missing node (map invariant broken)"),
                     }
@@ -165,12 +165,12 @@ impl LandmarkMap {
             match node {
                 Node::Branch(branch) => {
                     let branch = Arc::make_mut(branch);
-                    let digit = (slot >> shift) & MASK;
-                    if digit == branch.len {
-                        branch.children[digit] = Some(empty_path(shift - BITS));
+                    let k = digit(slot, shift);
+                    if k == branch.len {
+                        branch.children[k] = Some(empty_path(shift - BITS));
                         branch.len += 1;
                     }
-                    match &mut branch.children[digit] {
+                    match &mut branch.children[k] {
                         Some(child) => node = child,
                         None => panic!("slot {slot}: missing node (map invariant broken)"),
                     }
@@ -228,33 +228,32 @@ impl LandmarkMap {
         for _ in 0..levels {
             match node {
                 Node::Branch(branch) => {
-                    node = branch.children[(slot >> shift) & MASK].as_ref()?;
+                    node = branch.children[digit(slot, shift)].as_ref()?;
                     shift = shift.checked_sub(BITS)?;
                 }
                 Node::Leaf(_) => return None,
             }
         }
-        let digit = (slot >> shift) & MASK;
+        // (node address, offset of `len`, offset of the entries, size of one entry)
+        let (base, head, entries, entry_len) = match node {
+            Node::Leaf(leaf) => (
+                Arc::as_ptr(leaf).cast::<u8>(),
+                offset_of!(Leaf, len),
+                offset_of!(Leaf, items),
+                size_of::<Landmark>(),
+            ),
+            Node::Branch(branch) => (
+                Arc::as_ptr(branch).cast::<u8>(),
+                offset_of!(Branch, len),
+                offset_of!(Branch, children),
+                size_of::<Option<Node>>(),
+            ),
+        };
         // Each address is a field of the live node, so it is in bounds of its allocation.
-        Some(match node {
-            Node::Leaf(leaf) => {
-                let base = Arc::as_ptr(leaf).cast::<u8>();
-                PrefetchTarget {
-                    entry: base
-                        .wrapping_add(offset_of!(Leaf, items) + digit * size_of::<Landmark>()),
-                    entry_len: size_of::<Landmark>(),
-                    head: base.wrapping_add(offset_of!(Leaf, len)),
-                }
-            }
-            Node::Branch(branch) => {
-                let base = Arc::as_ptr(branch).cast::<u8>();
-                let size = size_of::<Option<Node>>();
-                PrefetchTarget {
-                    entry: base.wrapping_add(offset_of!(Branch, children) + digit * size),
-                    entry_len: size,
-                    head: base.wrapping_add(offset_of!(Branch, len)),
-                }
-            }
+        Some(PrefetchTarget {
+            head: base.wrapping_add(head),
+            entry: base.wrapping_add(entries + digit(slot, shift) * entry_len),
+            entry_len,
         })
     }
 
@@ -289,6 +288,12 @@ fn prefetch_line(p: *const u8) {
     };
     #[cfg(not(all(target_arch = "x86_64", target_feature = "sse")))]
     let _ = p;
+}
+
+/// The entry for `slot` in a node at `shift`: its base-16 digit there.
+#[inline]
+fn digit(slot: usize, shift: u32) -> usize {
+    (slot >> shift) & MASK
 }
 
 /// A chain of single-child branches ending in an empty leaf, `shift / BITS` branches deep.

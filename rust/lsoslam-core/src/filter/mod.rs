@@ -54,9 +54,8 @@ use crate::{Control, Measurement, Point, Pose};
 const PARALLEL_MIN_PREDICT: usize = 512;
 const PARALLEL_MIN_UPDATE: usize = 256;
 /// Particle count from which the update prefetches each particle's map path ahead of use:
-/// from here the webmap's maps (about 3 KiB a particle before sharing) no longer fit a 2 MiB
-/// L2.
-/// Measured, two loops: no change at 100 and 600 particles, faster at 1000 and more.
+/// from here the webmap's maps (about 3 KiB a particle before sharing) no longer fit a
+/// 2 MiB L2. Measured, two loops: no change at 100 and 600 particles, faster at 1000 and more.
 const PREFETCH_MIN_PARTICLES: usize = 1000;
 
 /// Largest accepted magnitude of a range (m), a control component and a time step (s):
