@@ -48,6 +48,46 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     if x.abs() > FAST_LIMIT || x.is_nan() {
         return x.sin_cos();
     }
+    sin_cos_reduced(x)
+}
+
+/// [`sin_cos`] of each lane, bit for bit: the lanes share one branch-free body, which the
+/// compiler can run side by side (or in vector registers) where a loop of [`sin_cos`] calls
+/// would wait on each call's chain of multiplications in turn.
+#[inline]
+pub fn sin_cos_lanes<const L: usize>(x: [f64; L]) -> ([f64; L], [f64; L]) {
+    let mut s = [0.0; L];
+    let mut c = [0.0; L];
+    for l in 0..L {
+        (s[l], c[l]) = sin_cos_reduced(x[l]);
+    }
+    for l in 0..L {
+        if x[l].abs() > FAST_LIMIT || x[l].is_nan() {
+            (s[l], c[l]) = x[l].sin_cos();
+        }
+    }
+    (s, c)
+}
+
+/// The fast path of [`sin_cos`], for `|x| <= FAST_LIMIT`: no branch, so that lanes vectorise.
+#[inline(always)]
+fn sin_cos_reduced(x: f64) -> (f64, f64) {
+    let (s, c, quadrant) = kernel(x);
+    // The quadrant by bit operations: odd quadrants swap the pair; the sine is negated in
+    // quadrants 2 and 3, the cosine in 1 and 2 (a negation is a flip of the sign bit).
+    let swap = (quadrant & 1).wrapping_neg();
+    let (sb, cb) = (s.to_bits(), c.to_bits());
+    let first = (sb & !swap) | (cb & swap);
+    let second = (cb & !swap) | (sb & swap);
+    (
+        f64::from_bits(first ^ ((quadrant & 2) << 62)),
+        f64::from_bits(second ^ (((quadrant + 1) & 2) << 62)),
+    )
+}
+
+/// `(sin r, cos r, k mod 4)` for `x = r + k pi/2`, `|r| <= pi/4`.
+#[inline(always)]
+fn kernel(x: f64) -> (f64, f64, u64) {
     let shifted = x * TWO_OVER_PI + ROUNDER;
     let k = shifted - ROUNDER;
     let quadrant = shifted.to_bits() & 3;
@@ -60,12 +100,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     let half = 0.5 * z;
     let w = 1.0 - half;
     let c = w + (((1.0 - w) - half) + poly);
-    match quadrant {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
+    (s, c, quadrant)
 }
 
 // fdlibm s_atan.c: atan at the breakpoints 0.5, 1, 1.5, inf (high and low parts), and the
@@ -215,6 +250,35 @@ mod tests {
         ] {
             assert!(ulps(atan2(y, x), y.atan2(x)) <= 2.0, "atan2({y}, {x})");
         }
+    }
+
+    /// The quadrant's bit operations agree with fdlibm's `match` on the quadrant, and the
+    /// lanes with the scalar function, bit for bit (fallback lanes included).
+    #[test]
+    fn bit_selection_and_lanes_agree_with_the_quadrant_match() {
+        let bits = |(s, c): (f64, f64)| (s.to_bits(), c.to_bits());
+        let mut state = 0x0dd_ba11_5eed_u64;
+        let mut seen = [false; 4];
+        for n in 0..200_000 {
+            state = crate::rng::mix64(state);
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+            let x = u * 10f64.powi(n % 8 - 2);
+            let (s, c, quadrant) = kernel(x);
+            seen[quadrant as usize] = true;
+            let by_match = match quadrant {
+                0 => (s, c),
+                1 => (c, -s),
+                2 => (-s, -c),
+                _ => (-c, s),
+            };
+            assert_eq!(bits(sin_cos(x)), bits(by_match), "x = {x}");
+            let (ls, lc) = sin_cos_lanes([x, -x, x + 2e6, f64::NAN]);
+            assert_eq!(bits((ls[0], lc[0])), bits(sin_cos(x)));
+            assert_eq!(bits((ls[1], lc[1])), bits(sin_cos(-x)));
+            assert_eq!(bits((ls[2], lc[2])), bits((x + 2e6).sin_cos()));
+            assert!(ls[3].is_nan() && lc[3].is_nan());
+        }
+        assert_eq!(seen, [true; 4]);
     }
 
     #[test]

@@ -493,15 +493,48 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             Vec::new()
         };
         let weights = &self.weights;
+        // Step by step over the chunk (which stays in L1), so that a step's moments are
+        // accumulated in registers, and `LANES` particles at a time, so that their
+        // independent chains of arithmetic run side by side. Every particle goes through the
+        // same operations as `advance`, and the particles are summed in index order.
         let chunk = |c: usize, ps: &mut [Particle], ts: &mut [(f64, f64)]| {
-            let mut moments = vec![PoseMoments::default(); references.len()];
-            for (k, (p, t)) in ps.iter_mut().zip(ts.iter_mut()).enumerate() {
-                let i = c * CHUNK + k;
-                for j in 0..steps.len() {
-                    advance(i, &mut p.pose, t, j);
-                    if let (Some(m), Some(r)) = (moments.get_mut(j), references.get(j)) {
-                        m.add(r, &p.pose, t.0, t.1, weights[i]);
+            let first = c * CHUNK;
+            let ws = &weights[first..first + ps.len()];
+            let lanes_end = ps.len() - ps.len() % LANES;
+            let mut moments = Vec::with_capacity(references.len());
+            for (j, (control, dt)) in steps.iter().enumerate() {
+                let mut m = PoseMoments::default();
+                let reference = references.get(j);
+                for k in (0..lanes_end).step_by(LANES) {
+                    let (lane_ps, lane_ts) = (&mut ps[k..k + LANES], &ts[k..k + LANES]);
+                    let mut noisy = [Control::zeros(); LANES];
+                    for (l, u) in noisy.iter_mut().enumerate() {
+                        let mut rng = streams[j].get((first + k + l) as u64);
+                        let nv: f64 = rng.sample(StandardNormal);
+                        let ng: f64 = rng.sample(StandardNormal);
+                        *u = Control::new(control[0] + sigma[0] * nv, control[1] + sigma[1] * ng);
                     }
+                    let mut headings = [0.0; LANES];
+                    for (l, (p, t)) in lane_ps.iter_mut().zip(lane_ts).enumerate() {
+                        p.pose = motion.body_motion(&noisy[l], *dt).apply(&p.pose, t.0, t.1);
+                        headings[l] = p.pose[2];
+                    }
+                    let (sin, cos) = crate::trig::sin_cos_lanes(headings);
+                    for l in 0..LANES {
+                        ts[k + l] = (sin[l], cos[l]);
+                        if let Some(r) = reference {
+                            m.add(r, &ps[k + l].pose, sin[l], cos[l], ws[k + l]);
+                        }
+                    }
+                }
+                for k in lanes_end..ps.len() {
+                    advance(first + k, &mut ps[k].pose, &mut ts[k], j);
+                    if let Some(r) = reference {
+                        m.add(r, &ps[k].pose, ts[k].0, ts[k].1, ws[k]);
+                    }
+                }
+                if reference.is_some() {
+                    moments.push(m);
                 }
             }
             moments
@@ -1428,6 +1461,9 @@ const MIN_TASK: usize = 128;
 /// Particles per chunk of a reduction: sums run over these fixed chunks and are combined in
 /// chunk order, so a reduction gives the same bits on any number of threads.
 const CHUNK: usize = 256;
+
+/// Particles advanced side by side in FastSLAM 1.0's prediction.
+const LANES: usize = 4;
 
 /// `f` over the chunks `0..CHUNK, CHUNK..2 CHUNK, ...` of `0..n`, in order; on the pool when
 /// `parallel` and there is more than one chunk.
