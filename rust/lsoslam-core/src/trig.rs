@@ -51,9 +51,10 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     sin_cos_reduced(x)
 }
 
-/// [`sin_cos`] of each lane, bit for bit: the lanes share one branch-free body, which the
-/// compiler can run side by side (or in vector registers) where a loop of [`sin_cos`] calls
-/// would wait on each call's chain of multiplications in turn.
+/// [`sin_cos`] of each lane, bit for bit. Every lane first goes through the fast path, which
+/// has no branch, so the compiler can interleave the lanes (or put them in vector
+/// registers) where a loop of [`sin_cos`] calls would wait on each call's chain of
+/// multiplications in turn; then the lanes outside its range are redone by the library.
 #[inline]
 pub fn sin_cos_lanes<const L: usize>(x: [f64; L]) -> ([f64; L], [f64; L]) {
     let mut s = [0.0; L];
@@ -69,7 +70,8 @@ pub fn sin_cos_lanes<const L: usize>(x: [f64; L]) -> ([f64; L], [f64; L]) {
     (s, c)
 }
 
-/// The fast path of [`sin_cos`], for `|x| <= FAST_LIMIT`: no branch, so that lanes vectorise.
+/// The fast path of [`sin_cos`], for `|x| <= FAST_LIMIT`: no branch, so that lanes can be
+/// interleaved or vectorised.
 #[inline(always)]
 fn sin_cos_reduced(x: f64) -> (f64, f64) {
     let (s, c, quadrant) = kernel(x);
@@ -276,9 +278,26 @@ mod tests {
             assert_eq!(bits((ls[0], lc[0])), bits(sin_cos(x)));
             assert_eq!(bits((ls[1], lc[1])), bits(sin_cos(-x)));
             assert_eq!(bits((ls[2], lc[2])), bits((x + 2e6).sin_cos()));
-            assert!(ls[3].is_nan() && lc[3].is_nan());
+            assert_eq!(bits((ls[3], lc[3])), bits(f64::NAN.sin_cos()));
         }
         assert_eq!(seen, [true; 4]);
+        // Signed zeros, the ends of the fast range and just past them, infinities.
+        let past = f64::from_bits(FAST_LIMIT.to_bits() + 1);
+        let edges = [
+            0.0,
+            -0.0,
+            FAST_LIMIT,
+            -FAST_LIMIT,
+            past,
+            -past,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        let (ls, lc) = sin_cos_lanes(edges);
+        for (l, x) in edges.iter().enumerate() {
+            assert_eq!(bits((ls[l], lc[l])), bits(sin_cos(*x)), "x = {x}");
+        }
+        assert_eq!(bits(sin_cos(past)), bits(past.sin_cos()));
     }
 
     #[test]
