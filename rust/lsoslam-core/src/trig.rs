@@ -45,10 +45,16 @@ const C6: f64 = -1.135_964_755_778_819_482_65e-11;
 /// `(sin x, cos x)`.
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    if x.abs() > FAST_LIMIT || x.is_nan() {
+    if beyond_fast_range(x) {
         return x.sin_cos();
     }
     sin_cos_reduced(x)
+}
+
+/// Arguments the three-part reduction cannot take: `|x| > FAST_LIMIT`, infinities, NaN.
+#[inline(always)]
+fn beyond_fast_range(x: f64) -> bool {
+    x.abs() > FAST_LIMIT || x.is_nan()
 }
 
 /// [`sin_cos`] of each lane, bit for bit. Every lane first goes through the fast path, which
@@ -63,7 +69,7 @@ pub fn sin_cos_lanes<const L: usize>(x: [f64; L]) -> ([f64; L], [f64; L]) {
         (s[l], c[l]) = sin_cos_reduced(x[l]);
     }
     for l in 0..L {
-        if x[l].abs() > FAST_LIMIT || x[l].is_nan() {
+        if beyond_fast_range(x[l]) {
             (s[l], c[l]) = x[l].sin_cos();
         }
     }
