@@ -14,6 +14,7 @@
 mod association;
 mod config;
 pub mod ekf;
+mod fork;
 pub(crate) mod gaussian;
 pub mod grid;
 mod landmark_map;
@@ -28,7 +29,6 @@ use nalgebra::{Matrix2, Matrix3, Vector3};
 use rand::RngExt;
 use rand_distr::StandardNormal;
 use rand_pcg::Pcg64;
-use rayon::prelude::*;
 
 pub use association::{Associated, FeatureManagement, KnownAssociation, MaximumLikelihood};
 pub use config::{DataAssociation, FilterConfig, OnDegenerate, Proposal, Weighting};
@@ -931,12 +931,14 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             })?;
         }
         self.reset();
-        // The whole run inside the pool: the parallel steps then start from a pool thread
-        // (a fork, not a hand-off from outside to sleeping workers at every step).
+        // The whole run inside the pool, with the other workers polling for work: the passes
+        // then start from a pool thread, a fork to a worker that is awake rather than a
+        // hand-off to sleeping workers at every step (see `fork`).
         match self.pool.clone() {
-            Some(pool) if pool.current_num_threads() > 1 => {
-                pool.install(|| self.run_steps(controls, dts, observations))
-            }
+            Some(pool) if pool.current_num_threads() > 1 => pool.install(|| {
+                let _polling = fork::Polling::start(&pool);
+                self.run_steps(controls, dts, observations)
+            }),
             _ => self.run_steps(controls, dts, observations),
         }
     }
@@ -1087,20 +1089,14 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             rng.random::<f64>()
         });
         if self.parallel(PARALLEL_MIN_UPDATE) {
-            // The copies, and the drop of the old set (it frees the maps of the particles
-            // not drawn, a free per tree node), in parallel.
+            // The copies in parallel. The old set is dropped on this thread: dropping it in
+            // parallel, both threads free tree nodes at once and wait on the allocator's
+            // locks (most of two threads' context switches at 1,000 particles).
             let old = std::mem::take(&mut self.particles);
             let pool = self.pool.as_deref();
-            let work = || {
-                let new: Vec<Particle> = indices
-                    .par_iter()
-                    .with_min_len(MIN_TASK)
-                    .map(|&i| old[i].clone())
-                    .collect();
-                old.into_par_iter().with_min_len(MIN_TASK).for_each(drop);
-                new
-            };
+            let work = || map_task_chunks(indices.chunks(MIN_TASK), |_, &i| old[i].clone());
             self.particles = in_pool(pool, work);
+            drop(old);
         } else {
             self.particles = indices.iter().map(|&i| self.particles[i].clone()).collect();
         }
@@ -1486,7 +1482,7 @@ where
     if !parallel || ranges.len() < 2 {
         return ranges.into_iter().map(f).collect();
     }
-    let work = || ranges.into_par_iter().map(&f).collect();
+    let work = || fork::map_chunks(ranges.into_iter(), |_, r| f(r));
     in_pool(pool, work)
 }
 
@@ -1514,11 +1510,9 @@ where
             .collect();
     }
     let work = || {
-        a.par_chunks_mut(CHUNK)
-            .zip(b.par_chunks_mut(CHUNK))
-            .enumerate()
-            .map(|(c, (x, y))| f(c, x, y))
-            .collect()
+        fork::map_chunks(a.chunks_mut(CHUNK).zip(b.chunks_mut(CHUNK)), |c, (x, y)| {
+            f(c, x, y)
+        })
     };
     in_pool(pool, work)
 }
@@ -1541,13 +1535,15 @@ fn for_each_particle<T, F>(
         }
         return;
     }
+    let chunks = particles
+        .chunks_mut(MIN_TASK)
+        .zip(log_weights.chunks_mut(MIN_TASK));
     let work = move || {
-        particles
-            .par_iter_mut()
-            .zip(log_weights.par_iter_mut())
-            .enumerate()
-            .with_min_len(MIN_TASK)
-            .for_each(|(i, (p, w))| f(i, p, w))
+        fork::map_chunks(chunks, |c, (ps, ws)| {
+            for (k, (p, w)) in ps.iter_mut().zip(ws.iter_mut()).enumerate() {
+                f(c * MIN_TASK + k, p, w);
+            }
+        });
     };
     in_pool(pool, work)
 }
@@ -1571,15 +1567,7 @@ where
             .map(|(i, p)| f(i, p))
             .collect();
     }
-    let work = || {
-        particles
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(MIN_TASK)
-            .map(|(i, p)| f(i, p))
-            .collect()
-    };
-    in_pool(pool, work)
+    in_pool(pool, || map_task_chunks(particles.chunks_mut(MIN_TASK), &f))
 }
 
 /// As [`for_each_particle`], calling `ahead(particle k + 2, 0)` and `ahead(particle k + 1, 1)`
@@ -1612,12 +1600,11 @@ fn for_each_particle_ahead<T, A, F>(
         run(0, particles, log_weights);
         return;
     }
+    let chunks = particles
+        .chunks_mut(MIN_TASK)
+        .zip(log_weights.chunks_mut(MIN_TASK));
     let work = || {
-        particles
-            .par_chunks_mut(MIN_TASK)
-            .zip(log_weights.par_chunks_mut(MIN_TASK))
-            .enumerate()
-            .for_each(|(c, (ps, ws))| run(c * MIN_TASK, ps, ws))
+        fork::map_chunks(chunks, |c, (ps, ws)| run(c * MIN_TASK, ps, ws));
     };
     in_pool(pool, work)
 }
@@ -1635,15 +1622,29 @@ where
     if !parallel {
         return particles.iter().enumerate().map(|(i, p)| f(i, p)).collect();
     }
-    let work = || {
-        particles
-            .par_iter()
+    in_pool(pool, || map_task_chunks(particles.chunks(MIN_TASK), &f))
+}
+
+/// `f(i, item i)` over items given as consecutive chunks of `MIN_TASK`, results in order; on
+/// the current pool.
+fn map_task_chunks<C, T, F>(chunks: C, f: F) -> Vec<T>
+where
+    C: ExactSizeIterator + Send,
+    C::Item: IntoIterator + Send,
+    T: Send,
+    F: Fn(usize, <C::Item as IntoIterator>::Item) -> T + Sync,
+{
+    fork::map_chunks(chunks, |c, chunk| {
+        let first = c * MIN_TASK;
+        chunk
+            .into_iter()
             .enumerate()
-            .with_min_len(MIN_TASK)
-            .map(|(i, p)| f(i, p))
-            .collect()
-    };
-    in_pool(pool, work)
+            .map(|(k, x)| f(first + k, x))
+            .collect::<Vec<T>>()
+    })
+    .into_iter()
+    .flatten()
+    .collect()
 }
 
 pub(crate) fn validate_control(control: &Control, dt: f64) -> Result<()> {

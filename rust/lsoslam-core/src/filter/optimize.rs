@@ -4,9 +4,7 @@
 //! optimiser moves them, every heading wrapped after each move, and the filter then weights
 //! and updates the maps at the final poses.
 
-use nalgebra::Vector3;
-use rayon::prelude::*;
-
+use super::fork;
 use super::{Associated, Particle, ParticleUpdate, PositionTerm, Proposed};
 use crate::error::{Error, Result};
 use crate::rng::{keyed, mix64, Domain};
@@ -14,6 +12,7 @@ use crate::swarm::gfa::GfaOptimizer;
 use crate::swarm::lso::LsoOptimizer;
 use crate::swarm::{History, IterationState, Objective, Space};
 use crate::{wrap_angle, Pose};
+use nalgebra::Vector3;
 
 /// Which optimiser moves the particle set.
 #[derive(Debug, Clone, PartialEq)]
@@ -147,14 +146,14 @@ impl Objective for SlamObjective<'_, '_> {
             return;
         }
         let this = &*self;
+        let chunks = fitness
+            .chunks_mut(EVALUATION_CHUNK)
+            .zip(owners.chunks(EVALUATION_CHUNK))
+            .zip(candidates.chunks(3 * EVALUATION_CHUNK));
         let work = move || {
-            fitness
-                .par_chunks_mut(EVALUATION_CHUNK)
-                .zip(owners.par_chunks(EVALUATION_CHUNK))
-                .zip(candidates.par_chunks(3 * EVALUATION_CHUNK))
-                .for_each(|((out, owners), candidates)| {
-                    this.evaluate_rows(&mut Memo::default(), candidates, owners, out);
-                });
+            fork::map_chunks(chunks, |_, ((out, owners), candidates)| {
+                this.evaluate_rows(&mut Memo::default(), candidates, owners, out);
+            });
         };
         super::in_pool(this.pool, work);
     }

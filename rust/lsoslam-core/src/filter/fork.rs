@@ -1,0 +1,345 @@
+//! Fork-join over fixed chunks, and workers that poll for work for the length of a run.
+//!
+//! Why not rayon's own splitting: a filter update is a handful of passes over the particles,
+//! each a fork-join of tens to hundreds of microseconds at 1,000 particles. Rayon's idle
+//! workers sleep after 32 rounds without work, and a joining thread sleeps while it waits for
+//! a stolen half; on a virtual machine each sleep costs a wake-up of an idle virtual CPU that
+//! can take longer than the pass (one to two sleeps per update per thread were measured).
+//! Here a pass is a list of chunks that threads claim one at a time, and the forking thread
+//! waits for the last chunk by polling rather than sleeping. During [`ParticleFilter::run`]
+//! ([`Polling`]) the other workers poll too, so a pass starts without a wake-up.
+//!
+//! Invariant: a chunk's result depends only on the chunk, never on the thread that claims it
+//! or the order of claims; results come back in chunk order. So every pass gives the same bits
+//! on any number of threads.
+//!
+//! [`ParticleFilter::run`]: super::ParticleFilter::run
+
+use std::cell::Cell;
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, Instant};
+
+/// `f(c, item c)` for every item of `items` (typically disjoint chunks of the particle set),
+/// results in item order. On the pool `work` is installed into when there is a pool to use;
+/// the calling thread always takes part.
+///
+/// With `T` threads the items are split into `T` contiguous runs, claimer `k` taking its own
+/// run from the front and, once that is empty, the others' from the back. The calling thread
+/// is always claimer 0 and, in a two-thread pool, the other worker claimer 1, so a particle's
+/// chunk stays on one core from pass to pass (the passes after the update read what it
+/// wrote; handed to the other core at random, they cost twice their one-thread time).
+pub(crate) fn map_chunks<I, T, F>(items: I, f: F) -> Vec<T>
+where
+    I: ExactSizeIterator + Send,
+    I::Item: Send,
+    T: Send,
+    F: Fn(usize, I::Item) -> T + Sync,
+{
+    let n = items.len();
+    let claimers = rayon::current_num_threads().min(n);
+    if claimers <= 1 {
+        return items.enumerate().map(|(c, item)| f(c, item)).collect();
+    }
+    let mut runs: Vec<Run<I::Item>> = (0..claimers)
+        .map(|k| VecDeque::with_capacity(run_start(k + 1, n, claimers) - run_start(k, n, claimers)))
+        .collect();
+    let mut k = 0;
+    for (c, item) in items.enumerate() {
+        while c >= run_start(k + 1, n, claimers) {
+            k += 1;
+        }
+        runs[k].push_back((c, item));
+    }
+    let runs: Vec<Mutex<Run<I::Item>>> = runs.into_iter().map(Mutex::new).collect();
+    let results: Mutex<Vec<(usize, T)>> = Mutex::new(Vec::with_capacity(n));
+    let finished = AtomicUsize::new(0);
+    let take = |k: usize, own: bool| {
+        let mut run = runs[k].lock().unwrap_or_else(PoisonError::into_inner);
+        if own {
+            run.pop_front()
+        } else {
+            run.pop_back()
+        }
+    };
+    let claim = |me: usize| {
+        // Counts this claimer as finished even if `f` panics, so the wait below ends and the
+        // scope re-raises the panic.
+        let _done = Finished(&finished);
+        let mut mine = Vec::new();
+        let order = std::iter::once(me).chain((1..claimers).map(|d| (me + d) % claimers));
+        for k in order {
+            while let Some((c, item)) = take(k, k == me) {
+                mine.push((c, f(c, item)));
+            }
+        }
+        results
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .append(&mut mine);
+    };
+    let claim = &claim;
+    rayon::in_place_scope(|scope| {
+        for me in 1..claimers {
+            scope.spawn(move |_| claim(me));
+        }
+        claim(0);
+        // Claimers still queued here are run by this thread (they find no chunk and return).
+        while finished.load(Ordering::Acquire) < claimers {
+            idle();
+        }
+    });
+    let mut results = results.into_inner().unwrap_or_else(PoisonError::into_inner);
+    results.sort_unstable_by_key(|(c, _)| *c);
+    debug_assert_eq!(results.len(), n);
+    results.into_iter().map(|(_, t)| t).collect()
+}
+
+/// One claimer's items with their indices, claimed from the front by their owner and from the
+/// back by the others.
+type Run<Item> = VecDeque<(usize, Item)>;
+
+/// First item of claimer `k`'s run when `n` items are split into `claimers` runs.
+fn run_start(k: usize, n: usize, claimers: usize) -> usize {
+    k * n / claimers
+}
+
+/// Marks one claimer as finished when dropped.
+struct Finished<'a>(&'a AtomicUsize);
+
+impl Drop for Finished<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_add(1, Ordering::Release);
+    }
+}
+
+/// One round of waiting: run a pending job of the pool if there is one, else give the core
+/// to any other runnable thread.
+fn idle() -> bool {
+    match rayon::yield_now() {
+        Some(rayon::Yield::Executed) => true,
+        _ => {
+            std::thread::yield_now();
+            false
+        }
+    }
+}
+
+/// How long a polling worker goes without finding work before it sleeps the rayon way. Long
+/// enough to bridge the serial stretches of a run (microseconds at the sizes where threads
+/// pay), short enough that a run paused by its caller does not hold a core.
+const MAX_IDLE: Duration = Duration::from_millis(20);
+
+thread_local! {
+    /// This thread is running a [`Polling`] run's body or is polling: a polling job that
+    /// reaches it (from a join it waits at) returns at once instead of holding it.
+    static BUSY: Cell<bool> = const { Cell::new(false) };
+}
+
+/// While alive, keeps up to `threads - 1` of the pool's other workers, and no more than the
+/// machine has cores for, polling for work instead of sleeping. Start it on the thread that
+/// runs the run's body inside the pool; dropping it lets the pollers return.
+pub(crate) struct Polling {
+    stop: Arc<AtomicBool>,
+    /// Workers polling now (read by the tests).
+    #[cfg_attr(not(test), allow(dead_code))]
+    active: Arc<AtomicUsize>,
+    was_busy: bool,
+}
+
+impl Polling {
+    pub(crate) fn start(pool: &rayon::ThreadPool) -> Self {
+        let was_busy = BUSY.replace(true);
+        let stop = Arc::new(AtomicBool::new(false));
+        let active = Arc::new(AtomicUsize::new(0));
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let wanted = pool.current_num_threads().min(cores).saturating_sub(1);
+        if wanted > 0 {
+            let (flag, count) = (Arc::clone(&stop), Arc::clone(&active));
+            pool.spawn_broadcast(move |_| poll(&flag, &count, wanted));
+        }
+        Self {
+            stop,
+            active,
+            was_busy,
+        }
+    }
+}
+
+impl Drop for Polling {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Release);
+        BUSY.set(self.was_busy);
+    }
+}
+
+/// A worker's polling loop: runs the pool's jobs as they appear until `stop`, or until it has
+/// found none for [`MAX_IDLE`]. At most `wanted` workers poll at once.
+fn poll(stop: &AtomicBool, active: &AtomicUsize, wanted: usize) {
+    if BUSY.get() || stop.load(Ordering::Acquire) {
+        return;
+    }
+    if active.fetch_add(1, Ordering::AcqRel) >= wanted {
+        active.fetch_sub(1, Ordering::AcqRel);
+        return;
+    }
+    BUSY.set(true);
+    let mut idle_since: Option<Instant> = None;
+    while !stop.load(Ordering::Acquire) {
+        if idle() {
+            idle_since = None;
+        } else if idle_since.get_or_insert_with(Instant::now).elapsed() > MAX_IDLE {
+            break;
+        }
+    }
+    BUSY.set(false);
+    active.fetch_sub(1, Ordering::AcqRel);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pool(threads: usize) -> rayon::ThreadPool {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+    }
+
+    /// Keeps this thread busy for `time`; returns its index in the pool.
+    fn busy(time: Duration) -> Option<usize> {
+        let t = Instant::now();
+        while t.elapsed() < time {
+            std::hint::spin_loop();
+        }
+        rayon::current_thread_index()
+    }
+
+    /// Results come back in chunk order, each chunk seen once, on any number of threads, with
+    /// and without pollers.
+    #[test]
+    fn every_chunk_once_in_order() {
+        for threads in [1, 2, 3, 8] {
+            let pool = pool(threads);
+            for n in [0, 1, 2, 7, 64] {
+                let mut data: Vec<u64> = (0..n).collect();
+                let expected: Vec<u64> = data.chunks(3).map(|c| c.iter().sum::<u64>()).collect();
+                let out = pool.install(|| {
+                    let _polling = (threads > 1).then(|| Polling::start(&pool));
+                    map_chunks(data.chunks_mut(3), |c, chunk| {
+                        chunk.iter_mut().for_each(|v| *v += 1);
+                        assert_eq!(chunk[0], 3 * c as u64 + 1);
+                        chunk.iter().map(|v| v - 1).sum::<u64>()
+                    })
+                });
+                assert_eq!(out, expected, "{threads} threads, {n} items");
+                assert_eq!(data, (1..=n).collect::<Vec<_>>());
+            }
+        }
+    }
+
+    /// Chunks do run on more than one thread when the pool has them.
+    #[test]
+    fn chunks_spread_over_threads() {
+        let pool = pool(2);
+        let threads = pool.install(|| {
+            let _polling = Polling::start(&pool);
+            let ids = map_chunks(0..64usize, |_, _| busy(Duration::from_millis(2)));
+            let mut ids: Vec<_> = ids.into_iter().flatten().collect();
+            ids.sort_unstable();
+            ids.dedup();
+            ids.len()
+        });
+        assert_eq!(threads, 2);
+    }
+
+    /// The runs split the items into contiguous, covering pieces in claimer order.
+    #[test]
+    fn runs_cover_the_items() {
+        for claimers in 1..6 {
+            for n in claimers..40 {
+                let starts: Vec<usize> =
+                    (0..=claimers).map(|k| run_start(k, n, claimers)).collect();
+                assert_eq!((starts[0], starts[claimers]), (0, n));
+                assert!(starts.windows(2).all(|w| w[0] < w[1]), "{starts:?}");
+            }
+        }
+    }
+
+    /// On two threads the calling thread starts at the first chunk and the other worker at
+    /// the first chunk of the second half, so a chunk index stays on one thread from pass to
+    /// pass (each chunk here takes 5 ms, far longer than the other worker needs to start).
+    #[test]
+    fn each_thread_starts_on_its_own_half() {
+        let pool = pool(2);
+        let (me, threads) = pool.install(|| {
+            let _polling = Polling::start(&pool);
+            let threads = map_chunks(0..8usize, |_, _| busy(Duration::from_millis(5)));
+            (rayon::current_thread_index(), threads)
+        });
+        assert_eq!(threads[0], me);
+        assert_ne!(threads[4], me);
+    }
+
+    /// A panic in a chunk reaches the caller instead of leaving it waiting.
+    #[test]
+    fn a_panicking_chunk_propagates() {
+        let pool = pool(2);
+        let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            pool.install(|| {
+                map_chunks(0..8usize, |c, _| {
+                    assert_ne!(c, 5, "chunk five");
+                    c
+                })
+            })
+        }));
+        assert!(caught.is_err());
+    }
+
+    /// Waits up to five seconds for `active` to read `want`.
+    fn reaches(active: &AtomicUsize, want: usize) -> bool {
+        let t = Instant::now();
+        while t.elapsed() < Duration::from_secs(5) {
+            if active.load(Ordering::Acquire) == want {
+                return true;
+            }
+            std::thread::sleep(Duration::from_micros(100));
+        }
+        false
+    }
+
+    /// One worker of a two-thread pool polls while the guard lives, none after it is dropped
+    /// or after [`MAX_IDLE`] without work; the installing thread is itself never a poller.
+    #[test]
+    fn pollers_start_and_end() {
+        let pool = pool(2);
+        let active = pool.install(|| {
+            let polling = Polling::start(&pool);
+            assert!(BUSY.get());
+            assert!(reaches(&polling.active, 1));
+            assert_eq!(map_chunks(0..4usize, |c, i| c + i), vec![0, 2, 4, 6]);
+            let active = Arc::clone(&polling.active);
+            drop(polling);
+            assert!(!BUSY.get());
+            active
+        });
+        assert!(reaches(&active, 0));
+        let idle_out = pool.install(|| {
+            let polling = Polling::start(&pool);
+            assert!(reaches(&polling.active, 1));
+            std::thread::sleep(20 * MAX_IDLE);
+            polling.active.load(Ordering::Acquire)
+        });
+        assert_eq!(idle_out, 0);
+        // Many more threads than cores: still at most one poller per spare core.
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let wide = self::pool(cores + 4);
+        wide.install(|| {
+            let polling = Polling::start(&wide);
+            std::thread::sleep(Duration::from_millis(1));
+            assert!(polling.active.load(Ordering::Acquire) < cores);
+        });
+    }
+}
