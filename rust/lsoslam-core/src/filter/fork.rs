@@ -22,8 +22,8 @@ use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 /// `f(c, item c)` for every item of `items` (typically disjoint chunks of the particle set),
-/// results in item order. On the pool `work` is installed into when there is a pool to use;
-/// the calling thread always takes part.
+/// results in item order, on the current rayon pool (callers install into the filter's pool
+/// first). The calling thread always takes part.
 ///
 /// With `T` threads the items are split into `T` contiguous runs, claimer `k` taking its own
 /// run from the front and, once that is empty, the others' from the back. The calling thread
@@ -140,6 +140,10 @@ thread_local! {
 /// While alive, keeps up to `threads - 1` of the pool's other workers, and no more than the
 /// machine has cores for, polling for work instead of sleeping. Start it on the thread that
 /// runs the run's body inside the pool; dropping it lets the pollers return.
+///
+/// Filters cloned from one another share a pool. A thread of that pool that is waiting in a
+/// pass of a step-by-step update (not inside a run) can pick up another run's polling job and
+/// poll for that run until it ends or idles: the update is delayed, never wrong.
 pub(crate) struct Polling {
     stop: Arc<AtomicBool>,
     /// Workers polling now (read by the tests).
