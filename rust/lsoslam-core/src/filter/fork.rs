@@ -17,19 +17,21 @@
 
 use std::cell::Cell;
 use std::collections::VecDeque;
+use std::marker::PhantomData;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex, PoisonError};
+use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 use std::time::{Duration, Instant};
 
 /// `f(c, item c)` for every item of `items` (typically disjoint chunks of the particle set),
 /// results in item order, on the current rayon pool (callers install into the filter's pool
 /// first). The calling thread always takes part.
 ///
-/// With `T` threads the items are split into `T` contiguous runs, claimer `k` taking its own
-/// run from the front and, once that is empty, the others' from the back. The calling thread
-/// is always claimer 0 and, in a two-thread pool, the other worker claimer 1, so a particle's
-/// chunk stays on one core from pass to pass (the passes after the update read what it
-/// wrote; handed to the other core at random, they cost twice their one-thread time).
+/// With `T` claimers (the pool's threads, at most one per core) the items are split into `T`
+/// contiguous runs, claimer `k` taking its own run from the front and, once that is empty,
+/// the others' from the back. The calling thread is always claimer 0 and, in a two-thread
+/// pool, the other worker claimer 1, so a particle's chunk is claimed by the same core from
+/// pass to pass unless timing makes the other steal it (the passes after the update read what
+/// it wrote; handed to the other core at random, they cost twice their one-thread time).
 pub(crate) fn map_chunks<I, T, F>(items: I, f: F) -> Vec<T>
 where
     I: ExactSizeIterator + Send,
@@ -38,7 +40,7 @@ where
     F: Fn(usize, I::Item) -> T + Sync,
 {
     let n = items.len();
-    let claimers = rayon::current_num_threads().min(n);
+    let claimers = rayon::current_num_threads().min(cores()).min(n);
     if claimers <= 1 {
         return items.enumerate().map(|(c, item)| f(c, item)).collect();
     }
@@ -80,20 +82,32 @@ where
             .append(&mut mine);
     };
     let claim = &claim;
+    // While forking, this thread takes no polling job (it would hold the thread for a run).
+    let _busy = Busy::enter();
     rayon::in_place_scope(|scope| {
         for me in 1..claimers {
             scope.spawn(move |_| claim(me));
         }
         claim(0);
-        // Claimers still queued here are run by this thread (they find no chunk and return).
-        while finished.load(Ordering::Acquire) < claimers {
-            idle();
+        // On a worker, claimers still queued are run by this thread (they find no chunk and
+        // return). Elsewhere the scope's end blocks until the pool has run them.
+        if rayon::current_thread_index().is_some() {
+            while finished.load(Ordering::Acquire) < claimers {
+                idle();
+            }
         }
     });
     let mut results = results.into_inner().unwrap_or_else(PoisonError::into_inner);
     results.sort_unstable_by_key(|(c, _)| *c);
     debug_assert_eq!(results.len(), n);
     results.into_iter().map(|(_, t)| t).collect()
+}
+
+/// The machine's cores as the standard library counts them (read once: on Linux it reads the
+/// cgroup's files).
+fn cores() -> usize {
+    static CORES: OnceLock<usize> = OnceLock::new();
+    *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 
 /// One claimer's items with their indices, claimed from the front by their owner and from the
@@ -126,39 +140,63 @@ fn idle() -> bool {
     }
 }
 
-/// How long a polling worker goes without finding work before it sleeps the rayon way. Long
-/// enough to bridge the serial stretches of a run (microseconds at the sizes where threads
-/// pay), short enough that a run paused by its caller does not hold a core.
+/// How long a polling worker goes without finding work before it returns to rayon's sleep
+/// for the rest of the run (the broadcast is not repeated). Long enough to bridge the serial
+/// stretches of a run (at 2 ms the pollers of a two-loop FastSLAM 2.0 run at 1,000 particles
+/// gave up mid-run in 4 of 5 runs), short enough that a long serial stretch, or an installing
+/// thread taken by a long foreign job, does not keep a core spinning.
 const MAX_IDLE: Duration = Duration::from_millis(20);
 
 thread_local! {
-    /// This thread is running a [`Polling`] run's body or is polling: a polling job that
-    /// reaches it (from a join it waits at) returns at once instead of holding it.
+    /// This thread is running a [`Polling`] run's body, forking a pass, or polling: a polling
+    /// job that reaches it (from a wait) returns at once instead of holding it.
     static BUSY: Cell<bool> = const { Cell::new(false) };
 }
 
-/// While alive, keeps up to `threads - 1` of the pool's other workers, and no more than the
-/// machine has cores for, polling for work instead of sleeping. Start it on the thread that
-/// runs the run's body inside the pool; dropping it lets the pollers return.
+/// Sets this thread's `BUSY` while alive and restores the previous value when dropped. Not
+/// `Send`: it belongs to the thread whose flag it set.
+struct Busy {
+    was: bool,
+    _thread_bound: PhantomData<*const ()>,
+}
+
+impl Busy {
+    fn enter() -> Self {
+        Self {
+            was: BUSY.replace(true),
+            _thread_bound: PhantomData,
+        }
+    }
+}
+
+impl Drop for Busy {
+    fn drop(&mut self) {
+        BUSY.set(self.was);
+    }
+}
+
+/// While alive, keeps `min(threads, cores) - 1` of the pool's other workers polling for work
+/// instead of sleeping. Start it on the thread that runs the run's body inside the pool;
+/// dropping it lets the pollers return.
 ///
-/// Filters cloned from one another share a pool. A thread of that pool that is waiting in a
-/// pass of a step-by-step update (not inside a run) can pick up another run's polling job and
-/// poll for that run until it ends or idles: the update is delayed, never wrong.
+/// Filters cloned from one another share a pool; a thread of it that waits outside any pass
+/// (at a join of some other rayon work) can still pick up a run's polling job and poll for
+/// that run until the run ends or idles.
 pub(crate) struct Polling {
     stop: Arc<AtomicBool>,
     /// Workers polling now (read by the tests).
     #[cfg_attr(not(test), allow(dead_code))]
     active: Arc<AtomicUsize>,
-    was_busy: bool,
+    /// Dropped after `stop` is set (fields drop after `Drop::drop`).
+    _busy: Busy,
 }
 
 impl Polling {
     pub(crate) fn start(pool: &rayon::ThreadPool) -> Self {
-        let was_busy = BUSY.replace(true);
+        let busy = Busy::enter();
         let stop = Arc::new(AtomicBool::new(false));
         let active = Arc::new(AtomicUsize::new(0));
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let wanted = pool.current_num_threads().min(cores).saturating_sub(1);
+        let wanted = pool.current_num_threads().min(cores()).saturating_sub(1);
         if wanted > 0 {
             let (flag, count) = (Arc::clone(&stop), Arc::clone(&active));
             pool.spawn_broadcast(move |_| poll(&flag, &count, wanted));
@@ -166,7 +204,7 @@ impl Polling {
         Self {
             stop,
             active,
-            was_busy,
+            _busy: busy,
         }
     }
 }
@@ -174,7 +212,6 @@ impl Polling {
 impl Drop for Polling {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::Release);
-        BUSY.set(self.was_busy);
     }
 }
 
@@ -188,7 +225,7 @@ fn poll(stop: &AtomicBool, active: &AtomicUsize, wanted: usize) {
         active.fetch_sub(1, Ordering::AcqRel);
         return;
     }
-    BUSY.set(true);
+    let _busy = Busy::enter();
     let mut idle_since: Option<Instant> = None;
     while !stop.load(Ordering::Acquire) {
         if idle() {
@@ -197,7 +234,6 @@ fn poll(stop: &AtomicBool, active: &AtomicUsize, wanted: usize) {
             break;
         }
     }
-    BUSY.set(false);
     active.fetch_sub(1, Ordering::AcqRel);
 }
 
@@ -244,9 +280,12 @@ mod tests {
         }
     }
 
-    /// Chunks do run on more than one thread when the pool has them.
+    /// Chunks do run on more than one thread when the pool and the machine have them.
     #[test]
     fn chunks_spread_over_threads() {
+        if cores() < 2 {
+            return;
+        }
         let pool = pool(2);
         let threads = pool.install(|| {
             let _polling = Polling::start(&pool);
@@ -274,13 +313,16 @@ mod tests {
 
     /// On two threads the calling thread starts at the first chunk and the other worker at
     /// the first chunk of the second half, so a chunk index stays on one thread from pass to
-    /// pass (each chunk here takes 5 ms, far longer than the other worker needs to start).
+    /// pass (each chunk here takes 10 ms, far longer than the other worker needs to start).
     #[test]
     fn each_thread_starts_on_its_own_half() {
+        if cores() < 2 {
+            return;
+        }
         let pool = pool(2);
         let (me, threads) = pool.install(|| {
             let _polling = Polling::start(&pool);
-            let threads = map_chunks(0..8usize, |_, _| busy(Duration::from_millis(5)));
+            let threads = map_chunks(0..8usize, |_, _| busy(Duration::from_millis(10)));
             (rayon::current_thread_index(), threads)
         });
         assert_eq!(threads[0], me);
@@ -294,12 +336,15 @@ mod tests {
         let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             pool.install(|| {
                 map_chunks(0..8usize, |c, _| {
-                    assert_ne!(c, 5, "chunk five");
+                    if c == 5 {
+                        std::panic::panic_any("chunk five");
+                    }
                     c
                 })
             })
         }));
-        assert!(caught.is_err());
+        let payload = caught.err().and_then(|p| p.downcast::<&str>().ok());
+        assert_eq!(payload.as_deref(), Some(&"chunk five"));
     }
 
     /// Waits up to five seconds for `active` to read `want`.
@@ -314,16 +359,20 @@ mod tests {
         false
     }
 
-    /// One worker of a two-thread pool polls while the guard lives, none after it is dropped
-    /// or after [`MAX_IDLE`] without work; the installing thread is itself never a poller.
+    /// One worker of a two-thread pool polls while the guard lives (none on a one-core
+    /// machine), none after it is dropped or after [`MAX_IDLE`] without work; the installing
+    /// thread is itself never a poller, and a pool wider than the machine gets one poller
+    /// per spare core.
     #[test]
     fn pollers_start_and_end() {
+        let spare = cores().min(2) - 1;
         let pool = pool(2);
         let active = pool.install(|| {
             let polling = Polling::start(&pool);
             assert!(BUSY.get());
-            assert!(reaches(&polling.active, 1));
+            assert!(reaches(&polling.active, spare));
             assert_eq!(map_chunks(0..4usize, |c, i| c + i), vec![0, 2, 4, 6]);
+            assert!(BUSY.get());
             let active = Arc::clone(&polling.active);
             drop(polling);
             assert!(!BUSY.get());
@@ -332,18 +381,17 @@ mod tests {
         assert!(reaches(&active, 0));
         let idle_out = pool.install(|| {
             let polling = Polling::start(&pool);
-            assert!(reaches(&polling.active, 1));
+            assert!(reaches(&polling.active, spare));
             std::thread::sleep(20 * MAX_IDLE);
             polling.active.load(Ordering::Acquire)
         });
         assert_eq!(idle_out, 0);
-        // Many more threads than cores: still at most one poller per spare core.
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let wide = self::pool(cores + 4);
+        let wide = self::pool(cores() + 4);
         wide.install(|| {
             let polling = Polling::start(&wide);
-            std::thread::sleep(Duration::from_millis(1));
-            assert!(polling.active.load(Ordering::Acquire) < cores);
+            assert!(reaches(&polling.active, cores() - 1));
+            std::thread::sleep(Duration::from_millis(5));
+            assert_eq!(polling.active.load(Ordering::Acquire), cores() - 1);
         });
     }
 }

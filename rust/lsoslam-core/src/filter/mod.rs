@@ -934,9 +934,10 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         // The whole run inside the pool, with the other workers polling for work: the passes
         // then start from a pool thread, a fork to a worker that is awake rather than a
         // hand-off to sleeping workers at every step (see `fork`).
+        let poll = self.parallel(PARALLEL_MIN_UPDATE.min(PARALLEL_MIN_PREDICT));
         match self.pool.clone() {
             Some(pool) if pool.current_num_threads() > 1 => pool.install(|| {
-                let _polling = fork::Polling::start(&pool);
+                let _polling = poll.then(|| fork::Polling::start(&pool));
                 self.run_steps(controls, dts, observations)
             }),
             _ => self.run_steps(controls, dts, observations),
@@ -1089,9 +1090,11 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             rng.random::<f64>()
         });
         if self.parallel(PARALLEL_MIN_UPDATE) {
-            // The copies in parallel. The old set is dropped on this thread: dropping it in
-            // parallel, both threads free tree nodes at once and wait on the allocator's
-            // locks (most of two threads' context switches at 1,000 particles).
+            // The copies in parallel. The old set is dropped on this thread: dropping it (a
+            // free per tree node of the particles not drawn) while the other thread frees or
+            // allocates, both wait on the allocator's locks (on two threads at 1,000
+            // particles: 30,000-60,000 context switches per five runs, dropped in parallel or
+            // by a background job, against under 2,000).
             let old = std::mem::take(&mut self.particles);
             let pool = self.pool.as_deref();
             let work = || map_task_chunks(indices.chunks(MIN_TASK), |_, &i| old[i].clone());
@@ -1634,17 +1637,20 @@ where
     T: Send,
     F: Fn(usize, <C::Item as IntoIterator>::Item) -> T + Sync,
 {
-    fork::map_chunks(chunks, |c, chunk| {
+    let parts = fork::map_chunks(chunks, |c, chunk| {
         let first = c * MIN_TASK;
         chunk
             .into_iter()
             .enumerate()
             .map(|(k, x)| f(first + k, x))
             .collect::<Vec<T>>()
-    })
-    .into_iter()
-    .flatten()
-    .collect()
+    });
+    // One block copy per chunk (`append`), not a move per item through `flatten`.
+    let mut out = Vec::with_capacity(parts.iter().map(Vec::len).sum());
+    for mut part in parts {
+        out.append(&mut part);
+    }
+    out
 }
 
 pub(crate) fn validate_control(control: &Control, dt: f64) -> Result<()> {
