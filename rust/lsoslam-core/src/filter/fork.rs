@@ -241,11 +241,10 @@ fn poll(stop: &AtomicBool, active: &AtomicUsize, wanted: usize) {
 mod tests {
     use super::*;
 
-    fn pool(threads: usize) -> rayon::ThreadPool {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
+    type Outcome = Result<(), rayon::ThreadPoolBuildError>;
+
+    fn pool(threads: usize) -> Result<rayon::ThreadPool, rayon::ThreadPoolBuildError> {
+        rayon::ThreadPoolBuilder::new().num_threads(threads).build()
     }
 
     /// Keeps this thread busy for `time`; returns its index in the pool.
@@ -260,9 +259,9 @@ mod tests {
     /// Results come back in chunk order, each chunk seen once, on any number of threads, with
     /// and without pollers.
     #[test]
-    fn every_chunk_once_in_order() {
+    fn every_chunk_once_in_order() -> Outcome {
         for threads in [1, 2, 3, 8] {
-            let pool = pool(threads);
+            let pool = pool(threads)?;
             for n in [0, 1, 2, 7, 64] {
                 let mut data: Vec<u64> = (0..n).collect();
                 let expected: Vec<u64> = data.chunks(3).map(|c| c.iter().sum::<u64>()).collect();
@@ -278,15 +277,16 @@ mod tests {
                 assert_eq!(data, (1..=n).collect::<Vec<_>>());
             }
         }
+        Ok(())
     }
 
     /// Chunks do run on more than one thread when the pool and the machine have them.
     #[test]
-    fn chunks_spread_over_threads() {
+    fn chunks_spread_over_threads() -> Outcome {
         if cores() < 2 {
-            return;
+            return Ok(());
         }
-        let pool = pool(2);
+        let pool = pool(2)?;
         let threads = pool.install(|| {
             let _polling = Polling::start(&pool);
             let ids = map_chunks(0..64usize, |_, _| busy(Duration::from_millis(2)));
@@ -296,6 +296,7 @@ mod tests {
             ids.len()
         });
         assert_eq!(threads, 2);
+        Ok(())
     }
 
     /// The runs split the items into contiguous, covering pieces in claimer order.
@@ -315,11 +316,11 @@ mod tests {
     /// the first chunk of the second half, so a chunk index stays on one thread from pass to
     /// pass (each chunk here takes 10 ms, far longer than the other worker needs to start).
     #[test]
-    fn each_thread_starts_on_its_own_half() {
+    fn each_thread_starts_on_its_own_half() -> Outcome {
         if cores() < 2 {
-            return;
+            return Ok(());
         }
-        let pool = pool(2);
+        let pool = pool(2)?;
         let (me, threads) = pool.install(|| {
             let _polling = Polling::start(&pool);
             let threads = map_chunks(0..8usize, |_, _| busy(Duration::from_millis(10)));
@@ -327,12 +328,13 @@ mod tests {
         });
         assert_eq!(threads[0], me);
         assert_ne!(threads[4], me);
+        Ok(())
     }
 
     /// A panic in a chunk reaches the caller instead of leaving it waiting.
     #[test]
-    fn a_panicking_chunk_propagates() {
-        let pool = pool(2);
+    fn a_panicking_chunk_propagates() -> Outcome {
+        let pool = pool(2)?;
         let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             pool.install(|| {
                 map_chunks(0..8usize, |c, _| {
@@ -345,6 +347,7 @@ mod tests {
         }));
         let payload = caught.err().and_then(|p| p.downcast::<&str>().ok());
         assert_eq!(payload.as_deref(), Some(&"chunk five"));
+        Ok(())
     }
 
     /// Waits up to five seconds for `active` to read `want`.
@@ -364,9 +367,9 @@ mod tests {
     /// thread is itself never a poller, and a pool wider than the machine gets one poller
     /// per spare core.
     #[test]
-    fn pollers_start_and_end() {
+    fn pollers_start_and_end() -> Outcome {
         let spare = cores().min(2) - 1;
-        let pool = pool(2);
+        let pool = pool(2)?;
         let active = pool.install(|| {
             let polling = Polling::start(&pool);
             assert!(BUSY.get());
@@ -386,12 +389,13 @@ mod tests {
             polling.active.load(Ordering::Acquire)
         });
         assert_eq!(idle_out, 0);
-        let wide = self::pool(cores() + 4);
+        let wide = self::pool(cores() + 4)?;
         wide.install(|| {
             let polling = Polling::start(&wide);
             assert!(reaches(&polling.active, cores() - 1));
             std::thread::sleep(Duration::from_millis(5));
             assert_eq!(polling.active.load(Ordering::Acquire), cores() - 1);
         });
+        Ok(())
     }
 }

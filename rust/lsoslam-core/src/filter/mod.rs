@@ -1447,8 +1447,8 @@ pub fn pose_difference(a: &Pose, b: &Pose) -> Vector3<f64> {
 /// Most control steps FastSLAM 1.0 predicts in one go (between updates).
 const MAX_SEGMENT: usize = 64;
 
-/// `work` inside `pool`; without one, on the calling thread (parallel iterators in it then
-/// use rayon's global pool).
+/// `work` inside `pool`; without one, on the calling thread (the passes in it then fork on
+/// rayon's global pool).
 fn in_pool<R: Send>(pool: Option<&rayon::ThreadPool>, work: impl FnOnce() -> R + Send) -> R {
     match pool {
         Some(pool) => pool.install(work),
@@ -1456,7 +1456,8 @@ fn in_pool<R: Send>(pool: Option<&rayon::ThreadPool>, work: impl FnOnce() -> R +
     }
 }
 
-/// Fewest particles a parallel task takes: smaller tasks cost more in scheduling than work.
+/// Particles per chunk of a parallel pass over the particles: smaller chunks cost more in
+/// claiming than they save in balance.
 const MIN_TASK: usize = 128;
 
 /// Particles per chunk of a reduction: sums run over these fixed chunks and are combined in

@@ -4,6 +4,8 @@
 //! optimiser moves them, every heading wrapped after each move, and the filter then weights
 //! and updates the maps at the final poses.
 
+use nalgebra::Vector3;
+
 use super::fork;
 use super::{Associated, Particle, ParticleUpdate, PositionTerm, Proposed};
 use crate::error::{Error, Result};
@@ -12,7 +14,6 @@ use crate::swarm::gfa::GfaOptimizer;
 use crate::swarm::lso::LsoOptimizer;
 use crate::swarm::{History, IterationState, Objective, Space};
 use crate::{wrap_angle, Pose};
-use nalgebra::Vector3;
 
 /// Which optimiser moves the particle set.
 #[derive(Debug, Clone, PartialEq)]
