@@ -133,7 +133,7 @@ def test_fastslam2_accuracy_on_the_paper_preset():
     """Bailey's code: 2.05 m mean localisation error over 5 seeds (1.4 to 3.6 m per seed),
     mean Neff 81.8 of 100 particles."""
     errs, neffs = _errors(lsoslam.FastSlam2, "paper", range(1, 11))
-    assert 1.0 < errs.mean() < 5.0, errs
+    assert errs.mean() > 1.0 and errs.mean() < 5.0, errs
     assert (errs < 15.0).all(), errs
     assert 75.0 <= neffs.mean() <= 88.0, neffs
 
@@ -141,7 +141,7 @@ def test_fastslam2_accuracy_on_the_paper_preset():
 def test_fastslam2_accuracy_on_the_bailey_preset():
     """Bailey's configfile (steer noise 3 deg), one loop: 3.90 m in Bailey's code."""
     errs, _ = _errors(lsoslam.FastSlam2, "bailey", range(1, 11), loops=1)
-    assert 1.5 < errs.mean() < 7.0, errs
+    assert errs.mean() > 1.5 and errs.mean() < 7.0, errs
 
 
 def test_fastslam1_is_finite_and_reasonable():

@@ -1533,23 +1533,7 @@ fn for_each_particle<T, F>(
     T: Send,
     F: Fn(usize, &mut Particle, &mut T) + Send + Sync,
 {
-    if !parallel {
-        for (i, (p, w)) in particles.iter_mut().zip(log_weights.iter_mut()).enumerate() {
-            f(i, p, w);
-        }
-        return;
-    }
-    let chunks = particles
-        .chunks_mut(MIN_TASK)
-        .zip(log_weights.chunks_mut(MIN_TASK));
-    let work = move || {
-        fork::map_chunks(chunks, |c, (ps, ws)| {
-            for (k, (p, w)) in ps.iter_mut().zip(ws.iter_mut()).enumerate() {
-                f(c * MIN_TASK + k, p, w);
-            }
-        });
-    };
-    in_pool(pool, work)
+    for_each_particle_ahead(pool, parallel, particles, log_weights, |_, _| {}, f);
 }
 
 /// `f(i, particle)` for every particle, which it may change, results in particle order; on
