@@ -17,7 +17,7 @@ pub fn wrap_angle(angle: f64) -> f64 {
     if !angle.is_finite() {
         return f64::NAN;
     }
-    let wrapped = (angle + PI).rem_euclid(TAU) - PI;
+    let wrapped = remainder_of_shifted(angle + PI) - PI;
     // rem_euclid can round up to exactly TAU for a tiny negative remainder.
     if wrapped >= PI {
         wrapped - TAU
@@ -26,9 +26,67 @@ pub fn wrap_angle(angle: f64) -> f64 {
     }
 }
 
+/// `shifted.rem_euclid(TAU)`, bit for bit, without the software `fmod` for the one-turn
+/// overshoots that most out-of-range angles are (a difference of two wrapped angles, an angle
+/// plus a small step).
+///
+/// - On `[TAU, 2 TAU)` the remainder is `shifted - TAU`, and that subtraction is exact
+///   (Sterbenz: `shifted / 2 <= TAU <= shifted`), as `fmod` is.
+/// - On `(-TAU, 0)` the truncated remainder is `shifted` itself, which `rem_euclid` then
+///   rounds up by adding `TAU`: the same addition.
+#[inline]
+fn remainder_of_shifted(shifted: f64) -> f64 {
+    if (TAU..2.0 * TAU).contains(&shifted) {
+        shifted - TAU
+    } else if -TAU < shifted && shifted < 0.0 {
+        shifted + TAU
+    } else {
+        shifted.rem_euclid(TAU)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The two shortcuts give `rem_euclid`'s bits: at the ends of their ranges, one ulp
+    /// either side, and on a dense sweep of angles within two turns of the range.
+    #[test]
+    fn shortcut_remainder_equals_rem_euclid_bit_for_bit() {
+        let mut values = vec![
+            TAU,
+            2.0 * TAU,
+            -TAU,
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            -5e-324,
+            1e-300,
+            -1e-300,
+        ];
+        for v in [TAU, 2.0 * TAU, -TAU, 0.0, 3.0 * PI, -PI, 1.5 * TAU] {
+            let (mut up, mut down) = (v, v);
+            for _ in 0..4 {
+                up = up.next_up();
+                down = down.next_down();
+                values.extend([up, down]);
+            }
+        }
+        // Angles from -5 pi to 5 pi, shifted by pi as `wrap_angle` shifts them.
+        let steps = 200_003;
+        for k in 0..=steps {
+            let angle = -5.0 * PI + 10.0 * PI * f64::from(k) / f64::from(steps);
+            values.push(angle + PI);
+        }
+        for v in values {
+            assert_eq!(
+                remainder_of_shifted(v).to_bits(),
+                v.rem_euclid(TAU).to_bits(),
+                "{v:e}"
+            );
+        }
+    }
 
     #[test]
     fn range_and_branch_cut() {
