@@ -85,11 +85,7 @@ impl Space {
     /// `a - b` in dimension `d`.
     #[inline]
     pub(crate) fn diff(&self, d: usize, a: f64, b: f64) -> f64 {
-        if self.circular[d] {
-            wrap_angle(a - b)
-        } else {
-            a - b
-        }
+        offset(self.circular[d], a, b)
     }
 
     /// Puts a value back into its domain.
@@ -109,23 +105,28 @@ impl Space {
     }
 
     /// Mean distance from the centroid (angles about the first row's value).
-    pub(crate) fn diversity(&self, positions: &[f64], n: usize) -> f64 {
+    pub(crate) fn diversity<'a>(&'a self, positions: &'a [f64], n: usize) -> f64 {
         let dims = self.dims();
         if n == 0 {
             return 0.0;
         }
+        let rows = &positions[..n * dims];
+        let first = &rows[..dims];
+        // Each row's offset from the first row, dimension by dimension.
+        let offsets = |row: &'a [f64]| offsets(&self.circular, row, first);
         let mut centre = vec![0.0; dims];
-        for i in 0..n {
-            for d in 0..dims {
-                centre[d] += self.diff(d, positions[i * dims + d], positions[d]);
+        for row in rows.chunks_exact(dims) {
+            for (c, o) in centre.iter_mut().zip(offsets(row)) {
+                *c += o;
             }
         }
         centre.iter_mut().for_each(|c| *c /= n as f64);
-        (0..n)
-            .map(|i| {
-                (0..dims)
-                    .map(|d| {
-                        let off = self.diff(d, positions[i * dims + d], positions[d]) - centre[d];
+        rows.chunks_exact(dims)
+            .map(|row| {
+                offsets(row)
+                    .zip(&centre)
+                    .map(|(o, c)| {
+                        let off = o - c;
                         off * off
                     })
                     .sum::<f64>()
@@ -133,6 +134,28 @@ impl Space {
             })
             .sum::<f64>()
             / n as f64
+    }
+}
+
+/// `row - first` dimension by dimension, angles wrapped.
+fn offsets<'a>(
+    circular: &'a [bool],
+    row: &'a [f64],
+    first: &'a [f64],
+) -> impl Iterator<Item = f64> + 'a {
+    row.iter()
+        .zip(first)
+        .zip(circular)
+        .map(|((v, f), circular)| offset(*circular, *v, *f))
+}
+
+/// `a - b`, wrapped when the dimension is an angle ([`Space::diff`] given the flag).
+#[inline]
+fn offset(circular: bool, a: f64, b: f64) -> f64 {
+    if circular {
+        wrap_angle(a - b)
+    } else {
+        a - b
     }
 }
 
@@ -172,11 +195,12 @@ pub(crate) fn summarise(
 ) -> IterationState {
     let n = fitness.len();
     let best = fitness.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let finite: Vec<f64> = fitness.iter().copied().filter(|f| f.is_finite()).collect();
-    let mean = if finite.is_empty() {
+    let finite = || fitness.iter().copied().filter(|f| f.is_finite());
+    let count = finite().count();
+    let mean = if count == 0 {
         f64::NEG_INFINITY
     } else {
-        finite.iter().sum::<f64>() / finite.len() as f64
+        finite().sum::<f64>() / count as f64
     };
     IterationState {
         iteration,
@@ -217,5 +241,68 @@ mod tests {
             0.25 * (2.0 * (1.0 + 4.0 + 0.0225_f64).sqrt() + 2.0 * (1.0 + 4.0 + 0.0025_f64).sqrt());
         let got = Space::pose().diversity(&positions, 4);
         assert!((got - expected).abs() < 1e-12, "{got} vs {expected}");
+    }
+
+    /// The summary's bits are those of the definitions written out directly: the centroid
+    /// and the distances each take the offsets from the first row afresh, and the mean is
+    /// over a collected list of the finite fitness values.
+    #[test]
+    fn summary_equals_its_definitions_bit_for_bit() {
+        let space = Space::pose();
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut uniform = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let n = 257;
+        // Positions over tens of metres, headings on both sides of the branch cut.
+        let positions: Vec<f64> = (0..n)
+            .flat_map(|_| {
+                let (x, y) = (40.0 * uniform() - 20.0, 30.0 * uniform() + 5.0);
+                [
+                    x,
+                    y,
+                    wrap_angle(std::f64::consts::PI + 0.6 * uniform() - 0.3),
+                ]
+            })
+            .collect();
+        let mut fitness: Vec<f64> = (0..n).map(|_| -50.0 * uniform()).collect();
+        fitness[3] = f64::NAN;
+        fitness[10] = f64::NEG_INFINITY;
+
+        let dims = 3;
+        let mut centre = [0.0; 3];
+        for i in 0..n {
+            for d in 0..dims {
+                centre[d] += space.diff(d, positions[i * dims + d], positions[d]);
+            }
+        }
+        centre.iter_mut().for_each(|c| *c /= n as f64);
+        let diversity = (0..n)
+            .map(|i| {
+                (0..dims)
+                    .map(|d| {
+                        let off = space.diff(d, positions[i * dims + d], positions[d]) - centre[d];
+                        off * off
+                    })
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .sum::<f64>()
+            / n as f64;
+        let finite: Vec<f64> = fitness.iter().copied().filter(|f| f.is_finite()).collect();
+        let mean = finite.iter().sum::<f64>() / finite.len() as f64;
+
+        let state = summarise(&space, &positions, &fitness, 4, 99);
+        assert_eq!(state.diversity.to_bits(), diversity.to_bits());
+        assert_eq!(state.mean_fitness.to_bits(), mean.to_bits());
+        assert_eq!(
+            state.best_fitness,
+            finite.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        );
+        assert!(state.diversity > 1.0, "{}", state.diversity);
+        assert_eq!((state.iteration, state.evaluations), (4, 99));
     }
 }
