@@ -260,7 +260,8 @@ mod tests {
     use nalgebra::Matrix2;
 
     /// The objective's cached position terms give exactly the bits of
-    /// `ParticleUpdate::log_likelihood`, on hits (same position, other heading) and misses.
+    /// `ParticleUpdate::log_likelihood`: on hits (same position, other heading), on misses,
+    /// and when the owner changes (another map, other slots) at the same position.
     #[test]
     fn cached_fitness_equals_the_likelihood_bit_for_bit() {
         let r = Matrix2::new(0.01, 0.0, 0.0, 0.0003);
@@ -290,8 +291,25 @@ mod tests {
             new: Vec::new(),
             discarded: 0,
         };
-        let particles = vec![particle];
-        let associations = vec![&assoc];
+        // A second particle whose landmarks sit elsewhere, observed through other slots.
+        let mut other = Particle::new(Pose::new(0.0, 0.0, 0.1));
+        for k in 0..5 {
+            let f = f64::from(k);
+            other.map.push(Landmark::new(
+                Point::new(-8.0 + 2.0 * f, 12.0 - 1.5 * f),
+                Matrix2::new(0.5, -0.02, -0.02, 0.1 + 0.02 * f),
+            ));
+        }
+        let other_assoc = Associated {
+            known: vec![
+                (Measurement::new(13.0, 2.0), 1),
+                (Measurement::new(9.0, 1.7), 3),
+            ],
+            new: Vec::new(),
+            discarded: 0,
+        };
+        let particles = vec![particle, other];
+        let associations = vec![&assoc, &other_assoc];
         let objective = SlamObjective {
             step: &step,
             particles: &particles,
@@ -310,13 +328,16 @@ mod tests {
             Pose::new(0.3, -0.2, 0.07),
             Pose::new(0.1, -0.2, 0.05),
         ];
-        for pose in poses {
-            let direct = step.log_likelihood(&particles[0].map, &pose, &assoc);
+        // Owner 0 throughout, then owners alternating at one position and at new ones.
+        let order = [0, 0, 0, 0, 0, 1, 1, 0, 1, 0, 1, 1];
+        for (k, &owner) in order.iter().enumerate() {
+            let pose = poses[k % poses.len()];
+            let direct = step.log_likelihood(&particles[owner].map, &pose, associations[owner]);
             assert!(direct.is_finite());
             assert_eq!(
-                objective.fitness(&mut memo, 0, &pose).to_bits(),
+                objective.fitness(&mut memo, owner, &pose).to_bits(),
                 direct.to_bits(),
-                "{pose:?}"
+                "{owner} {pose:?}"
             );
         }
     }
