@@ -22,7 +22,7 @@
 use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
 
-use super::{argmax, bounding_box, summarise, IterationState, Objective, Observer, Space};
+use super::{argmax, bounding_box, offsets, summarise, IterationState, Objective, Observer, Space};
 use crate::error::{Error, Result};
 use crate::rng::{stream, Domain};
 
@@ -336,6 +336,9 @@ impl LsoOptimizer {
         }
         let mut evaluations = 0;
         let mut batch = Batch::new(dims);
+        // The largest batch is the king's line search: 2 max(n / 2, 1) points per dimension.
+        batch.positions.reserve(dims * dims * (n + 1));
+        batch.owners.reserve(dims * (n + 1));
         let mut previous_king = positions[argmax(fitness) * dims..][..dims].to_vec();
         let mut candidate = vec![0.0; dims];
         for t in 0..total {
@@ -374,11 +377,10 @@ impl LsoOptimizer {
                     // root).
                     let mut far = vec![0.0f64; groups];
                     let mut d2 = vec![0.0; groups];
-                    for i in 0..n {
+                    for row in positions[..n * dims].chunks_exact(dims) {
                         d2.iter_mut().for_each(|v| *v = 0.0);
-                        for d in 0..dims {
-                            let off = space.diff(d, positions[i * dims + d], g[d]);
-                            d2[space.groups[d]] += off * off;
+                        for (off, group) in offsets(&space.circular, row, &g).zip(&space.groups) {
+                            d2[*group] += off * off;
                         }
                         for (f, v) in far.iter_mut().zip(&d2) {
                             *f = f.max(*v);

@@ -170,16 +170,19 @@ pub(crate) fn bounding_box(
     let dims = space.dims();
     let mut low = vec![f64::INFINITY; dims];
     let mut high = vec![f64::NEG_INFINITY; dims];
-    for i in 0..n {
-        for d in 0..dims {
-            let v = if space.circular[d] {
-                positions[best * dims + d]
-                    + space.diff(d, positions[i * dims + d], positions[best * dims + d])
-            } else {
-                positions[i * dims + d]
-            };
-            low[d] = low[d].min(v);
-            high[d] = high[d].max(v);
+    let best_row = &positions[best * dims..(best + 1) * dims];
+    for row in positions[..n * dims].chunks_exact(dims) {
+        let offsets = offsets(&space.circular, row, best_row);
+        for ((((v, b), circular), off), (lo, hi)) in row
+            .iter()
+            .zip(best_row)
+            .zip(&space.circular)
+            .zip(offsets)
+            .zip(low.iter_mut().zip(high.iter_mut()))
+        {
+            let v = if *circular { b + off } else { *v };
+            *lo = lo.min(v);
+            *hi = hi.max(v);
         }
     }
     (low, high)
