@@ -33,7 +33,7 @@ pub fn wrap_angle(angle: f64) -> f64 {
 /// - On `[TAU, 2 TAU)` the remainder is `shifted - TAU`, and that subtraction is exact
 ///   (Sterbenz: `shifted / 2 <= TAU <= shifted`), as `fmod` is.
 /// - On `(-TAU, 0)` the truncated remainder is `shifted` itself, which `rem_euclid` then
-///   rounds up by adding `TAU`: the same addition.
+///   lifts by adding `TAU`: the same rounded addition (which may give `TAU` itself).
 #[inline]
 fn remainder_of_shifted(shifted: f64) -> f64 {
     if (TAU..2.0 * TAU).contains(&shifted) {
@@ -49,8 +49,8 @@ fn remainder_of_shifted(shifted: f64) -> f64 {
 mod tests {
     use super::*;
 
-    /// The two shortcuts give `rem_euclid`'s bits: at the ends of their ranges, one ulp
-    /// either side, and on a dense sweep of angles within two turns of the range.
+    /// The two shortcuts give `rem_euclid`'s bits: at the ends of their ranges, up to four
+    /// ulps either side, and on a dense sweep of angles within two turns of the range.
     #[test]
     fn shortcut_remainder_equals_rem_euclid_bit_for_bit() {
         let mut values = vec![

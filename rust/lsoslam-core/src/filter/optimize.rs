@@ -328,7 +328,8 @@ mod tests {
             Pose::new(0.3, -0.2, 0.07),
             Pose::new(0.1, -0.2, 0.05),
         ];
-        // Owner 0 throughout, then owners alternating at one position and at new ones.
+        // Owner 0 for the first five poses, then owners alternating at one position and at
+        // new ones.
         let order = [0, 0, 0, 0, 0, 1, 1, 0, 1, 0, 1, 1];
         for (k, &owner) in order.iter().enumerate() {
             let pose = poses[k % poses.len()];

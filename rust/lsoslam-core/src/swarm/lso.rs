@@ -331,14 +331,16 @@ impl LsoOptimizer {
         let n = fitness.len();
         let dims = space.dims();
         let total = cfg.iterations;
-        if n < 2 || total == 0 {
+        if n < 2 || total == 0 || dims == 0 {
             return 0;
         }
         let mut evaluations = 0;
         let mut batch = Batch::new(dims);
-        // The largest batch is the king's line search: 2 max(n / 2, 1) points per dimension.
-        batch.positions.reserve(dims * dims * (n + 1));
-        batch.owners.reserve(dims * (n + 1));
+        // The king's line search has 2 max(n / 2, 1) points per dimension; every other batch
+        // (either mode) has at most n.
+        let largest = (dims * 2 * (n / 2).max(1)).max(n);
+        batch.positions.reserve(dims * largest);
+        batch.owners.reserve(largest);
         let mut previous_king = positions[argmax(fitness) * dims..][..dims].to_vec();
         let mut candidate = vec![0.0; dims];
         for t in 0..total {
@@ -670,6 +672,37 @@ mod tests {
                 );
             }
         }
+        Ok(())
+    }
+
+    /// A space without dimensions has nothing to move: no evaluation, and no panic from
+    /// walking rows of zero values.
+    #[test]
+    fn zero_dimensions_do_nothing() -> Result<()> {
+        struct Counting(usize);
+        impl Objective for Counting {
+            fn evaluate(&mut self, _: &[f64], owners: &[usize], fitness: &mut [f64]) {
+                self.0 += owners.len();
+                fitness.iter_mut().for_each(|f| *f = 1.0);
+            }
+        }
+        let opt = LsoOptimizer::new(LsoConfig::default())?;
+        let mut fitness = vec![0.0, -1.0, -2.0];
+        let mut objective = Counting(0);
+        let mut history = crate::swarm::History::default();
+        let evaluations = opt.optimize(
+            &Space::euclidean(0),
+            &mut [],
+            &mut fitness,
+            None,
+            &mut objective,
+            &mut stream(1, Domain::Optimizer),
+            Some(&mut history),
+        );
+        assert_eq!((evaluations, objective.0), (0, 0));
+        assert_eq!(fitness, [0.0, -1.0, -2.0]);
+        assert!(history.0.is_empty());
+        assert_eq!(Space::euclidean(0).diversity(&[], 3), 0.0);
         Ok(())
     }
 

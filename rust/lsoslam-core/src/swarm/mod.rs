@@ -107,23 +107,23 @@ impl Space {
     /// Mean distance from the centroid (angles about the first row's value).
     pub(crate) fn diversity<'a>(&'a self, positions: &'a [f64], n: usize) -> f64 {
         let dims = self.dims();
-        if n == 0 {
+        if n == 0 || dims == 0 {
             return 0.0;
         }
         let rows = &positions[..n * dims];
         let first = &rows[..dims];
         // Each row's offset from the first row, dimension by dimension.
-        let offsets = |row: &'a [f64]| offsets(&self.circular, row, first);
+        let from_first = |row: &'a [f64]| offsets(&self.circular, row, first);
         let mut centre = vec![0.0; dims];
         for row in rows.chunks_exact(dims) {
-            for (c, o) in centre.iter_mut().zip(offsets(row)) {
+            for (c, o) in centre.iter_mut().zip(from_first(row)) {
                 *c += o;
             }
         }
         centre.iter_mut().for_each(|c| *c /= n as f64);
         rows.chunks_exact(dims)
             .map(|row| {
-                offsets(row)
+                from_first(row)
                     .zip(&centre)
                     .map(|(o, c)| {
                         let off = o - c;
@@ -170,14 +170,17 @@ pub(crate) fn bounding_box(
     let dims = space.dims();
     let mut low = vec![f64::INFINITY; dims];
     let mut high = vec![f64::NEG_INFINITY; dims];
+    if dims == 0 {
+        return (low, high);
+    }
     let best_row = &positions[best * dims..(best + 1) * dims];
     for row in positions[..n * dims].chunks_exact(dims) {
-        let offsets = offsets(&space.circular, row, best_row);
+        let about_best = offsets(&space.circular, row, best_row);
         for ((((v, b), circular), off), (lo, hi)) in row
             .iter()
             .zip(best_row)
             .zip(&space.circular)
-            .zip(offsets)
+            .zip(about_best)
             .zip(low.iter_mut().zip(high.iter_mut()))
         {
             let v = if *circular { b + off } else { *v };
@@ -246,9 +249,10 @@ mod tests {
         assert!((got - expected).abs() < 1e-12, "{got} vs {expected}");
     }
 
-    /// The summary's bits are those of the definitions written out directly: the centroid
-    /// and the distances each take the offsets from the first row afresh, and the mean is
-    /// over a collected list of the finite fitness values.
+    /// The summary's and the bounding box's bits are those of the definitions written out
+    /// directly with index loops: the centroid and the distances each take the offsets from
+    /// the first row afresh, the mean is over a collected list of the finite fitness values,
+    /// and the box wraps each heading about the best lion's.
     #[test]
     fn summary_equals_its_definitions_bit_for_bit() {
         let space = Space::pose();
@@ -297,6 +301,31 @@ mod tests {
             / n as f64;
         let finite: Vec<f64> = fitness.iter().copied().filter(|f| f.is_finite()).collect();
         let mean = finite.iter().sum::<f64>() / finite.len() as f64;
+
+        // The bounding box about lion 7, angles about its heading.
+        let best = 7;
+        let mut low = [f64::INFINITY; 3];
+        let mut high = [f64::NEG_INFINITY; 3];
+        for i in 0..n {
+            for d in 0..dims {
+                let v = if space.circular[d] {
+                    positions[best * dims + d]
+                        + wrap_angle(positions[i * dims + d] - positions[best * dims + d])
+                } else {
+                    positions[i * dims + d]
+                };
+                low[d] = low[d].min(v);
+                high[d] = high[d].max(v);
+            }
+        }
+        let (box_low, box_high) = bounding_box(&space, &positions, n, best);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&box_low), bits(&low));
+        assert_eq!(bits(&box_high), bits(&high));
+        assert!(
+            high[2] > std::f64::consts::PI,
+            "the heading box crosses the branch cut"
+        );
 
         let state = summarise(&space, &positions, &fitness, 4, 99);
         assert_eq!(state.diversity.to_bits(), diversity.to_bits());
