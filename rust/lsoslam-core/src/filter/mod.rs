@@ -598,11 +598,9 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             self.materialise();
             None
         };
+        // The update leaves `heading_trig` either current (FastSLAM 1.0 keeps the poses;
+        // FastSLAM 2.0 computes it for its new ones) or empty, for `begin_segment` to fill.
         let outcome = self.update_particles(observations, snapshot, pending);
-        if self.config.proposal == Proposal::Optimal {
-            // The update sampled new poses.
-            self.heading_trig.clear();
-        }
         self.begin_segment();
         outcome
     }
@@ -690,22 +688,47 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     .and_then(|a| a.known.first())
                     .map(|k| k.1)
                     .filter(|_| self.particles.len() >= PREFETCH_MIN_PARTICLES);
-                for_each_particle_ahead(
-                    self.pool.as_deref(),
-                    parallel,
-                    &mut self.particles,
-                    &mut self.log_weights,
-                    |ahead: &Particle, levels: u32| {
-                        if let Some(slot) = first_slot {
-                            ahead.map.prefetch(slot, levels);
-                        }
-                    },
-                    |i, p, log_w| {
-                        let frame = pending.as_ref().and_then(|pd| pd.apply_to(p, trig[i]));
-                        let mut rng = streams.get(i as u64);
-                        count(step.apply(p, log_w, &mut rng, associations[i], frame));
-                    },
-                )
+                let prefetch = |ahead: &Particle, levels: u32| {
+                    if let Some(slot) = first_slot {
+                        ahead.map.prefetch(slot, levels);
+                    }
+                };
+                let update = |i: usize, p: &mut Particle, log_w: &mut f64| {
+                    let frame = pending.as_ref().and_then(|pd| pd.apply_to(p, trig[i]));
+                    let mut rng = streams.get(i as u64);
+                    count(step.apply(p, log_w, &mut rng, associations[i], frame));
+                };
+                let (pool, particles) = (self.pool.as_deref(), &mut self.particles);
+                let log_weights = &mut self.log_weights;
+                if step.proposal == Proposal::Optimal {
+                    // FastSLAM 2.0 sampled new poses: their sines and cosines, which rotate the
+                    // next segment's shared prediction, are taken here while each pose is in
+                    // this core's cache, rather than in a pass of their own. Resampling
+                    // reorders them with the particles.
+                    let next_trig = map_particles_ahead(
+                        pool,
+                        parallel,
+                        particles,
+                        log_weights,
+                        prefetch,
+                        |i, p, w| {
+                            update(i, p, w);
+                            crate::trig::sin_cos(p.pose[2])
+                        },
+                    );
+                    self.heading_trig = next_trig;
+                } else {
+                    // FastSLAM 1.0's update leaves the poses, and their sines and cosines, as
+                    // they were.
+                    for_each_particle_ahead(
+                        pool,
+                        parallel,
+                        particles,
+                        log_weights,
+                        prefetch,
+                        update,
+                    );
+                }
             }
             Some(swarm) => {
                 // LSO / GFA-FastSLAM 2.0: sample every particle, move the samples as a swarm,
@@ -755,6 +778,8 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                         count(proposed.failures + step.finish(p, log_w, pose, increment, assoc));
                     },
                 );
+                // The poses moved.
+                self.heading_trig.clear();
             }
         }
         self.stats.skipped_ekf_steps += skipped.into_inner();
@@ -1572,8 +1597,28 @@ fn for_each_particle_ahead<T, A, F>(
     A: Fn(&Particle, u32) + Send + Sync,
     F: Fn(usize, &mut Particle, &mut T) + Send + Sync,
 {
+    // `()` results: the vectors hold no memory.
+    map_particles_ahead(pool, parallel, particles, log_weights, ahead, f);
+}
+
+/// [`for_each_particle_ahead`] that keeps `f`'s result for every particle, in particle order.
+fn map_particles_ahead<T, R, A, F>(
+    pool: Option<&rayon::ThreadPool>,
+    parallel: bool,
+    particles: &mut [Particle],
+    log_weights: &mut [T],
+    ahead: A,
+    f: F,
+) -> Vec<R>
+where
+    T: Send,
+    R: Send,
+    A: Fn(&Particle, u32) + Send + Sync,
+    F: Fn(usize, &mut Particle, &mut T) -> R + Send + Sync,
+{
     let run = |start: usize, ps: &mut [Particle], ws: &mut [T]| {
         debug_assert_eq!(ps.len(), ws.len());
+        let mut out = Vec::with_capacity(ps.len());
         for k in 0..ps.len().min(ws.len()) {
             if let Some(p) = ps.get(k + 2) {
                 ahead(p, 0);
@@ -1581,20 +1626,23 @@ fn for_each_particle_ahead<T, A, F>(
             if let Some(p) = ps.get(k + 1) {
                 ahead(p, 1);
             }
-            f(start + k, &mut ps[k], &mut ws[k]);
+            out.push(f(start + k, &mut ps[k], &mut ws[k]));
         }
+        out
     };
     if !parallel {
-        run(0, particles, log_weights);
-        return;
+        return run(0, particles, log_weights);
     }
+    let n = particles.len();
     let chunks = particles
         .chunks_mut(MIN_TASK)
         .zip(log_weights.chunks_mut(MIN_TASK));
-    let work = || {
-        fork::map_chunks(chunks, |c, (ps, ws)| run(c * MIN_TASK, ps, ws));
-    };
-    in_pool(pool, work)
+    let work = || fork::map_chunks(chunks, |c, (ps, ws)| run(c * MIN_TASK, ps, ws));
+    let mut out = Vec::with_capacity(n);
+    for part in in_pool(pool, work) {
+        out.extend(part);
+    }
+    out
 }
 
 fn map_particles<T, F>(
@@ -1769,6 +1817,61 @@ mod tests {
             .iter_mut()
             .for_each(|w| *w = f64::NEG_INFINITY);
         Ok(f)
+    }
+
+    /// After every FastSLAM 2.0 update, the heading trigonometry the next segment rotates
+    /// its prediction with is that of each particle's own final heading: computed inside the
+    /// update's pass and reordered by resampling (always or never resampling, on one and two
+    /// threads, in the parallel path's chunks and its remainder), and absent after a swarm
+    /// step until the segment begins.
+    #[test]
+    fn update_leaves_the_final_headings_trigonometry() -> Result<()> {
+        let model = Bicycle::new(4.0)?;
+        let lso = SwarmStep::Lso(crate::swarm::lso::LsoOptimizer::new(
+            crate::swarm::lso::LsoConfig {
+                iterations: 2,
+                ..Default::default()
+            },
+        )?);
+        for (n, threads, neff_threshold, optimizer) in [
+            (40, 1, 1.0, None),
+            (40, 1, 0.0, None),
+            (PARALLEL_MIN_UPDATE + 3, 2, 1.0, None),
+            (PARALLEL_MIN_UPDATE + 3, 2, 0.0, None),
+            (40, 1, 1.0, Some(lso)),
+        ] {
+            let swarm = optimizer.is_some();
+            let config = FilterConfig::new(Proposal::Optimal)
+                .with_n_particles(n)?
+                .with_seed(3)
+                .with_threads(Some(threads))?
+                .with_neff_threshold(neff_threshold)?
+                .with_optimizer(optimizer);
+            let mut f = ParticleFilter::new(config, model)?;
+            let mut resampled = 0;
+            for k in 0..6 {
+                for _ in 0..3 {
+                    f.predict(&Control::new(3.0, 0.3), 0.025)?;
+                }
+                let z = [
+                    (Measurement::new(10.0 - f64::from(k) * 0.2, 0.4), 0),
+                    (Measurement::new(7.0, -0.9 + f64::from(k) * 0.05), 1),
+                ];
+                resampled += usize::from(f.update(&z)?.resampled);
+                // begin_segment has run: the trigonometry is present either way.
+                assert_eq!(f.heading_trig.len(), n);
+                for (i, (p, trig)) in f.particles.iter().zip(&f.heading_trig).enumerate() {
+                    let want = crate::trig::sin_cos(p.pose[2]);
+                    assert_eq!(
+                        (trig.0.to_bits(), trig.1.to_bits()),
+                        (want.0.to_bits(), want.1.to_bits()),
+                        "n = {n}, update {k}, particle {i}, swarm {swarm}"
+                    );
+                }
+            }
+            assert_eq!(resampled > 0, neff_threshold > 0.0, "n = {n}");
+        }
+        Ok(())
     }
 
     /// FastSLAM 1.0's segment prediction (256-particle chunks, four lanes, the remainder)
