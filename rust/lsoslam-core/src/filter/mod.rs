@@ -172,9 +172,10 @@ pub struct ParticleFilter<M: MotionModel = Bicycle> {
     /// particles are materialised from it at the next update. Always empty in FastSLAM 1.0.
     pending: SharedPrediction,
     /// `(sin, cos)` of each particle's stored heading: a pure function of `particles`, so it
-    /// never needs saving. Current whenever no update is in progress (`begin_segment`
-    /// recomputes it after an update, a reset or a restore; FastSLAM 1.0's prediction keeps
-    /// it in step).
+    /// never needs saving. Current whenever no update is in progress: FastSLAM 2.0's update
+    /// pass computes it for the new poses and resampling reorders it; after a swarm step, a
+    /// reset or a restore it is cleared and `begin_segment` recomputes it; FastSLAM 1.0's
+    /// prediction keeps it in step.
     heading_trig: Vec<(f64, f64)>,
     /// FastSLAM 2.0: moments of the particles and weights as the last update left them.
     moments: Option<SegmentMoments>,
@@ -258,6 +259,14 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     fn begin_segment(&mut self) {
         let parallel = self.parallel(PARALLEL_MIN_UPDATE);
         let pool = self.pool.as_deref();
+        debug_assert!(
+            self.heading_trig.len() != self.particles.len()
+                || self.heading_trig.iter().zip(&self.particles).all(|(t, p)| {
+                    let want = crate::trig::sin_cos(p.pose[2]);
+                    (t.0.to_bits(), t.1.to_bits()) == (want.0.to_bits(), want.1.to_bits())
+                }),
+            "heading trigonometry of the right length but stale"
+        );
         if self.heading_trig.len() != self.particles.len() {
             let particles = &self.particles;
             self.heading_trig = chunk_results(pool, parallel, particles.len(), |range| {
@@ -1822,8 +1831,8 @@ mod tests {
     /// After every FastSLAM 2.0 update, the heading trigonometry the next segment rotates
     /// its prediction with is that of each particle's own final heading: computed inside the
     /// update's pass and reordered by resampling (always or never resampling, on one and two
-    /// threads, in the parallel path's chunks and its remainder), and absent after a swarm
-    /// step until the segment begins.
+    /// threads, in the parallel path's chunks and its remainder), and recomputed by the
+    /// segment's start after a swarm step has moved the poses.
     #[test]
     fn update_leaves_the_final_headings_trigonometry() -> Result<()> {
         let model = Bicycle::new(4.0)?;
@@ -1858,6 +1867,8 @@ mod tests {
                     (Measurement::new(7.0, -0.9 + f64::from(k) * 0.05), 1),
                 ];
                 resampled += usize::from(f.update(&z)?.resampled);
+                // From the second update on, both landmarks are mapped and the swarm moves.
+                assert_eq!(!f.swarm_history().is_empty(), swarm && k > 0, "update {k}");
                 // begin_segment has run: the trigonometry is present either way.
                 assert_eq!(f.heading_trig.len(), n);
                 for (i, (p, trig)) in f.particles.iter().zip(&f.heading_trig).enumerate() {
