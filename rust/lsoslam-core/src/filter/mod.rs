@@ -714,7 +714,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     // next segment's shared prediction, are taken here while each pose is in
                     // this core's cache, rather than in a pass of their own. Resampling
                     // reorders them with the particles.
-                    let next_trig = map_particles_ahead(
+                    self.heading_trig = map_particles_ahead(
                         pool,
                         parallel,
                         particles,
@@ -725,7 +725,6 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                             crate::trig::sin_cos(p.pose[2])
                         },
                     );
-                    self.heading_trig = next_trig;
                 } else {
                     // FastSLAM 1.0's update leaves the poses, and their sines and cosines, as
                     // they were.
@@ -1647,11 +1646,7 @@ where
         .chunks_mut(MIN_TASK)
         .zip(log_weights.chunks_mut(MIN_TASK));
     let work = || fork::map_chunks(chunks, |c, (ps, ws)| run(c * MIN_TASK, ps, ws));
-    let mut out = Vec::with_capacity(n);
-    for part in in_pool(pool, work) {
-        out.extend(part);
-    }
-    out
+    concat_parts(in_pool(pool, work), n)
 }
 
 fn map_particles<T, F>(
@@ -1687,8 +1682,14 @@ where
             .map(|(k, x)| f(first + k, x))
             .collect::<Vec<T>>()
     });
-    // One block copy per chunk (`append`), not a move per item through `flatten`.
-    let mut out = Vec::with_capacity(parts.iter().map(Vec::len).sum());
+    let n = parts.iter().map(Vec::len).sum();
+    concat_parts(parts, n)
+}
+
+/// The chunks' results as one vector of `n`: one block copy per chunk (`append`), not a move
+/// per item through `flatten`.
+fn concat_parts<T>(parts: Vec<Vec<T>>, n: usize) -> Vec<T> {
+    let mut out = Vec::with_capacity(n);
     for mut part in parts {
         out.append(&mut part);
     }

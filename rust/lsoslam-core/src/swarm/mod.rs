@@ -105,7 +105,7 @@ impl Space {
     }
 
     /// Mean distance from the centroid (angles about the first row's value).
-    pub(crate) fn diversity<'a>(&'a self, positions: &'a [f64], n: usize) -> f64 {
+    pub(crate) fn diversity(&self, positions: &[f64], n: usize) -> f64 {
         let dims = self.dims();
         if n == 0 || dims == 0 {
             return 0.0;
@@ -113,17 +113,16 @@ impl Space {
         let rows = &positions[..n * dims];
         let first = &rows[..dims];
         // Each row's offset from the first row, dimension by dimension.
-        let from_first = |row: &'a [f64]| offsets(&self.circular, row, first);
         let mut centre = vec![0.0; dims];
         for row in rows.chunks_exact(dims) {
-            for (c, o) in centre.iter_mut().zip(from_first(row)) {
+            for (c, o) in centre.iter_mut().zip(offsets(&self.circular, row, first)) {
                 *c += o;
             }
         }
         centre.iter_mut().for_each(|c| *c /= n as f64);
         rows.chunks_exact(dims)
             .map(|row| {
-                from_first(row)
+                offsets(&self.circular, row, first)
                     .zip(&centre)
                     .map(|(o, c)| {
                         let off = o - c;
