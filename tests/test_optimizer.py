@@ -1,5 +1,8 @@
-"""LsoOptimizer and GfaOptimizer: standalone optimisation, validation, and as the swarm step of
-LSO- and GFA-FastSLAM 2.0."""
+"""The swarm optimisers (LSO, GFA, PSO): standalone optimisation, validation, defaults from the
+core, and as the swarm step of the swarm FastSLAM 2.0 variants."""
+
+import inspect
+import pickle
 
 import numpy as np
 import pytest
@@ -112,7 +115,7 @@ def short_log(paper_log):
     return truncate_log(paper_log, 2000)
 
 
-@pytest.mark.parametrize("make", [lambda: lsoslam.LsoOptimizer(iterations=0), lambda: lsoslam.GfaOptimizer(iterations=0)])
+@pytest.mark.parametrize("make", [lambda: lsoslam.LsoOptimizer(iterations=0), lambda: lsoslam.GfaOptimizer(iterations=0), lambda: lsoslam.PsoOptimizer(iterations=0)])
 @pytest.mark.parametrize("weighting", ["sample", "marginal"])
 def test_zero_iterations_is_fastslam2_bit_for_bit(short_log, make, weighting):
     plain = lsoslam.FastSlam2(40, seed=3, weighting=weighting).run(short_log)
@@ -121,7 +124,7 @@ def test_zero_iterations_is_fastslam2_bit_for_bit(short_log, make, weighting):
         np.testing.assert_array_equal(getattr(plain, field), getattr(swarm, field))
 
 
-@pytest.mark.parametrize("make,name", [(lambda s: lsoslam.LsoOptimizer(iterations=3, seed=s), "lso-fastslam2"), (lambda s: lsoslam.GfaOptimizer(iterations=3, seed=s), "gfa-fastslam2")])
+@pytest.mark.parametrize("make,name", [(lambda s: lsoslam.LsoOptimizer(iterations=3, seed=s), "lso-fastslam2"), (lambda s: lsoslam.GfaOptimizer(iterations=3, seed=s), "gfa-fastslam2"), (lambda s: lsoslam.PsoOptimizer(iterations=3, seed=s), "pso-fastslam2")])
 def test_swarm_filters_run_deterministically_and_differ_from_fastslam2(short_log, make, name):
     plain = lsoslam.FastSlam2(40, seed=3).run(short_log)
     a = lsoslam.FastSlam2(40, seed=3, optimizer=make(1)).run(short_log)
@@ -132,3 +135,70 @@ def test_swarm_filters_run_deterministically_and_differ_from_fastslam2(short_log
     assert not np.array_equal(a.estimates, plain.estimates)
     err = lsoslam.metrics.evaluate(short_log, a)["mean_localization_error"]
     assert err < 10.0
+
+
+OPTIMIZERS = [lsoslam.LsoOptimizer, lsoslam.GfaOptimizer, lsoslam.PsoOptimizer]
+
+
+@pytest.mark.parametrize("cls", OPTIMIZERS)
+def test_signature_defaults_are_the_cores(cls):
+    """Every parameter the core reads is in the Python signature, with the core's default."""
+    signature = inspect.signature(cls.__init__).parameters
+    core = lsoslam._core.optimizer_defaults(cls.name)
+    assert [k for k in signature if k != "self"] == list(core)
+    for key, value in core.items():
+        assert signature[key].default == value, key
+        assert getattr(cls(), key) == value
+
+
+@pytest.mark.parametrize("cls,size", [(lsoslam.LsoOptimizer, "n_lions"), (lsoslam.GfaOptimizer, "population"), (lsoslam.PsoOptimizer, "swarm_size")])
+def test_every_optimizer_minimizes_and_a_seed_fixes_the_result(cls, size):
+    lower, upper = -5 * np.ones(3), 5 * np.ones(3)
+    start = np.min(sphere(np.random.default_rng(0).uniform(lower, upper, (30, 3))))
+    res = cls(iterations=150, seed=2, **{size: 30}).minimize(sphere, lower, upper)
+    assert res.fun < 1e-2 < start
+    assert (np.diff(res.history["best"]) <= 0).all()
+    again = cls(iterations=150, seed=2, **{size: 30}).minimize("sphere", lower, upper)
+    np.testing.assert_array_equal(res.x, again.x)
+    other = cls(iterations=150, seed=3, **{size: 30}).minimize("sphere", lower, upper)
+    assert not np.array_equal(res.x, other.x)
+
+
+@pytest.mark.parametrize(
+    "kwargs,word",
+    [
+        ({"swarm_size": 1}, "swarm_size"),
+        ({"inertia": 1.5}, "inertia"),
+        ({"cognitive": -1.0}, "cognitive"),
+        ({"social": float("nan")}, "social"),
+        ({"velocity_fraction": 0.0}, "velocity_fraction"),
+        ({"iterations": -1}, "iterations"),
+        ({"iterations": 2.5}, "iterations"),
+        ({"inertia": True}, "inertia"),
+        ({"inertia": "high"}, "inertia"),
+        ({"seed": 2**64}, "seed"),
+    ],
+)
+def test_pso_rejects_bad_parameters_by_name(kwargs, word):
+    with pytest.raises(ValueError, match=word):
+        lsoslam.PsoOptimizer(**kwargs)
+
+
+def test_unknown_parameters_and_names_are_refused():
+    with pytest.raises(TypeError):
+        lsoslam.PsoOptimizer(n_lions=3)  # a Python signature: not PSO's parameter
+    with pytest.raises(ValueError, match="n_lions"):
+        lsoslam._core.SwarmOptimizer("pso", {"n_lions": 3})
+    with pytest.raises(ValueError, match="optimizer"):
+        lsoslam._core.SwarmOptimizer("bees", {})
+    assert lsoslam._core.optimizer_names() == ["lso", "gfa", "pso"]
+
+
+@pytest.mark.parametrize("cls", OPTIMIZERS)
+def test_optimizers_pickle_compare_and_print(cls):
+    opt = cls(iterations=4, seed=9)
+    back = pickle.loads(pickle.dumps(opt))
+    assert back == opt and back is not opt
+    assert back != cls(iterations=5, seed=9)
+    assert repr(back).startswith(f"{cls.__name__}(") and "iterations=4" in repr(back)
+    assert back.parameters == {**cls.defaults(), "iterations": 4, "seed": 9}

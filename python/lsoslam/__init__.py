@@ -17,7 +17,7 @@ from ._core import DegenerateWeightsError, WaypointUnreachableError, __version__
 from .ekf_slam import EkfSlam
 from .filters import FastSlam1, FastSlam2
 from .log import Log
-from .optimizer import GfaOptimizer, LsoOptimizer, OptimizeResult
+from .optimizer import GfaOptimizer, LsoOptimizer, OptimizeResult, PsoOptimizer, SwarmOptimizer
 from .result import RunResult
 from .simulator import Simulator
 
@@ -30,6 +30,8 @@ __all__ = [
     "GfaOptimizer",
     "LsoOptimizer",
     "OptimizeResult",
+    "PsoOptimizer",
+    "SwarmOptimizer",
     "Log",
     "RunResult",
     "Simulator",

@@ -73,25 +73,17 @@ def new_landmark(pose_: Array, z: Array, observation_noise: Array) -> tuple[Arra
 def resample(weights: Array, scheme: str, uniforms: Array) -> npt.NDArray[np.int64]: ...
 def pose_nees(errors: Array, covariances: Array) -> Array: ...
 
-class LsoOptimizer:
-    def __init__(
-        self,
-        n_lions: int,
-        iterations: int,
-        mode: str,
-        variant: str,
-        adult_fraction: float,
-        step_fraction: float,
-        crossover: float,
-        king_step_fraction: float,
-        king_step_max: float,
-        seed: int,
-    ) -> None: ...
+class SwarmOptimizer:
+    """A core swarm optimiser built by name ("lso", "gfa", "pso") from its parameters."""
+
+    def __init__(self, name: str, params: dict[str, Any]) -> None: ...
+    @property
+    def name(self) -> str: ...
     def minimize_builtin(self, name: str, lower: Array, upper: Array) -> dict[str, Any]: ...
     def minimize_callable(self, f: Any, lower: Array, upper: Array, observer: Any = None) -> dict[str, Any]: ...
 
-class GfaOptimizer:
-    def __init__(self, iterations: int, attraction: float, rotation: float, min_radius: float, seed: int) -> None: ...
+def optimizer_defaults(name: str) -> dict[str, Any]: ...
+def optimizer_names() -> list[str]: ...
 
 class EkfSlam:
     def __init__(

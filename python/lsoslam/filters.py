@@ -10,7 +10,7 @@ import numpy as np
 from . import _core
 from ._validate import as_array, as_choice, as_float, as_int, as_noise, as_observations, as_seed
 from .log import Log
-from .optimizer import GfaOptimizer, LsoOptimizer
+from .optimizer import SwarmOptimizer
 from .result import RunResult
 
 RESAMPLING_SCHEMES = ("systematic", "stratified", "multinomial", "residual")
@@ -64,8 +64,8 @@ class _ParticleFilter:
         self.start_pose = None if start_pose is None else as_array(start_pose, "start_pose", (3,))
         self.n_threads = None if n_threads is None else as_int(n_threads, "n_threads", minimum=1, maximum=1024)
         self.weighting = as_choice(weighting, "weighting", ("sample", "marginal"))
-        if optimizer is not None and not isinstance(optimizer, (LsoOptimizer, GfaOptimizer)):
-            raise ValueError(f"optimizer: expected an lsoslam.LsoOptimizer, an lsoslam.GfaOptimizer or None, got {type(optimizer).__name__}")
+        if optimizer is not None and not isinstance(optimizer, SwarmOptimizer):
+            raise ValueError(f"optimizer: expected an lsoslam swarm optimizer (LsoOptimizer, GfaOptimizer, PsoOptimizer) or None, got {type(optimizer).__name__}")
         self.optimizer = optimizer
         self.swarm_fitness = as_choice(swarm_fitness, "swarm_fitness", ("likelihood", "posterior"))
         self.data_association = as_choice(data_association, "data_association", ("known", "ml"))
@@ -187,10 +187,11 @@ class _ParticleFilter:
 
     @property
     def algorithm(self) -> str:
-        """``"fastslam1"``, ``"fastslam2"``, ``"lso-fastslam2"`` or ``"gfa-fastslam2"``."""
+        """``"fastslam1"``, ``"fastslam2"``, or ``"{optimizer.name}-fastslam2"`` with a swarm
+        step (``"lso-fastslam2"``, ``"gfa-fastslam2"``, ``"pso-fastslam2"``)."""
         if self.optimizer is None:
             return self._algorithm
-        return ("lso-" if isinstance(self.optimizer, LsoOptimizer) else "gfa-") + self._algorithm
+        return f"{self.optimizer.name}-{self._algorithm}"
 
     # -- step by step -----------------------------------------------------------------
 
@@ -343,9 +344,9 @@ class FastSlam2(_ParticleFilter):
         ``"sample"`` (default): ``likelihood * prior / proposal`` at the sampled pose
         (Bailey's code). ``"marginal"``: the marginal likelihood of Probabilistic Robotics
         Table 13.3.
-    optimizer : LsoOptimizer or GfaOptimizer, optional
-        A swarm step after importance sampling: LSO-FastSLAM 2.0 (the paper's algorithm) or
-        GFA-FastSLAM 2.0. The sampled poses are the population, each particle's fitness is
+    optimizer : LsoOptimizer, GfaOptimizer or PsoOptimizer, optional
+        A swarm step after importance sampling: LSO-FastSLAM 2.0 (the paper's algorithm),
+        GFA-FastSLAM 2.0 or PSO-FastSLAM 2.0. The sampled poses are the population, each particle's fitness is
         the log-likelihood of this update's observations under its own map; after the
         swarm the weights are recomputed at the final poses, then the landmarks are updated
         there and the set resampled. With ``iterations=0`` the filter is FastSLAM 2.0

@@ -1,27 +1,28 @@
-"""Swarm optimisers: the lion swarm (``LsoOptimizer``) and the GFA step (``GfaOptimizer``).
+"""Swarm optimisers: the lion swarm (``LsoOptimizer``), the GFA step (``GfaOptimizer``) and
+a standard particle swarm (``PsoOptimizer``).
 
-Both run as the swarm step of LSO- and GFA-FastSLAM 2.0 (``FastSlam2(optimizer=...)``), and
-``LsoOptimizer`` also as a general optimiser (:meth:`LsoOptimizer.minimize`).
+Each runs as the swarm step of a swarm FastSLAM 2.0 (``FastSlam2(optimizer=...)``) and as a
+general optimiser (:meth:`SwarmOptimizer.minimize`). The core validates every parameter and
+owns the defaults; the signatures below read them from it.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from . import _core
-from ._validate import as_array, as_choice, as_float, as_int, as_seed
+from ._validate import as_array
 
 BUILTIN_OBJECTIVES = ("sphere", "rosenbrock", "rastrigin", "ackley")
 
 
 @dataclass(frozen=True)
 class OptimizeResult:
-    """What :meth:`LsoOptimizer.minimize` found.
+    """What :meth:`SwarmOptimizer.minimize` found.
 
     Attributes
     ----------
@@ -30,7 +31,7 @@ class OptimizeResult:
     fun : float
         The objective at ``x``.
     history : dict of ndarray, each shape (iterations,)
-        ``best`` and ``mean`` objective of the pride and its ``diversity`` (mean distance
+        ``best`` and ``mean`` objective of the population and its ``diversity`` (mean distance
         from the centroid) after each iteration.
     evaluations : int
         Objective evaluations, including the initial pride.
@@ -42,7 +43,99 @@ class OptimizeResult:
     evaluations: int
 
 
-class LsoOptimizer:
+class SwarmOptimizer:
+    """Base of the swarm optimisers: a core optimiser built by name from its parameters.
+
+    Parameters are validated by the core (a value out of its domain is a ``ValueError``
+    naming it) and read back as attributes (``opt.iterations``). Subclasses only declare
+    their signature; :meth:`defaults` gives the core's defaults.
+    """
+
+    #: The core's name of the optimiser; the filter's algorithm is ``f"{name}-fastslam2"``.
+    name: ClassVar[str] = ""
+
+    def __init__(self, **params: Any) -> None:
+        self._params = dict(params)
+        self._core = _core.SwarmOptimizer(self.name, self._params)
+
+    @classmethod
+    def defaults(cls) -> dict:
+        """The core's default parameters, by name."""
+        return dict(_core.optimizer_defaults(cls.name))
+
+    @property
+    def parameters(self) -> dict:
+        """The parameters this optimiser was built with (unset ones at their defaults)."""
+        return {**self.defaults(), **self._params}
+
+    def __getattr__(self, key: str) -> Any:
+        params = self.__dict__.get("_params")
+        if params is not None and key in self.defaults():
+            return params.get(key, self.defaults()[key])
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {key!r}")
+
+    def minimize(
+        self,
+        f: str | Callable[[np.ndarray], Any],
+        lower: Any,
+        upper: Any,
+        observer: Callable[[dict], None] | None = None,
+    ) -> OptimizeResult:
+        """Minimise ``f`` over the box ``[lower, upper]``.
+
+        Parameters
+        ----------
+        f : str or callable
+            A built-in objective evaluated in Rust (``"sphere"``, ``"rosenbrock"``,
+            ``"rastrigin"``, ``"ackley"``), or a callable taking an ``(n, D)`` array of
+            candidates and returning ``(n,)`` objective values.
+        lower, upper : array_like, shape (D,)
+            The search box (finite, ``lower < upper``); the initial population is uniform in
+            it and moves are clipped to it.
+        observer : callable, optional
+            Called after every iteration with a dict ``iteration, best_fitness,
+            mean_fitness, diversity, evaluations`` (fitness is minus the objective).
+            Python callables only.
+
+        Returns
+        -------
+        OptimizeResult
+        """
+        lo = as_array(lower, "lower", (None,))
+        hi = as_array(upper, "upper", (lo.shape[0],))
+        if isinstance(f, str):
+            if observer is not None:
+                raise ValueError("observer: only supported with a Python callable objective")
+            out = self._core.minimize_builtin(f, lo, hi)
+        elif callable(f):
+            out = self._core.minimize_callable(_checked_objective(f), lo, hi, observer)
+        else:
+            raise ValueError(f"f: expected a callable or one of {BUILTIN_OBJECTIVES}, got {f!r}")
+        history = {k: out[k] for k in ("best", "mean", "diversity")}
+        return OptimizeResult(x=out["x"], fun=float(out["fun"]), history=history, evaluations=int(out["evaluations"]))
+
+    def __getstate__(self) -> dict:
+        return dict(self._params)
+
+    def __setstate__(self, state: dict) -> None:
+        SwarmOptimizer.__init__(self, **state)
+
+    def __eq__(self, other: object) -> bool:
+        return type(other) is type(self) and other.parameters == self.parameters  # type: ignore[attr-defined]
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.parameters.items())
+        return f"{type(self).__name__}({args})"
+
+
+_LSO = _core.optimizer_defaults("lso")
+_GFA = _core.optimizer_defaults("gfa")
+_PSO = _core.optimizer_defaults("pso")
+
+
+class LsoOptimizer(SwarmOptimizer):
     """Lion swarm optimisation (Liu et al.; the paper's Sections 3 and 4).
 
     Parameters
@@ -52,8 +145,7 @@ class LsoOptimizer:
         pride is the particle set and this is not used.
     iterations : int
         Iterations ``T`` (>= 0). Default 10; 0 makes ``FastSlam2(optimizer=...)`` exactly
-        FastSLAM 2.0. The paper gives no value; 10 inner iterations cost about as much as
-        the FastSLAM 2.0 update itself at 100 particles.
+        FastSLAM 2.0. The paper gives no value.
     mode : {"paper", "original"}
         ``"paper"`` (default): the paper's Section 4: king line search (eq. 10), lioness
         crossover (eqs. 11-12), cubs toward the king (eq. 13). ``"original"``: LSO as in the
@@ -77,99 +169,134 @@ class LsoOptimizer:
         Seed of the optimiser's stream.
     """
 
+    name = "lso"
+
     def __init__(
         self,
-        n_lions: int = 30,
-        iterations: int = 10,
+        n_lions: int = _LSO["n_lions"],
+        iterations: int = _LSO["iterations"],
         *,
-        mode: str = "paper",
-        variant: str = "faithful",
-        adult_fraction: float = 0.2,
-        step_fraction: float = 0.1,
-        crossover: float = 0.7,
-        king_step_fraction: float = 1e-4,
-        king_step_max: float = math.inf,
-        seed: int = 0,
+        mode: str = _LSO["mode"],
+        variant: str = _LSO["variant"],
+        adult_fraction: float = _LSO["adult_fraction"],
+        step_fraction: float = _LSO["step_fraction"],
+        crossover: float = _LSO["crossover"],
+        king_step_fraction: float = _LSO["king_step_fraction"],
+        king_step_max: float = _LSO["king_step_max"],
+        seed: int = _LSO["seed"],
     ) -> None:
-        self.n_lions = as_int(n_lions, "n_lions", minimum=2, maximum=10_000_000)
-        self.iterations = as_int(iterations, "iterations", minimum=0, maximum=1_000_000)
-        self.mode = as_choice(mode, "mode", ("paper", "original"))
-        self.variant = as_choice(variant, "variant", ("faithful", "invariant"))
-        self.adult_fraction = as_float(adult_fraction, "adult_fraction", low=0.0, high=0.5)
-        self.step_fraction = as_float(step_fraction, "step_fraction", low=0.0, low_open=True)
-        self.crossover = as_float(crossover, "crossover", low=0.0, high=1.0)
-        self.king_step_fraction = as_float(king_step_fraction, "king_step_fraction", low=0.0, low_open=True)
-        if isinstance(king_step_max, bool) or not isinstance(king_step_max, (int, float)) or not king_step_max > 0:
-            raise ValueError(f"king_step_max: expected a number > 0 (inf allowed), got {king_step_max!r}")
-        self.king_step_max = float(king_step_max)
-        self.seed = as_seed(seed)
-        self._core = _core.LsoOptimizer(
-            self.n_lions,
-            self.iterations,
-            self.mode,
-            self.variant,
-            self.adult_fraction,
-            self.step_fraction,
-            self.crossover,
-            self.king_step_fraction,
-            self.king_step_max,
-            self.seed,
+        super().__init__(
+            n_lions=n_lions,
+            iterations=iterations,
+            mode=mode,
+            variant=variant,
+            adult_fraction=adult_fraction,
+            step_fraction=step_fraction,
+            crossover=crossover,
+            king_step_fraction=king_step_fraction,
+            king_step_max=king_step_max,
+            seed=seed,
         )
 
-    def minimize(
+
+class GfaOptimizer(SwarmOptimizer):
+    """The gravitational-field step of GFA-FastSLAM 2.0 (the paper's reference [33]).
+
+    **A reconstruction** from the paper's description, since [33]'s equations are not
+    public: the heaviest particle (the "central dust") attracts every other by a movement
+    factor ``lambda = attraction (1 - m_i / m_c) U(0, 1)`` and a rotation by
+    ``phi = rotation (T - t) / T U(-1, 1)`` about it; headings blend toward the centre's by
+    ``lambda``; a particle closer than ``min_radius`` is pushed out to it; a move is kept
+    only if it raises the particle's fitness (likelihood under its own map). In a filter the
+    masses are the particles' weights; in :meth:`minimize` the fitness rescaled between the
+    worst and the best member, the rotation acting in the plane of the first two dimensions.
+
+    Parameters
+    ----------
+    iterations : int
+        Iterations (>= 0). Default 5; 0 makes the filter exactly FastSLAM 2.0.
+    attraction : float
+        ``lambda0`` in [0, 1]. Default 0.5.
+    rotation : float
+        ``phi0`` (rad), >= 0. Default 0.2.
+    min_radius : float
+        Repulsion radius (m), >= 0. Default 0.01.
+    population : int
+        Population size for :meth:`minimize` (>= 2). Default 30; not used in a filter.
+    seed : int
+    """
+
+    name = "gfa"
+
+    def __init__(
         self,
-        f: str | Callable[[np.ndarray], Any],
-        lower: Any,
-        upper: Any,
-        observer: Callable[[dict], None] | None = None,
-    ) -> OptimizeResult:
-        """Minimise ``f`` over the box ``[lower, upper]``.
+        iterations: int = _GFA["iterations"],
+        *,
+        attraction: float = _GFA["attraction"],
+        rotation: float = _GFA["rotation"],
+        min_radius: float = _GFA["min_radius"],
+        population: int = _GFA["population"],
+        seed: int = _GFA["seed"],
+    ) -> None:
+        super().__init__(
+            iterations=iterations,
+            attraction=attraction,
+            rotation=rotation,
+            min_radius=min_radius,
+            population=population,
+            seed=seed,
+        )
 
-        Parameters
-        ----------
-        f : str or callable
-            A built-in objective evaluated in Rust (``"sphere"``, ``"rosenbrock"``,
-            ``"rastrigin"``, ``"ackley"``), or a callable taking an ``(n, D)`` array of
-            candidates and returning ``(n,)`` objective values.
-        lower, upper : array_like, shape (D,)
-            The search box (finite, ``lower < upper``); the initial pride is uniform in it
-            and moves are clipped to it.
-        observer : callable, optional
-            Called after every iteration with a dict ``iteration, best_fitness,
-            mean_fitness, diversity, evaluations`` (fitness is minus the objective).
-            Python callables only.
 
-        Returns
-        -------
-        OptimizeResult
-        """
-        lo = as_array(lower, "lower", (None,))
-        hi = as_array(upper, "upper", (lo.shape[0],))
-        if lo.shape[0] == 0 or (lo >= hi).any():
-            raise ValueError("lower, upper: expected at least one dimension and lower < upper in each")
-        with np.errstate(over="ignore"):
-            if not np.isfinite(hi - lo).all():
-                raise ValueError("lower, upper: expected a box whose width upper - lower is finite in each dimension")
-        if isinstance(f, str):
-            as_choice(f, "f", BUILTIN_OBJECTIVES)
-            if observer is not None:
-                raise ValueError("observer: only supported with a Python callable objective")
-            out = self._core.minimize_builtin(f, lo, hi)
-        elif callable(f):
-            out = self._core.minimize_callable(_checked_objective(f), lo, hi, observer)
-        else:
-            raise ValueError(f"f: expected a callable or one of {BUILTIN_OBJECTIVES}, got {f!r}")
-        history = {k: out[k] for k in ("best", "mean", "diversity")}
-        return OptimizeResult(x=out["x"], fun=float(out["fun"]), history=history, evaluations=int(out["evaluations"]))
+class PsoOptimizer(SwarmOptimizer):
+    """Particle swarm optimisation: the global-best swarm of Kennedy and Eberhart with Clerc
+    and Kennedy's constriction coefficients, as in the PSO-FastSLAM variants the paper cites
+    (its references 18 and 25).
 
-    def __getstate__(self) -> dict:
-        return {k: v for k, v in self.__dict__.items() if k != "_core"}
+    Each member keeps a velocity (zero at the start) and its best position ``p``; per
+    iteration and dimension ``v = w v + c1 r1 (p - x) + c2 r2 (g - x)``, clamped to
+    ``+-velocity_fraction (high - low)`` of the search box (the bounds, or the particle set's
+    bounding box), and ``x = x + v``; headings move on the circle. As a FastSLAM swarm step
+    the sampled poses are the swarm and the fitness is the likelihood under each particle's
+    own map, as for LSO; each particle ends at its best position.
 
-    def __setstate__(self, state: dict) -> None:
-        self.__init__(state.pop("n_lions"), state.pop("iterations"), **state)
+    Parameters
+    ----------
+    swarm_size : int
+        Swarm size for :meth:`minimize` (>= 2). Default 30; not used in a filter.
+    iterations : int
+        Iterations (>= 0). Default 10; 0 makes the filter exactly FastSLAM 2.0.
+    inertia : float
+        ``w`` in [0, 1]. Default 0.7298.
+    cognitive, social : float
+        ``c1`` and ``c2``, >= 0. Default 1.49618 each.
+    velocity_fraction : float
+        Velocity limit as a fraction of the search box, > 0. Default 0.2.
+    seed : int
+    """
 
-    def __repr__(self) -> str:
-        return f"LsoOptimizer(n_lions={self.n_lions}, iterations={self.iterations}, mode={self.mode!r}, variant={self.variant!r}, seed={self.seed})"
+    name = "pso"
+
+    def __init__(
+        self,
+        swarm_size: int = _PSO["swarm_size"],
+        iterations: int = _PSO["iterations"],
+        *,
+        inertia: float = _PSO["inertia"],
+        cognitive: float = _PSO["cognitive"],
+        social: float = _PSO["social"],
+        velocity_fraction: float = _PSO["velocity_fraction"],
+        seed: int = _PSO["seed"],
+    ) -> None:
+        super().__init__(
+            swarm_size=swarm_size,
+            iterations=iterations,
+            inertia=inertia,
+            cognitive=cognitive,
+            social=social,
+            velocity_fraction=velocity_fraction,
+            seed=seed,
+        )
 
 
 def _checked_objective(f: Callable[[np.ndarray], Any]) -> Callable[[np.ndarray], np.ndarray]:
@@ -184,44 +311,3 @@ def _checked_objective(f: Callable[[np.ndarray], Any]) -> Callable[[np.ndarray],
         return values.astype(np.float64, copy=False)
 
     return checked
-
-
-class GfaOptimizer:
-    """The gravitational-field step of GFA-FastSLAM 2.0 (the paper's reference [33]).
-
-    **A reconstruction** from the paper's description, since [33]'s equations are not
-    public: the heaviest particle (the "central dust") attracts every other by a movement
-    factor ``lambda = attraction (1 - m_i / m_c) U(0, 1)`` and a rotation by
-    ``phi = rotation (T - t) / T U(-1, 1)`` about it; headings blend toward the centre's by
-    ``lambda``; a particle closer than ``min_radius`` is pushed out to it; a move is kept
-    only if it raises the particle's fitness (likelihood under its own map).
-
-    Parameters
-    ----------
-    iterations : int
-        Iterations (>= 0). Default 5; 0 makes the filter exactly FastSLAM 2.0.
-    attraction : float
-        ``lambda0`` in [0, 1]. Default 0.5.
-    rotation : float
-        ``phi0`` (rad), >= 0. Default 0.2.
-    min_radius : float
-        Repulsion radius (m), >= 0. Default 0.01.
-    seed : int
-    """
-
-    def __init__(self, iterations: int = 5, *, attraction: float = 0.5, rotation: float = 0.2, min_radius: float = 0.01, seed: int = 0) -> None:
-        self.iterations = as_int(iterations, "iterations", minimum=0, maximum=1_000_000)
-        self.attraction = as_float(attraction, "attraction", low=0.0, high=1.0)
-        self.rotation = as_float(rotation, "rotation", low=0.0)
-        self.min_radius = as_float(min_radius, "min_radius", low=0.0)
-        self.seed = as_seed(seed)
-        self._core = _core.GfaOptimizer(self.iterations, self.attraction, self.rotation, self.min_radius, self.seed)
-
-    def __getstate__(self) -> dict:
-        return {k: v for k, v in self.__dict__.items() if k != "_core"}
-
-    def __setstate__(self, state: dict) -> None:
-        self.__init__(state.pop("iterations"), **state)
-
-    def __repr__(self) -> str:
-        return f"GfaOptimizer(iterations={self.iterations}, attraction={self.attraction}, rotation={self.rotation}, min_radius={self.min_radius}, seed={self.seed})"

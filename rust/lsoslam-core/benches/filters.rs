@@ -85,10 +85,10 @@ fn whole_runs(c: &mut Criterion) {
         match name {
             "lso" => LsoOptimizer::new(LsoConfig::default())
                 .ok()
-                .map(SwarmStep::Lso),
+                .map(SwarmStep::new),
             "gfa" => GfaOptimizer::new(GfaConfig::default())
                 .ok()
-                .map(SwarmStep::Gfa),
+                .map(SwarmStep::new),
             _ => None,
         }
     };

@@ -11,11 +11,11 @@ use lsoslam_core::{
 use std::time::Instant;
 fn main() -> lsoslam_core::Result<()> {
     let log = Simulator::new(SimConfig::paper().with_loops(2)?, Scenario::webmap(), 1)?.run()?;
-    let lso = SwarmStep::Lso(LsoOptimizer::new(LsoConfig {
+    let lso = SwarmStep::new(LsoOptimizer::new(LsoConfig {
         iterations: 10,
         ..LsoConfig::default()
     })?);
-    let gfa = SwarmStep::Gfa(GfaOptimizer::new(GfaConfig::default())?);
+    let gfa = SwarmStep::new(GfaOptimizer::new(GfaConfig::default())?);
     let particles = |default: usize| {
         std::env::args()
             .nth(2)

@@ -3,6 +3,7 @@
 use lsoslam_core::filter::{SwarmStep, Weighting};
 use lsoslam_core::swarm::gfa::{GfaConfig, GfaOptimizer};
 use lsoslam_core::swarm::lso::{LsoConfig, LsoOptimizer};
+use lsoslam_core::swarm::pso::{PsoConfig, PsoOptimizer};
 use lsoslam_core::{
     Bicycle, FilterConfig, Log, ParticleFilter, Proposal, Result, RunOutput, Scenario, SimConfig,
     Simulator,
@@ -57,12 +58,17 @@ fn zero_iterations_is_fastslam2_bit_for_bit() -> Result<()> {
             iterations: 0,
             ..LsoConfig::default()
         })?;
-        assert_eq!(plain, run(&log, Some(SwarmStep::Lso(lso)), weighting)?);
+        assert_eq!(plain, run(&log, Some(SwarmStep::new(lso)), weighting)?);
         let gfa = GfaOptimizer::new(GfaConfig {
             iterations: 0,
             ..GfaConfig::default()
         })?;
-        assert_eq!(plain, run(&log, Some(SwarmStep::Gfa(gfa)), weighting)?);
+        assert_eq!(plain, run(&log, Some(SwarmStep::new(gfa)), weighting)?);
+        let pso = PsoOptimizer::new(PsoConfig {
+            iterations: 0,
+            ..PsoConfig::default()
+        })?;
+        assert_eq!(plain, run(&log, Some(SwarmStep::new(pso)), weighting)?);
     }
     Ok(())
 }
@@ -72,13 +78,17 @@ fn swarm_steps_change_the_run_and_stay_finite() -> Result<()> {
     let log = log()?;
     let plain = run(&log, None, Weighting::Sample)?;
     for step in [
-        SwarmStep::Lso(LsoOptimizer::new(LsoConfig {
+        SwarmStep::new(LsoOptimizer::new(LsoConfig {
             iterations: 3,
             ..LsoConfig::default()
         })?),
-        SwarmStep::Gfa(GfaOptimizer::new(GfaConfig {
+        SwarmStep::new(GfaOptimizer::new(GfaConfig {
             iterations: 3,
             ..GfaConfig::default()
+        })?),
+        SwarmStep::new(PsoOptimizer::new(PsoConfig {
+            iterations: 3,
+            ..PsoConfig::default()
         })?),
     ] {
         let out = run(&log, Some(step.clone()), Weighting::Sample)?;

@@ -26,8 +26,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<filter::PyParticleFilter>()?;
     m.add_class::<ekf_slam::PyEkfSlam>()?;
     m.add_function(wrap_pyfunction!(ekf_slam::pcrb, m)?)?;
-    m.add_class::<optimizer::PyLsoOptimizer>()?;
-    m.add_class::<optimizer::PyGfaOptimizer>()?;
+    m.add_class::<optimizer::PySwarmOptimizer>()?;
+    m.add_function(wrap_pyfunction!(optimizer::optimizer_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(optimizer::optimizer_names, m)?)?;
     m.add_function(wrap_pyfunction!(simulator::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(simulator::sim_config, m)?)?;
     m.add_function(wrap_pyfunction!(simulator::webmap, m)?)?;

@@ -1,41 +1,179 @@
-//! `LsoOptimizer` and `GfaOptimizer`: the swarm optimisers, standalone and as the swarm step
-//! of a particle filter.
+//! The swarm optimisers, standalone and as the swarm step of a particle filter: one Python
+//! class, `SwarmOptimizer`, for every core optimiser behind `PopulationOptimizer`, built by
+//! name from a dict of parameters. Each optimiser is described once, in [`build`]: the
+//! same description reads the parameters and reports the core's defaults.
 
 use lsoslam_core::filter::SwarmStep;
 use lsoslam_core::swarm::gfa::{GfaConfig, GfaOptimizer};
-use lsoslam_core::swarm::lso::{LsoConfig, LsoMode, LsoOptimizer, Minimum};
-use lsoslam_core::swarm::{objectives, IterationState, Observer};
+use lsoslam_core::swarm::lso::{LsoConfig, LsoOptimizer};
+use lsoslam_core::swarm::pso::{PsoConfig, PsoOptimizer};
+use lsoslam_core::swarm::{objectives, IterationState, Minimum, Observer};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyReadonlyArray1, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBool, PyDict};
 
 use crate::convert::array1;
 use crate::errors::{value_error, IntoPyResult};
 
-/// The lion swarm optimiser.
-#[pyclass(name = "LsoOptimizer", module = "lsoslam._core", frozen)]
-pub struct PyLsoOptimizer {
-    pub inner: LsoOptimizer,
-}
+/// The optimisers by name: the core's, in the order the docs list them.
+const OPTIMIZERS: [&str; 3] = ["lso", "gfa", "pso"];
 
-/// The GFA step.
-#[pyclass(name = "GfaOptimizer", module = "lsoslam._core", frozen)]
-pub struct PyGfaOptimizer {
-    pub inner: GfaOptimizer,
+/// A swarm optimiser (LSO, GFA, PSO, ...) as Python sees it.
+#[pyclass(name = "SwarmOptimizer", module = "lsoslam._core", frozen)]
+pub struct PySwarmOptimizer {
+    pub step: SwarmStep,
 }
 
 /// The swarm step a Python optimiser object stands for.
 pub fn swarm_step(obj: &Bound<'_, PyAny>) -> PyResult<SwarmStep> {
-    if let Ok(lso) = obj.cast::<PyLsoOptimizer>() {
-        return Ok(SwarmStep::Lso(lso.get().inner.clone()));
+    match obj.cast::<PySwarmOptimizer>() {
+        Ok(o) => Ok(o.get().step.clone()),
+        Err(_) => Err(value_error(
+            "optimizer: expected an lsoslam swarm optimizer (LsoOptimizer, GfaOptimizer, PsoOptimizer) or None",
+        )),
     }
-    if let Ok(gfa) = obj.cast::<PyGfaOptimizer>() {
-        return Ok(SwarmStep::Gfa(gfa.get().inner.clone()));
+}
+
+/// Reads an optimiser's parameters from a dict, or (with `dict = None`) records the
+/// defaults it is asked for, so that one description serves both.
+struct Params<'py> {
+    dict: Option<Bound<'py, PyDict>>,
+    defaults: Bound<'py, PyDict>,
+    used: Vec<String>,
+}
+
+impl<'py> Params<'py> {
+    fn get<T>(&mut self, name: &str, default: T, expected: &str) -> PyResult<T>
+    where
+        T: for<'a> FromPyObject<'a, 'py> + IntoPyObject<'py> + Clone,
+    {
+        self.used.push(name.to_owned());
+        let Some(dict) = &self.dict else {
+            self.defaults.set_item(name, default.clone())?;
+            return Ok(default);
+        };
+        match dict.get_item(name)? {
+            None => Ok(default),
+            Some(v) if v.is_instance_of::<PyBool>() => Err(value_error(format!(
+                "{name}: expected {expected}, got {}",
+                v.repr()?
+            ))),
+            Some(v) => v.extract::<T>().map_err(|_| {
+                let shown = v.repr().map(|r| r.to_string()).unwrap_or_default();
+                value_error(format!("{name}: expected {expected}, got {shown}"))
+            }),
+        }
     }
-    Err(value_error(
-        "optimizer: expected an lsoslam.LsoOptimizer, an lsoslam.GfaOptimizer or None",
-    ))
+
+    fn int(&mut self, name: &str, default: usize) -> PyResult<usize> {
+        self.get(name, default, "an integer >= 0")
+    }
+
+    fn seed(&mut self, default: u64) -> PyResult<u64> {
+        self.get("seed", default, "an integer in [0, 2**64)")
+    }
+
+    fn number(&mut self, name: &str, default: f64) -> PyResult<f64> {
+        self.get(name, default, "a real number")
+    }
+
+    fn choice<T: std::str::FromStr<Err = lsoslam_core::Error>>(
+        &mut self,
+        name: &str,
+        default: &str,
+    ) -> PyResult<T> {
+        let text: String = self.get(name, default.to_owned(), "a string")?;
+        text.parse::<T>().py_err()
+    }
+
+    /// Rejects keys that no parameter read.
+    fn finish(&self, optimizer: &str) -> PyResult<()> {
+        if let Some(dict) = &self.dict {
+            for key in dict.keys() {
+                let key: String = key.extract()?;
+                if !self.used.contains(&key) {
+                    return Err(value_error(format!(
+                        "{key}: not a parameter of the {optimizer} optimizer (expected one of {:?})",
+                        self.used
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Every optimiser's parameters, read through `p` with the core's defaults.
+fn build(name: &str, p: &mut Params<'_>) -> PyResult<SwarmStep> {
+    let step = match name {
+        "lso" => {
+            let d = LsoConfig::default();
+            let config = LsoConfig {
+                n_lions: p.int("n_lions", d.n_lions)?,
+                iterations: p.int("iterations", d.iterations)?,
+                mode: p.choice("mode", d.mode.name())?,
+                variant: p.choice("variant", d.variant.name())?,
+                adult_fraction: p.number("adult_fraction", d.adult_fraction)?,
+                step_fraction: p.number("step_fraction", d.step_fraction)?,
+                crossover: p.number("crossover", d.crossover)?,
+                king_step_fraction: p.number("king_step_fraction", d.king_step_fraction)?,
+                king_step_max: p.number("king_step_max", d.king_step_max)?,
+                seed: p.seed(d.seed)?,
+            };
+            SwarmStep::new(LsoOptimizer::new(config).py_err()?)
+        }
+        "gfa" => {
+            let d = GfaConfig::default();
+            let config = GfaConfig {
+                iterations: p.int("iterations", d.iterations)?,
+                attraction: p.number("attraction", d.attraction)?,
+                rotation: p.number("rotation", d.rotation)?,
+                min_radius: p.number("min_radius", d.min_radius)?,
+                population: p.int("population", d.population)?,
+                seed: p.seed(d.seed)?,
+            };
+            SwarmStep::new(GfaOptimizer::new(config).py_err()?)
+        }
+        "pso" => {
+            let d = PsoConfig::default();
+            let config = PsoConfig {
+                swarm_size: p.int("swarm_size", d.swarm_size)?,
+                iterations: p.int("iterations", d.iterations)?,
+                inertia: p.number("inertia", d.inertia)?,
+                cognitive: p.number("cognitive", d.cognitive)?,
+                social: p.number("social", d.social)?,
+                velocity_fraction: p.number("velocity_fraction", d.velocity_fraction)?,
+                seed: p.seed(d.seed)?,
+            };
+            SwarmStep::new(PsoOptimizer::new(config).py_err()?)
+        }
+        other => {
+            return Err(value_error(format!(
+                "optimizer: expected one of {OPTIMIZERS:?}, got {other:?}"
+            )))
+        }
+    };
+    p.finish(name)?;
+    Ok(step)
+}
+
+/// The core's default parameters of optimiser `name`, in the order they are read.
+#[pyfunction]
+pub fn optimizer_defaults<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
+    let mut params = Params {
+        dict: None,
+        defaults: PyDict::new(py),
+        used: Vec::new(),
+    };
+    build(name, &mut params)?;
+    Ok(params.defaults)
+}
+
+/// The names of the core's optimisers.
+#[pyfunction]
+pub fn optimizer_names() -> Vec<&'static str> {
+    OPTIMIZERS.to_vec()
 }
 
 /// Calls a Python observer with each iteration's state; remembers the first exception.
@@ -86,36 +224,24 @@ fn minimum_dict<'py>(py: Python<'py>, m: Minimum) -> PyResult<Bound<'py, PyDict>
 }
 
 #[pymethods]
-impl PyLsoOptimizer {
+impl PySwarmOptimizer {
+    /// Optimiser `name` with `params` (missing ones take the core's defaults).
     #[new]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        n_lions: usize,
-        iterations: usize,
-        mode: &str,
-        variant: &str,
-        adult_fraction: f64,
-        step_fraction: f64,
-        crossover: f64,
-        king_step_fraction: f64,
-        king_step_max: f64,
-        seed: u64,
-    ) -> PyResult<Self> {
-        let config = LsoConfig {
-            n_lions,
-            iterations,
-            mode: mode.parse::<LsoMode>().py_err()?,
-            variant: variant.parse().py_err()?,
-            adult_fraction,
-            step_fraction,
-            crossover,
-            king_step_fraction,
-            king_step_max,
-            seed,
+    fn new(py: Python<'_>, name: &str, params: Bound<'_, PyDict>) -> PyResult<Self> {
+        let mut p = Params {
+            dict: Some(params),
+            defaults: PyDict::new(py),
+            used: Vec::new(),
         };
         Ok(Self {
-            inner: LsoOptimizer::new(config).py_err()?,
+            step: build(name, &mut p)?,
         })
+    }
+
+    /// The optimiser's short name.
+    #[getter]
+    fn name(&self) -> &'static str {
+        self.step.optimizer().name()
     }
 
     /// Minimises a built-in objective by name, entirely in Rust (without the GIL).
@@ -129,7 +255,7 @@ impl PyLsoOptimizer {
         let f = objectives::by_name(name).py_err()?;
         let (lower, upper) = (lower.as_array().to_vec(), upper.as_array().to_vec());
         let dims = lower.len();
-        let inner = &self.inner;
+        let inner = self.step.optimizer();
         let m = py
             .detach(|| {
                 let mut eval = |c: &[f64], out: &mut [f64]| {
@@ -192,35 +318,13 @@ impl PyLsoOptimizer {
             error: None,
         };
         let m = self
-            .inner
+            .step
+            .optimizer()
             .minimize(&mut eval, &lower, &upper, Some(&mut obs))
             .py_err()?;
         if let Some(e) = failure.or(obs.error) {
             return Err(e);
         }
         minimum_dict(py, m)
-    }
-}
-
-#[pymethods]
-impl PyGfaOptimizer {
-    #[new]
-    fn new(
-        iterations: usize,
-        attraction: f64,
-        rotation: f64,
-        min_radius: f64,
-        seed: u64,
-    ) -> PyResult<Self> {
-        let config = GfaConfig {
-            iterations,
-            attraction,
-            rotation,
-            min_radius,
-            seed,
-        };
-        Ok(Self {
-            inner: GfaOptimizer::new(config).py_err()?,
-        })
     }
 }

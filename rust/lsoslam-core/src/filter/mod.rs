@@ -1837,7 +1837,7 @@ mod tests {
     #[test]
     fn update_leaves_the_final_headings_trigonometry() -> Result<()> {
         let model = Bicycle::new(4.0)?;
-        let lso = SwarmStep::Lso(crate::swarm::lso::LsoOptimizer::new(
+        let lso = SwarmStep::new(crate::swarm::lso::LsoOptimizer::new(
             crate::swarm::lso::LsoConfig {
                 iterations: 2,
                 ..Default::default()

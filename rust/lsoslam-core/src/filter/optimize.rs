@@ -4,41 +4,53 @@
 //! optimiser moves them, every heading wrapped after each move, and the filter then weights
 //! and updates the maps at the final poses.
 
+use std::sync::Arc;
+
 use nalgebra::Vector3;
 
 use super::fork;
 use super::{Associated, Particle, ParticleUpdate, PositionTerm, Proposed};
 use crate::error::{Error, Result};
 use crate::rng::{keyed, mix64, Domain};
-use crate::swarm::gfa::GfaOptimizer;
-use crate::swarm::lso::LsoOptimizer;
-use crate::swarm::{History, IterationState, Objective, Space};
+use crate::swarm::{History, IterationState, Objective, Population, PopulationOptimizer, Space};
 use crate::{wrap_angle, Pose};
 
-/// Which optimiser moves the particle set.
-#[derive(Debug, Clone, PartialEq)]
-#[non_exhaustive]
-pub enum SwarmStep {
-    /// The lion swarm (LSO-FastSLAM 2.0).
-    Lso(LsoOptimizer),
-    /// The gravitational-field reconstruction (GFA-FastSLAM 2.0).
-    Gfa(GfaOptimizer),
-}
+/// The optimiser that moves the particle set: any [`PopulationOptimizer`] (LSO, GFA, PSO or
+/// one of the caller's), shared between clones of a filter's configuration.
+#[derive(Debug, Clone)]
+pub struct SwarmStep(Arc<dyn PopulationOptimizer>);
 
 impl SwarmStep {
+    /// The swarm step of `optimizer`.
+    pub fn new(optimizer: impl PopulationOptimizer + 'static) -> Self {
+        Self(Arc::new(optimizer))
+    }
+
+    /// A swarm step sharing an optimiser already behind an `Arc`.
+    pub fn from_arc(optimizer: Arc<dyn PopulationOptimizer>) -> Self {
+        Self(optimizer)
+    }
+
+    /// The optimiser.
+    pub fn optimizer(&self) -> &dyn PopulationOptimizer {
+        &*self.0
+    }
+
     /// Inner iterations per update; 0 leaves the filter exactly FastSLAM 2.0.
     pub fn iterations(&self) -> usize {
-        match self {
-            Self::Lso(o) => o.config().iterations,
-            Self::Gfa(o) => o.config().iterations,
-        }
+        self.0.iterations()
     }
 
     fn seed(&self) -> u64 {
-        match self {
-            Self::Lso(o) => o.config().seed,
-            Self::Gfa(o) => o.config().seed,
-        }
+        self.0.seed()
+    }
+}
+
+/// Two steps are equal when they are the same optimiser object or print alike: every
+/// optimiser's `Debug` shows its whole configuration.
+impl PartialEq for SwarmStep {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0) || format!("{:?}", self.0) == format!("{:?}", other.0)
     }
 }
 
@@ -202,48 +214,37 @@ pub(super) fn move_particles(
         draw,
         0,
     );
+    // Masses for the optimisers that use them (GFA): the weights after this update's
+    // importance weights, normalised.
+    let log_m: Vec<f64> = log_weights
+        .iter()
+        .zip(proposals)
+        .map(|(w, p)| w + p.increment)
+        .collect();
+    let max = log_m
+        .iter()
+        .copied()
+        .filter(|v| !v.is_nan())
+        .fold(f64::NEG_INFINITY, f64::max);
+    let masses: Vec<f64> = if max.is_finite() {
+        let e: Vec<f64> = log_m.iter().map(|v| (v - max).exp()).collect();
+        let total: f64 = e.iter().sum();
+        e.iter().map(|v| v / total).collect()
+    } else {
+        vec![1.0 / n as f64; n]
+    };
     let mut history = History::default();
-    match swarm {
-        SwarmStep::Lso(lso) => {
-            lso.optimize(
-                &Space::pose(),
-                &mut positions,
-                &mut fitness,
-                None,
-                &mut objective,
-                &mut rng,
-                Some(&mut history),
-            );
-        }
-        SwarmStep::Gfa(gfa) => {
-            // Masses: the weights after this update's importance weights.
-            let log_m: Vec<f64> = log_weights
-                .iter()
-                .zip(proposals)
-                .map(|(w, p)| w + p.increment)
-                .collect();
-            let max = log_m
-                .iter()
-                .copied()
-                .filter(|v| !v.is_nan())
-                .fold(f64::NEG_INFINITY, f64::max);
-            let masses: Vec<f64> = if max.is_finite() {
-                let e: Vec<f64> = log_m.iter().map(|v| (v - max).exp()).collect();
-                let total: f64 = e.iter().sum();
-                e.iter().map(|v| v / total).collect()
-            } else {
-                vec![1.0 / n as f64; n]
-            };
-            gfa.optimize(
-                &mut positions,
-                &mut fitness,
-                &masses,
-                &mut objective,
-                &mut rng,
-                Some(&mut history),
-            );
-        }
-    }
+    let space = Space::pose();
+    let population = Population {
+        space: &space,
+        positions: &mut positions,
+        fitness: &mut fitness,
+        bounds: None,
+        weights: Some(&masses),
+    };
+    swarm
+        .optimizer()
+        .optimize(population, &mut objective, &mut rng, Some(&mut history));
     let poses = positions
         .chunks_exact(3)
         .map(|c| Pose::from(Vector3::new(c[0], c[1], wrap_angle(c[2]))))

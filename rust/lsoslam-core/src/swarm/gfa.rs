@@ -12,11 +12,15 @@
 //! `theta_i' = theta_i + lambda wrap(theta_c - theta_i)`; a new position closer than
 //! `r_min` to the centre is pushed out to `r_min`; a move is kept only if it improves the
 //! particle's fitness.
+//!
+//! Outside a filter (minimising a function of `D` real dimensions) the same rules apply to
+//! every real dimension, the rotation acting in the plane of the first two; the masses are
+//! then the fitness rescaled between the worst and the best member, recomputed at every
+//! iteration, so the centre is the best member of the moment.
 
 use rand::{Rng, RngExt};
 
-use super::{argmax, summarise, Objective, Observer, Space};
-use crate::angle::wrap_angle;
+use super::{argmax, summarise, Objective, Observer, Population, PopulationOptimizer, Space};
 use crate::error::{Error, Result};
 
 /// Parameters of the GFA step.
@@ -31,6 +35,9 @@ pub struct GfaConfig {
     pub rotation: f64,
     /// Repulsion radius `r_min` (m), >= 0. Default 0.01.
     pub min_radius: f64,
+    /// Population size for [`PopulationOptimizer::minimize`] (>= 2). Default 30. In a
+    /// filter the population is the particle set and this is not used.
+    pub population: usize,
     /// Seed of the step's stream.
     pub seed: u64,
 }
@@ -42,6 +49,7 @@ impl Default for GfaConfig {
             attraction: 0.5,
             rotation: 0.2,
             min_radius: 0.01,
+            population: 30,
             seed: 0,
         }
     }
@@ -56,6 +64,13 @@ pub struct GfaOptimizer {
 impl GfaOptimizer {
     /// A GFA step; parameters are checked against their documented domains.
     pub fn new(config: GfaConfig) -> Result<Self> {
+        if config.population < 2 {
+            return Err(Error::param(
+                "population",
+                "an integer >= 2",
+                config.population,
+            ));
+        }
         if !(0.0..=1.0).contains(&config.attraction) {
             return Err(Error::param(
                 "attraction",
@@ -85,70 +100,117 @@ impl GfaOptimizer {
         &self.config
     }
 
-    /// Moves planar poses `[x, y, heading]` (rows of `positions`) toward the heaviest one.
-    /// `masses` are the normalised weights. Returns the number of evaluations.
-    pub fn optimize<O: Objective + ?Sized, R: Rng + ?Sized>(
+    /// One iteration's candidate for member `i`: attracted toward the centre `c` by
+    /// `lambda`, its offset rotated by `phi` in the plane of the first two real
+    /// dimensions, pushed out to `r_min` when closer, angles blended toward the centre's.
+    #[allow(clippy::too_many_arguments)]
+    fn candidate(
         &self,
-        positions: &mut [f64],
-        fitness: &mut [f64],
-        masses: &[f64],
-        objective: &mut O,
-        rng: &mut R,
+        space: &Space,
+        real: &[usize],
+        row: &[f64],
+        centre: &[f64],
+        lambda: f64,
+        phi: f64,
+        out: &mut Vec<f64>,
+    ) {
+        let start = out.len();
+        out.extend_from_slice(row);
+        let cand = &mut out[start..];
+        // The offset from the member to the centre, over the real dimensions.
+        let mut offset: Vec<f64> = real.iter().map(|&d| centre[d] - row[d]).collect();
+        if offset.len() >= 2 {
+            let (s, c) = crate::trig::sin_cos(phi);
+            let (dx, dy) = (offset[0], offset[1]);
+            offset[0] = c * dx - s * dy;
+            offset[1] = s * dx + c * dy;
+        }
+        offset.iter_mut().for_each(|o| *o *= 1.0 - lambda);
+        // hypot only where the squares would overflow (it costs a tenth of a run).
+        let r2: f64 = offset.iter().map(|o| o * o).sum();
+        let r = if r2.is_finite() {
+            r2.sqrt()
+        } else {
+            offset.iter().fold(0.0f64, |acc, o| acc.hypot(*o))
+        };
+        if !offset.is_empty() && r < self.config.min_radius {
+            // Too close to the centre: push out along the offset, or when it vanishes along
+            // the centre's first angle (a pose: its heading), else the first real axis.
+            if r > 0.0 {
+                offset
+                    .iter_mut()
+                    .for_each(|o| *o = *o / r * self.config.min_radius);
+            } else {
+                offset.iter_mut().for_each(|o| *o = 0.0);
+                match space.circular.iter().position(|&c| c) {
+                    Some(a) if offset.len() >= 2 => {
+                        offset[0] = centre[a].cos() * self.config.min_radius;
+                        offset[1] = centre[a].sin() * self.config.min_radius;
+                    }
+                    _ => offset[0] = self.config.min_radius,
+                }
+            }
+        }
+        for (&d, o) in real.iter().zip(&offset) {
+            cand[d] = centre[d] - o;
+        }
+        for d in (0..space.dims()).filter(|&d| space.circular[d]) {
+            cand[d] = space.normalise(d, row[d] + lambda * space.diff(d, centre[d], row[d]));
+        }
+    }
+
+    /// Runs the configured iterations (see [`PopulationOptimizer::optimize`]): members move
+    /// toward the heaviest, `weights` are the masses (from the fitness when `None`).
+    fn run(
+        &self,
+        population: Population<'_>,
+        objective: &mut dyn Objective,
+        rng: &mut dyn Rng,
         mut observer: Option<&mut dyn Observer>,
     ) -> usize {
+        let Population {
+            space,
+            positions,
+            fitness,
+            bounds,
+            weights,
+        } = population;
         let cfg = &self.config;
         let n = fitness.len();
-        if n < 2 || cfg.iterations == 0 {
+        let dims = space.dims();
+        if n < 2 || cfg.iterations == 0 || dims == 0 {
             return 0;
         }
-        let space = Space::pose();
-        let centre = argmax(masses);
-        let mc = masses[centre].max(f64::MIN_POSITIVE);
+        let real: Vec<usize> = (0..dims).filter(|&d| !space.circular[d]).collect();
         let mut evaluations = 0;
-        let mut candidates = Vec::with_capacity(3 * n);
+        let mut candidates = Vec::with_capacity(dims * n);
         let mut owners = Vec::with_capacity(n);
         let mut values = vec![0.0; n];
         for t in 0..cfg.iterations {
-            let (cx, cy, ch) = (
-                positions[3 * centre],
-                positions[3 * centre + 1],
-                positions[3 * centre + 2],
-            );
+            // A particle set's masses are its weights, fixed during the step; otherwise the
+            // masses follow the fitness, so the centre is the best member of the moment.
+            let masses = match weights {
+                Some(w) => w.to_vec(),
+                None => masses_from_fitness(fitness),
+            };
+            let centre = argmax(&masses);
+            let mc = masses[centre].max(f64::MIN_POSITIVE);
+            let c = positions[dims * centre..dims * (centre + 1)].to_vec();
             let phi_max = cfg.rotation * (cfg.iterations - t) as f64 / cfg.iterations as f64;
             candidates.clear();
             owners.clear();
             for i in (0..n).filter(|&i| i != centre) {
-                let (dx, dy) = (cx - positions[3 * i], cy - positions[3 * i + 1]);
                 let lambda =
                     cfg.attraction * (1.0 - masses[i] / mc).clamp(0.0, 1.0) * rng.random::<f64>();
                 let phi = phi_max * (2.0 * rng.random::<f64>() - 1.0);
-                let (s, c) = crate::trig::sin_cos(phi);
-                let (mut ox, mut oy) = (
-                    (1.0 - lambda) * (c * dx - s * dy),
-                    (1.0 - lambda) * (s * dx + c * dy),
-                );
-                // hypot only where the squares would overflow (it costs a tenth of a run).
-                let r2 = ox * ox + oy * oy;
-                let r = if r2.is_finite() {
-                    r2.sqrt()
-                } else {
-                    ox.hypot(oy)
-                };
-                if r < cfg.min_radius {
-                    // Too close to the centre: push out along the offset (or along the
-                    // heading of the centre when the offset vanishes).
-                    let (ux, uy) = if r > 0.0 {
-                        (ox / r, oy / r)
-                    } else {
-                        (ch.cos(), ch.sin())
-                    };
-                    ox = ux * cfg.min_radius;
-                    oy = uy * cfg.min_radius;
+                let row = &positions[dims * i..dims * (i + 1)];
+                self.candidate(space, &real, row, &c, lambda, phi, &mut candidates);
+                if let Some((lo, hi)) = bounds {
+                    let cand = &mut candidates[dims * owners.len()..];
+                    for &d in &real {
+                        cand[d] = cand[d].clamp(lo[d], hi[d]);
+                    }
                 }
-                let heading = wrap_angle(
-                    positions[3 * i + 2] + lambda * wrap_angle(ch - positions[3 * i + 2]),
-                );
-                candidates.extend_from_slice(&[cx - ox, cy - oy, heading]);
                 owners.push(i);
             }
             let m = owners.len();
@@ -157,14 +219,65 @@ impl GfaOptimizer {
             for (k, &i) in owners.iter().enumerate() {
                 if values[k] > fitness[i] {
                     fitness[i] = values[k];
-                    positions[3 * i..3 * i + 3].copy_from_slice(&candidates[3 * k..3 * k + 3]);
+                    positions[dims * i..dims * (i + 1)]
+                        .copy_from_slice(&candidates[dims * k..dims * (k + 1)]);
                 }
             }
             if let Some(obs) = observer.as_deref_mut() {
-                obs.observe(&summarise(&space, positions, fitness, t, evaluations));
+                obs.observe(&summarise(space, positions, fitness, t, evaluations));
             }
         }
         evaluations
+    }
+}
+
+/// Masses for a population that is not a particle set: the fitness rescaled to `[0, 1]`
+/// between the worst and the best finite member (the gravitational search's rule), uniform
+/// when they are all equal. Members with NaN or infinite fitness weigh nothing.
+fn masses_from_fitness(fitness: &[f64]) -> Vec<f64> {
+    let finite = || fitness.iter().copied().filter(|f| f.is_finite());
+    let best = finite().fold(f64::NEG_INFINITY, f64::max);
+    let worst = finite().fold(f64::INFINITY, f64::min);
+    if best.partial_cmp(&worst) != Some(std::cmp::Ordering::Greater) {
+        return vec![1.0; fitness.len()];
+    }
+    fitness
+        .iter()
+        .map(|&f| {
+            if f.is_finite() {
+                (f - worst) / (best - worst)
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+impl PopulationOptimizer for GfaOptimizer {
+    fn name(&self) -> &'static str {
+        "gfa"
+    }
+
+    fn iterations(&self) -> usize {
+        self.config.iterations
+    }
+
+    fn seed(&self) -> u64 {
+        self.config.seed
+    }
+
+    fn population_size(&self) -> usize {
+        self.config.population
+    }
+
+    fn optimize(
+        &self,
+        population: Population<'_>,
+        objective: &mut dyn Objective,
+        rng: &mut dyn Rng,
+        observer: Option<&mut dyn Observer>,
+    ) -> usize {
+        self.run(population, objective, rng, observer)
     }
 }
 
@@ -194,14 +307,14 @@ mod tests {
         Bowl.evaluate(&positions.clone(), &[0, 1, 2], &mut fitness);
         let before = fitness.clone();
         let masses = [0.8, 0.1, 0.1];
-        gfa.optimize(
-            &mut positions,
-            &mut fitness,
-            &masses,
-            &mut Bowl,
-            &mut rng,
-            None,
-        );
+        let population = Population {
+            space: &Space::pose(),
+            positions: &mut positions,
+            fitness: &mut fitness,
+            bounds: None,
+            weights: Some(&masses),
+        };
+        gfa.optimize(population, &mut Bowl, &mut rng, None);
         for i in 1..3 {
             assert!(
                 fitness[i] > before[i],
@@ -212,5 +325,37 @@ mod tests {
         }
         assert_eq!(&positions[..3], &[10.0, -3.0, 0.0]);
         Ok(())
+    }
+
+    #[test]
+    fn minimises_the_sphere_in_several_dimensions() -> Result<()> {
+        let gfa = GfaOptimizer::new(GfaConfig {
+            iterations: 300,
+            seed: 5,
+            ..GfaConfig::default()
+        })?;
+        let dims = 4;
+        let mut f = |c: &[f64], out: &mut [f64]| {
+            for (k, v) in out.iter_mut().enumerate() {
+                *v = crate::swarm::objectives::sphere(&c[k * dims..(k + 1) * dims]);
+            }
+        };
+        let m = gfa.minimize(&mut f, &[-5.0; 4], &[5.0; 4], None)?;
+        let first = -m.history[0].best_fitness;
+        assert!(m.fun < 0.05 && m.fun < 0.1 * first, "{first} -> {}", m.fun);
+        for w in m.history.windows(2) {
+            assert!(w[1].best_fitness >= w[0].best_fitness);
+        }
+        assert_eq!(m.evaluations, 30 + 300 * 29);
+        Ok(())
+    }
+
+    #[test]
+    fn masses_from_fitness_rescale_between_worst_and_best() {
+        assert_eq!(
+            masses_from_fitness(&[-3.0, -1.0, f64::NAN, -2.0]),
+            [0.0, 1.0, 0.0, 0.5]
+        );
+        assert_eq!(masses_from_fitness(&[2.0, 2.0]), [1.0, 1.0]);
     }
 }

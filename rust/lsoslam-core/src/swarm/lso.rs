@@ -22,9 +22,10 @@
 use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
 
-use super::{argmax, bounding_box, offsets, summarise, IterationState, Objective, Observer, Space};
+use super::{
+    argmax, bounding_box, offsets, summarise, Objective, Observer, Population, PopulationOptimizer,
+};
 use crate::error::{Error, Result};
-use crate::rng::{stream, Domain};
 
 /// Which set of movement rules.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -42,6 +43,26 @@ pub enum LsoVariant {
     Faithful,
     /// `c + alpha gamma`: translation invariant.
     Invariant,
+}
+
+impl LsoMode {
+    /// The name [`std::str::FromStr`] reads.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Paper => "paper",
+            Self::Original => "original",
+        }
+    }
+}
+
+impl LsoVariant {
+    /// The name [`std::str::FromStr`] reads.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Faithful => "faithful",
+            Self::Invariant => "invariant",
+        }
+    }
 }
 
 impl std::str::FromStr for LsoMode {
@@ -77,7 +98,7 @@ impl std::str::FromStr for LsoVariant {
 /// Parameters of the lion swarm, validated by [`LsoOptimizer::new`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct LsoConfig {
-    /// Population size for [`LsoOptimizer::minimize`] (>= 2). Default 30. In LSO-FastSLAM
+    /// Population size for [`PopulationOptimizer::minimize`] (>= 2). Default 30. In LSO-FastSLAM
     /// the pride is the particle set and this is not used.
     pub n_lions: usize,
     /// Iterations `T` (>= 0; 0 does nothing). Default 10.
@@ -118,19 +139,6 @@ impl Default for LsoConfig {
             seed: 0,
         }
     }
-}
-
-/// The result of [`LsoOptimizer::minimize`].
-#[derive(Debug, Clone, PartialEq)]
-pub struct Minimum {
-    /// The best position found.
-    pub x: Vec<f64>,
-    /// The objective there.
-    pub fun: f64,
-    /// One entry per iteration (fitness is minus the objective).
-    pub history: Vec<IterationState>,
-    /// Objective evaluations.
-    pub evaluations: usize,
 }
 
 /// The lion swarm optimiser.
@@ -248,85 +256,23 @@ impl LsoOptimizer {
         &self.config
     }
 
-    /// Minimises `f` over the box `[lower, upper]` from a uniform initial pride.
-    /// `f` receives `(candidates, values)`: `values.len()` positions of `lower.len()`
-    /// coordinates each, row after row, and writes one objective value per position.
-    pub fn minimize(
+    /// Runs the configured iterations (see [`PopulationOptimizer::optimize`]). With
+    /// `bounds`, real dimensions are clipped to them and they are the search box; otherwise
+    /// the box is the population's bounding box at each iteration.
+    fn run(
         &self,
-        f: &mut dyn FnMut(&[f64], &mut [f64]),
-        lower: &[f64],
-        upper: &[f64],
-        observer: Option<&mut dyn Observer>,
-    ) -> Result<Minimum> {
-        let dims = lower.len();
-        if dims == 0 || upper.len() != dims {
-            return Err(Error::input(
-                "bounds",
-                format!(
-                    "expected lower and upper of the same length >= 1, got {} and {}",
-                    dims,
-                    upper.len()
-                ),
-            ));
-        }
-        if lower
-            .iter()
-            .zip(upper)
-            .any(|(l, u)| !(l.is_finite() && u.is_finite() && l < u))
-        {
-            return Err(Error::input(
-                "bounds",
-                "expected finite lower < upper in every dimension",
-            ));
-        }
-        let n = self.config.n_lions;
-        let mut rng = stream(self.config.seed, Domain::Optimizer);
-        let mut positions: Vec<f64> = (0..n * dims)
-            .map(|k| lower[k % dims] + rng.random::<f64>() * (upper[k % dims] - lower[k % dims]))
-            .collect();
-        let mut objective = Minimising { f };
-        let mut fitness = vec![f64::NEG_INFINITY; n];
-        let owners: Vec<usize> = (0..n).collect();
-        objective.evaluate(&positions, &owners, &mut fitness);
-        let space = Space::euclidean(dims);
-        let mut history = Vec::with_capacity(self.config.iterations);
-        let mut recorder = Recorder {
-            inner: observer,
-            history: &mut history,
-        };
-        let evaluations = n + self.optimize(
-            &space,
-            &mut positions,
-            &mut fitness,
-            Some((lower, upper)),
-            &mut objective,
-            &mut rng,
-            Some(&mut recorder),
-        );
-        let best = argmax(&fitness);
-        Ok(Minimum {
-            x: positions[best * dims..(best + 1) * dims].to_vec(),
-            fun: -fitness[best],
-            history,
-            evaluations,
-        })
-    }
-
-    /// Runs the configured iterations on a population in place (`fitness[i]` must be the
-    /// fitness of row `i` of `positions`). With `bounds`, real dimensions are clipped to
-    /// them and they are the search box; otherwise the box is the population's bounding box
-    /// at each iteration. Returns the number of evaluations.
-    #[allow(clippy::too_many_arguments)]
-    pub fn optimize<O: Objective + ?Sized, R: Rng + ?Sized>(
-        &self,
-        space: &Space,
-        positions: &mut [f64],
-        fitness: &mut [f64],
-        bounds: Option<(&[f64], &[f64])>,
-        objective: &mut O,
-        rng: &mut R,
+        population: Population<'_>,
+        objective: &mut dyn Objective,
+        rng: &mut dyn Rng,
         mut observer: Option<&mut dyn Observer>,
     ) -> usize {
+        let Population {
+            space,
+            positions,
+            fitness,
+            bounds,
+            ..
+        } = population;
         let cfg = &self.config;
         let n = fitness.len();
         let dims = space.dims();
@@ -502,24 +448,10 @@ impl LsoOptimizer {
 }
 
 /// Fisher-Yates with the optimiser's stream.
-fn shuffle<R: Rng + ?Sized>(items: &mut [usize], rng: &mut R) {
+fn shuffle(items: &mut [usize], rng: &mut dyn Rng) {
     for i in (1..items.len()).rev() {
         let j = rng.random_range(0..=i);
         items.swap(i, j);
-    }
-}
-
-/// Turns an objective to minimise into a fitness to maximise.
-struct Minimising<'a> {
-    f: &'a mut dyn FnMut(&[f64], &mut [f64]),
-}
-
-impl Objective for Minimising<'_> {
-    fn evaluate(&mut self, candidates: &[f64], _owners: &[usize], fitness: &mut [f64]) {
-        (self.f)(candidates, fitness);
-        for v in fitness.iter_mut() {
-            *v = if v.is_nan() { f64::NEG_INFINITY } else { -*v };
-        }
     }
 }
 
@@ -542,25 +474,39 @@ fn rank_order(fitness: &[f64]) -> Vec<usize> {
     keys.into_iter().map(|k| k as u64 as usize).collect()
 }
 
-/// Keeps the history and forwards to the user's observer.
-struct Recorder<'a, 'b> {
-    inner: Option<&'b mut dyn Observer>,
-    history: &'a mut Vec<IterationState>,
-}
+impl PopulationOptimizer for LsoOptimizer {
+    fn name(&self) -> &'static str {
+        "lso"
+    }
 
-impl Observer for Recorder<'_, '_> {
-    fn observe(&mut self, state: &IterationState) {
-        self.history.push(*state);
-        if let Some(inner) = self.inner.as_deref_mut() {
-            inner.observe(state);
-        }
+    fn iterations(&self) -> usize {
+        self.config.iterations
+    }
+
+    fn seed(&self) -> u64 {
+        self.config.seed
+    }
+
+    fn population_size(&self) -> usize {
+        self.config.n_lions
+    }
+
+    fn optimize(
+        &self,
+        population: Population<'_>,
+        objective: &mut dyn Objective,
+        rng: &mut dyn Rng,
+        observer: Option<&mut dyn Observer>,
+    ) -> usize {
+        self.run(population, objective, rng, observer)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::swarm::objectives;
+    use crate::rng::{stream, Domain};
+    use crate::swarm::{objectives, Minimum, Space};
 
     #[test]
     fn rank_order_is_the_total_order_best_first_ties_by_index() {
@@ -690,11 +636,15 @@ mod tests {
         let mut fitness = vec![0.0, -1.0, -2.0];
         let mut objective = Counting(0);
         let mut history = crate::swarm::History::default();
+        let population = Population {
+            space: &Space::euclidean(0),
+            positions: &mut [],
+            fitness: &mut fitness,
+            bounds: None,
+            weights: None,
+        };
         let evaluations = opt.optimize(
-            &Space::euclidean(0),
-            &mut [],
-            &mut fitness,
-            None,
+            population,
             &mut objective,
             &mut stream(1, Domain::Optimizer),
             Some(&mut history),

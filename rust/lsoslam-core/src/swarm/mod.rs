@@ -1,15 +1,91 @@
-//! Swarm optimisers over a population of candidate solutions: the lion swarm ([`lso`]) and
-//! the gravitational-field reconstruction ([`gfa`]). Both maximise a fitness, evaluated in
-//! batches so that an objective implemented in Python is called once per phase, and both
-//! serve two uses: as general optimisers ([`lso::LsoOptimizer::minimize`]) and as the step
-//! that moves a particle set after importance sampling in LSO- and GFA-FastSLAM 2.0, where
-//! lion `i` is particle `i` and its fitness is the likelihood under its own map.
+//! Swarm optimisers over a population of candidate solutions, behind one trait,
+//! [`PopulationOptimizer`]: the lion swarm ([`lso`]), the gravitational-field reconstruction
+//! ([`gfa`]) and a standard particle swarm ([`pso`]). Each maximises a fitness evaluated in
+//! batches, so that an objective implemented in Python is called once per phase, and each
+//! serves two uses: as a general optimiser ([`PopulationOptimizer::minimize`]) and as the
+//! step that moves a particle set after importance sampling in the swarm FastSLAM 2.0
+//! variants, where member `i` is particle `i` and its fitness is the likelihood under its
+//! own map.
+//!
+//! Adding an optimiser: one file here implementing [`PopulationOptimizer`], one binding
+//! constructor, one Python registry entry.
 
 pub mod gfa;
 pub mod lso;
+mod minimize;
 pub mod objectives;
+pub mod pso;
+
+pub use minimize::{minimize, Minimum};
+
+use std::fmt::Debug;
+
+use rand::Rng;
 
 use crate::angle::wrap_angle;
+
+/// A population moved in place by a [`PopulationOptimizer`].
+///
+/// Invariant on entry and on return: `fitness[i]` is the fitness of row `i` of `positions`
+/// (`fitness.len()` rows of `space.dims()` values each).
+pub struct Population<'a> {
+    /// The search space (which dimensions are angles).
+    pub space: &'a Space,
+    /// Row-major positions, one row per member.
+    pub positions: &'a mut [f64],
+    /// One fitness per member (higher is better).
+    pub fitness: &'a mut [f64],
+    /// A search box `(lower, upper)`: real dimensions are clipped to it. `None`: the box is
+    /// the population's own bounding box.
+    pub bounds: Option<(&'a [f64], &'a [f64])>,
+    /// Normalised importance weights when the members are particles of a filter (GFA's
+    /// masses). `None`: an optimiser that needs masses derives them from the fitness.
+    pub weights: Option<&'a [f64]>,
+}
+
+/// An optimiser that moves a population toward higher fitness; implemented by every swarm
+/// the filters can use (`FastSlam2` with an optimizer) and exposed to Python.
+///
+/// Implementations are deterministic functions of their configuration, the population and
+/// the random stream they are given: the filter passes a stream keyed by its seed and the
+/// update's index, so results do not depend on threads.
+pub trait PopulationOptimizer: Debug + Send + Sync {
+    /// Short name: `"lso"`, `"gfa"`, `"pso"`. The filter's algorithm is `"{name}-fastslam2"`.
+    fn name(&self) -> &'static str;
+
+    /// Iterations per call of [`PopulationOptimizer::optimize`]; 0 leaves every member
+    /// where it is (the filter is then FastSLAM 2.0 exactly).
+    fn iterations(&self) -> usize;
+
+    /// Seed of the optimiser's own stream, mixed with the filter's seed in a filter.
+    fn seed(&self) -> u64;
+
+    /// Population size used by [`PopulationOptimizer::minimize`] (in a filter the
+    /// population is the particle set).
+    fn population_size(&self) -> usize;
+
+    /// Runs the configured iterations on `population` in place and returns the number of
+    /// objective evaluations. `observer` receives each iteration's summary.
+    fn optimize(
+        &self,
+        population: Population<'_>,
+        objective: &mut dyn Objective,
+        rng: &mut dyn Rng,
+        observer: Option<&mut dyn Observer>,
+    ) -> usize;
+
+    /// Minimises `f` over the box `[lower, upper]` from a uniform initial population of
+    /// [`PopulationOptimizer::population_size`] members (see [`minimize`]).
+    fn minimize(
+        &self,
+        f: &mut dyn FnMut(&[f64], &mut [f64]),
+        lower: &[f64],
+        upper: &[f64],
+        observer: Option<&mut dyn Observer>,
+    ) -> crate::Result<Minimum> {
+        minimize(self, f, lower, upper, observer)
+    }
+}
 
 /// Fitness of candidate positions (higher is better).
 pub trait Objective {

@@ -41,7 +41,7 @@ pub fn by_name(name: &str) -> Result<fn(&[f64]) -> f64> {
         "rastrigin" => Ok(rastrigin),
         "ackley" => Ok(ackley),
         other => Err(Error::param(
-            "objective",
+            "f",
             "\"sphere\", \"rosenbrock\", \"rastrigin\" or \"ackley\"",
             format!("{other:?}"),
         )),

@@ -1,0 +1,117 @@
+//! Minimisation of a function over a box by any [`PopulationOptimizer`]: the standalone use
+//! of the swarms (test functions, user objectives), shared so that every optimiser has it.
+
+use rand::RngExt;
+
+use super::{argmax, IterationState, Objective, Observer, Population, PopulationOptimizer, Space};
+use crate::error::{Error, Result};
+use crate::rng::{stream, Domain};
+
+/// The result of [`minimize`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Minimum {
+    /// The best position found.
+    pub x: Vec<f64>,
+    /// The objective there.
+    pub fun: f64,
+    /// One entry per iteration (fitness is minus the objective).
+    pub history: Vec<IterationState>,
+    /// Objective evaluations, the initial population's included.
+    pub evaluations: usize,
+}
+
+/// Minimises `f` over the box `[lower, upper]` with `optimizer`.
+///
+/// `f` receives `(candidates, values)`: `values.len()` positions of `lower.len()`
+/// coordinates each, row after row, and writes one objective value per position (NaN counts
+/// as the worst). The initial population is uniform in the box, drawn from the optimiser's
+/// seed; the same stream then drives the optimiser, so a seed fixes the result.
+pub fn minimize<O: PopulationOptimizer + ?Sized>(
+    optimizer: &O,
+    f: &mut dyn FnMut(&[f64], &mut [f64]),
+    lower: &[f64],
+    upper: &[f64],
+    observer: Option<&mut dyn Observer>,
+) -> Result<Minimum> {
+    let dims = lower.len();
+    if dims == 0 || upper.len() != dims {
+        return Err(Error::input(
+            "bounds",
+            format!(
+                "expected lower and upper of the same length >= 1, got {} and {}",
+                dims,
+                upper.len()
+            ),
+        ));
+    }
+    if lower
+        .iter()
+        .zip(upper)
+        .any(|(l, u)| !(l.is_finite() && u.is_finite() && l < u && (u - l).is_finite()))
+    {
+        return Err(Error::input(
+            "bounds",
+            "expected finite lower < upper with a finite width in every dimension",
+        ));
+    }
+    let n = optimizer.population_size();
+    let mut rng = stream(optimizer.seed(), Domain::Optimizer);
+    let mut positions: Vec<f64> = (0..n * dims)
+        .map(|k| lower[k % dims] + rng.random::<f64>() * (upper[k % dims] - lower[k % dims]))
+        .collect();
+    let mut objective = Minimising { f };
+    let mut fitness = vec![f64::NEG_INFINITY; n];
+    let owners: Vec<usize> = (0..n).collect();
+    objective.evaluate(&positions, &owners, &mut fitness);
+    let space = Space::euclidean(dims);
+    let mut history = Vec::with_capacity(optimizer.iterations());
+    let mut recorder = Recorder {
+        inner: observer,
+        history: &mut history,
+    };
+    let population = Population {
+        space: &space,
+        positions: &mut positions,
+        fitness: &mut fitness,
+        bounds: Some((lower, upper)),
+        weights: None,
+    };
+    let evaluations =
+        n + optimizer.optimize(population, &mut objective, &mut rng, Some(&mut recorder));
+    let best = argmax(&fitness);
+    Ok(Minimum {
+        x: positions[best * dims..(best + 1) * dims].to_vec(),
+        fun: -fitness[best],
+        history,
+        evaluations,
+    })
+}
+
+/// Turns an objective to minimise into a fitness to maximise.
+struct Minimising<'a> {
+    f: &'a mut dyn FnMut(&[f64], &mut [f64]),
+}
+
+impl Objective for Minimising<'_> {
+    fn evaluate(&mut self, candidates: &[f64], _owners: &[usize], fitness: &mut [f64]) {
+        (self.f)(candidates, fitness);
+        for v in fitness.iter_mut() {
+            *v = if v.is_nan() { f64::NEG_INFINITY } else { -*v };
+        }
+    }
+}
+
+/// Keeps the history and forwards to the caller's observer.
+struct Recorder<'a, 'b> {
+    inner: Option<&'b mut dyn Observer>,
+    history: &'a mut Vec<IterationState>,
+}
+
+impl Observer for Recorder<'_, '_> {
+    fn observe(&mut self, state: &IterationState) {
+        self.history.push(*state);
+        if let Some(inner) = self.inner.as_deref_mut() {
+            inner.observe(state);
+        }
+    }
+}
