@@ -1,0 +1,111 @@
+"""Every ```python block of README.md and docs/*.md runs as written.
+
+The blocks of one file run in order in one namespace, in a fresh temporary working directory,
+so a snippet may use what an earlier snippet of the same file defined but nothing else. Blocks
+that show output or are not meant to run are fenced as something else (``text``, ``bash``,
+``pycon``, ``rust``). A file whose snippets read the shared real data names it through
+``LSOSLAM_DATA``; it is skipped when that folder is absent.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+import traceback
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+DATA = Path(os.environ.get("LSOSLAM_DATA", ROOT.parent / "shared" / "data"))
+README_LIMIT = 13_000  # bytes: the README is one screen's worth; the rest lives in docs/
+
+_FENCE = re.compile(r"^```(\S*)\s*$")
+_LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
+
+
+def fenced_blocks(text: str) -> list[tuple[str, int, str]]:
+    """``(language, first line number, source)`` of each fenced block, in order.
+
+    Raises ``ValueError`` on a fence that is never closed.
+    """
+    blocks, lang, start, body = [], None, 0, []
+    for number, line in enumerate(text.splitlines(), start=1):
+        m = _FENCE.match(line)
+        if lang is None:
+            if m:
+                lang, start, body = m.group(1), number + 1, []
+        elif line.rstrip() == "```":
+            blocks.append((lang, start, "\n".join(body) + "\n"))
+            lang = None
+        else:
+            body.append(line)
+    if lang is not None:
+        raise ValueError(f"a fence opened at line {start - 1} is never closed")
+    return blocks
+
+
+def python_blocks(path: Path) -> list[tuple[int, str]]:
+    return [(line, src) for lang, line, src in fenced_blocks(path.read_text()) if lang == "python"]
+
+
+def test_the_pages_exist():
+    names = {p.name for p in PAGES}
+    assert {"README.md", "algorithms.md", "paper-experiment.md", "reference-limits.md", "architecture.md"} <= names
+    assert python_blocks(ROOT / "README.md"), "the README's quick start has no python block"
+
+
+def test_the_parser_sees_every_block():
+    text = "a\n```python\nx = 1\n```\n```text\nout\n```\n```\nplain\n```\n"
+    assert fenced_blocks(text) == [("python", 3, "x = 1\n"), ("text", 6, "out\n"), ("", 9, "plain\n")]
+    with pytest.raises(ValueError, match="never closed"):
+        fenced_blocks("```python\nx = 1\n")
+
+
+@pytest.mark.parametrize("path", PAGES, ids=[p.name for p in PAGES])
+def test_every_fence_names_its_language(path):
+    # An unlabelled fence would silently escape execution: say python, or what it is instead.
+    unlabelled = [line - 1 for lang, line, _ in fenced_blocks(path.read_text()) if not lang]
+    assert not unlabelled, f"{path.name}: fences without a language at lines {unlabelled}"
+
+
+@pytest.mark.parametrize("path", PAGES, ids=[p.name for p in PAGES])
+def test_relative_links_resolve(path):
+    missing = [
+        target
+        for target in _LINK.findall(path.read_text())
+        if "://" not in target and not target.startswith("mailto:") and not (path.parent / target).exists()
+    ]
+    assert not missing, f"{path.name}: links to missing files {missing}"
+
+
+def test_readme_is_one_screen():
+    size = len((ROOT / "README.md").read_bytes())
+    assert size <= README_LIMIT, f"README.md is {size} bytes; move detail to docs/"
+
+
+@pytest.mark.parametrize("path", PAGES, ids=[p.name for p in PAGES])
+def test_snippets_run(path, tmp_path, monkeypatch):
+    blocks = python_blocks(path)
+    if not blocks:
+        pytest.skip(f"{path.name} has no python blocks")
+    if any("LSOSLAM_DATA" in src for _, src in blocks):
+        if not DATA.is_dir():
+            pytest.skip(f"{path.name} reads the shared data, not found at {DATA} (set LSOSLAM_DATA)")
+        monkeypatch.setenv("LSOSLAM_DATA", str(DATA))
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {"__name__": f"docs:{path.name}"}
+    try:
+        for line, src in blocks:
+            # Padding keeps the file's own line numbers in a traceback.
+            code = compile("\n" * (line - 1) + src, str(path), "exec")
+            try:
+                exec(code, namespace)
+            except Exception:
+                pytest.fail(f"{path.name}, the block starting at line {line}:\n{traceback.format_exc()}", pytrace=False)
+    finally:
+        if "matplotlib.pyplot" in sys.modules:
+            sys.modules["matplotlib.pyplot"].close("all")
