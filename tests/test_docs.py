@@ -23,7 +23,7 @@ DATA = Path(os.environ.get("LSOSLAM_DATA", ROOT.parent / "shared" / "data"))
 README_LIMIT = 13_000  # bytes: the README is one screen's worth; the rest lives in docs/
 
 _FENCE = re.compile(r"^```(\S*)\s*$")
-_LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
+_LINK = re.compile(r"\]\(([^)#\s]*)(?:#([^)\s]*))?\)")
 
 
 def fenced_blocks(text: str) -> list[tuple[str, int, str]]:
@@ -71,14 +71,29 @@ def test_every_fence_names_its_language(path):
     assert not unlabelled, f"{path.name}: fences without a language at lines {unlabelled}"
 
 
+def anchors(path: Path) -> set[str]:
+    """GitHub's anchors for the headings of a Markdown file (outside code blocks)."""
+    text = re.sub(r"^```.*?^```", "", path.read_text(), flags=re.S | re.M)
+    headings = re.findall(r"^#+\s+(.*?)\s*$", text, flags=re.M)
+    return {re.sub(r"[^\w\- ]", "", h.lower()).replace(" ", "-") for h in headings}
+
+
+def test_anchors_follow_github():
+    assert "the-swarms-parameters" in anchors(ROOT / "docs" / "paper-experiment.md")
+
+
 @pytest.mark.parametrize("path", PAGES, ids=[p.name for p in PAGES])
 def test_relative_links_resolve(path):
-    missing = [
-        target
-        for target in _LINK.findall(path.read_text())
-        if "://" not in target and not target.startswith("mailto:") and not (path.parent / target).exists()
-    ]
-    assert not missing, f"{path.name}: links to missing files {missing}"
+    missing = []
+    for target, anchor in _LINK.findall(path.read_text()):
+        if "://" in target or target.startswith("mailto:"):
+            continue
+        file = (path.parent / target) if target else path
+        if not file.exists():
+            missing.append(target)
+        elif anchor and file.suffix == ".md" and anchor not in anchors(file):
+            missing.append(f"{target}#{anchor}")
+    assert not missing, f"{path.name}: links to missing files or headings {missing}"
 
 
 def test_readme_is_one_screen():
