@@ -4,7 +4,8 @@ The blocks of one file run in order in one namespace, in a fresh temporary worki
 so a snippet may use what an earlier snippet of the same file defined but nothing else. Blocks
 that show output or are not meant to run are fenced as something else (``text``, ``bash``,
 ``pycon``, ``rust``). A file whose snippets read the shared real data names it through
-``LSOSLAM_DATA``; it is skipped when that folder is absent.
+``LSOSLAM_DATA``; it is skipped when that folder is absent, as is a file that records with
+rerun when the ``viz`` extra is not installed.
 """
 
 from __future__ import annotations
@@ -110,6 +111,8 @@ def test_snippets_run(path, tmp_path, monkeypatch):
         if not DATA.is_dir():
             pytest.skip(f"{path.name} reads the shared data, not found at {DATA} (set LSOSLAM_DATA)")
         monkeypatch.setenv("LSOSLAM_DATA", str(DATA))
+    if any("from lsoslam.viz import rerun" in src for _, src in blocks):
+        pytest.importorskip("rerun", reason="the rerun snippets need the viz extra")
     monkeypatch.setenv("MPLBACKEND", "Agg")
     monkeypatch.chdir(tmp_path)
     namespace: dict = {"__name__": f"docs:{path.name}"}
