@@ -4,6 +4,10 @@ building your own filters. Each validates its arguments like the classes do.
 Noise is given as standard deviations ``[range (m), bearing (rad)]``; poses are
 ``[x, y, heading]``. As in the filters, positions, controls, ranges and noise beyond 1e6 (and
 covariances beyond 1e12) are rejected, and a measurement needs 0 < range and |bearing| <= 4 pi.
+
+The motion and sensor models also take many rows at once (poses ``(T, 3)`` with controls
+``(T, 2)`` and step lengths ``(T,)``, or poses ``(N, 3)`` with landmarks ``(N, 2)``) and return
+the results stacked along a first axis: the same core functions, called in one loop in Rust.
 """
 
 from __future__ import annotations
@@ -19,6 +23,8 @@ __all__ = [
     "wrap_angle",
     "bicycle_predict",
     "bicycle_jacobians",
+    "motion_predict",
+    "motion_jacobians",
     "range_bearing",
     "range_bearing_jacobians",
     "landmark_update",
@@ -62,24 +68,68 @@ def wrap_angle(angle: Any) -> Any:
     return float(out) if np.ndim(angle) == 0 else out
 
 
-def bicycle_predict(pose: Any, control: Any, dt: float, wheelbase: float) -> np.ndarray:
-    """Next pose of the bicycle model (paper eq. 14)."""
-    return _core.bicycle_predict(_bounded(pose, "pose", (3,)), _bounded(control, "control", (2,)), _dt(dt), _wb(wheelbase))
+def bicycle_predict(pose: Any, control: Any, dt: Any, wheelbase: float) -> np.ndarray:
+    """Next pose of the bicycle model (paper eq. 14), heading wrapped.
+
+    One step: ``pose`` (3,), ``control`` (2,) ``[speed, steer]``, ``dt`` > 0 -> (3,). Or T
+    steps at once: ``pose`` (T, 3), ``control`` (T, 2), ``dt`` (T,) or one number -> (T, 3).
+    """
+    return motion_predict("bicycle", pose, control, dt, _wb(wheelbase))
 
 
-def bicycle_jacobians(pose: Any, control: Any, dt: float, wheelbase: float) -> tuple[np.ndarray, np.ndarray]:
-    """Jacobians of :func:`bicycle_predict`: ``(d/d pose (3, 3), d/d control (3, 2))``."""
-    return _core.bicycle_jacobians(_bounded(pose, "pose", (3,)), _bounded(control, "control", (2,)), _dt(dt), _wb(wheelbase))
+def bicycle_jacobians(pose: Any, control: Any, dt: Any, wheelbase: float) -> tuple[np.ndarray, np.ndarray]:
+    """Jacobians of :func:`bicycle_predict`: ``(d/d pose (3, 3), d/d control (3, 2))``, or
+    ``((T, 3, 3), (T, 3, 2))`` for T steps."""
+    return motion_jacobians("bicycle", pose, control, dt, _wb(wheelbase))
+
+
+def motion_predict(model: str, pose: Any, control: Any, dt: Any, wheelbase: float, params: dict | None = None) -> np.ndarray:
+    """Next pose under a named vehicle model, as the filters predict with ``Log.motion_model``.
+
+    Parameters
+    ----------
+    model : str
+        ``"bicycle"``, ``"unicycle"`` or ``"ackermann"`` (see :class:`lsoslam.Log`).
+    pose, control, dt
+        One step (``(3,)``, ``(2,)``, a number > 0) or T steps (``(T, 3)``, ``(T, 2)``,
+        ``(T,)`` or one number).
+    wheelbase : float
+        The axle distance (m); unused by the unicycle.
+    params : dict, optional
+        The model's ``Log.motion_params`` (Ackermann offsets).
+
+    Returns
+    -------
+    ndarray, shape (3,) or (T, 3)
+        The next pose(s), headings wrapped into [-pi, pi).
+    """
+    poses, controls, dts, many = _motion_steps(pose, control, dt)
+    if many:
+        return _core.motion_predict_batch(model, wheelbase, params, poses, controls, dts)
+    return _core.motion_predict(model, wheelbase, params, poses, controls, dts)
+
+
+def motion_jacobians(model: str, pose: Any, control: Any, dt: Any, wheelbase: float, params: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Jacobians of :func:`motion_predict`: ``(d/d pose (3, 3), d/d control (3, 2))``, or
+    ``((T, 3, 3), (T, 3, 2))`` for T steps."""
+    poses, controls, dts, many = _motion_steps(pose, control, dt)
+    if many:
+        return _core.motion_jacobians_batch(model, wheelbase, params, poses, controls, dts)
+    return _core.motion_jacobians(model, wheelbase, params, poses, controls, dts)
 
 
 def range_bearing(pose: Any, landmark: Any) -> np.ndarray:
-    """Noise-free ``[range, bearing]`` of ``landmark`` from ``pose`` (paper eq. 15)."""
-    return _core.range_bearing(_bounded(pose, "pose", (3,)), _bounded(landmark, "landmark", (2,)))
+    """Noise-free ``[range, bearing]`` of ``landmark`` from ``pose`` (paper eq. 15), bearing
+    wrapped: (3,) and (2,) -> (2,), or N pairs (N, 3) and (N, 2) -> (N, 2)."""
+    poses, landmarks, many = _sightings(pose, landmark)
+    return _core.range_bearing_batch(poses, landmarks) if many else _core.range_bearing(poses, landmarks)
 
 
 def range_bearing_jacobians(pose: Any, landmark: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(z (2,), dz/d pose (2, 3), dz/d landmark (2, 2))``."""
-    return _core.range_bearing_jacobians(_bounded(pose, "pose", (3,)), _bounded(landmark, "landmark", (2,)))
+    """``(z (2,), dz/d pose (2, 3), dz/d landmark (2, 2))``, or ``((N, 2), (N, 2, 3),
+    (N, 2, 2))`` for N pairs."""
+    poses, landmarks, many = _sightings(pose, landmark)
+    return _core.range_bearing_jacobians_batch(poses, landmarks) if many else _core.range_bearing_jacobians(poses, landmarks)
 
 
 def landmark_update(mean: Any, cov: Any, pose: Any, z: Any, observation_noise: Any) -> tuple[np.ndarray, ...]:
@@ -132,3 +182,36 @@ def _dt(dt: float) -> float:
 
 def _wb(wheelbase: float) -> float:
     return as_float(wheelbase, "wheelbase", low=0.0, low_open=True)
+
+
+def _motion_steps(pose: Any, control: Any, dt: Any) -> tuple[np.ndarray, np.ndarray, Any, bool]:
+    """``(pose, control, dt, False)`` for one step; ``(poses, controls, dts, True)`` for T
+    steps (a pose of shape (T, 3)), a single ``dt`` repeated."""
+    if np.ndim(pose) != 2:
+        return _bounded(pose, "pose", (3,)), _bounded(control, "control", (2,)), _dt(dt), False
+    poses = _bounded(pose, "pose", (None, 3))
+    t = len(poses)
+    controls = _matching(control, "control", poses)
+    if np.ndim(dt) == 0:
+        return poses, controls, np.full(t, _dt(dt)), True
+    dts = as_array(dt, "dt", (t,))
+    bad = np.flatnonzero(~(dts > 0.0))
+    if bad.size:
+        raise ValueError(f"dt: expected step lengths > 0, got {dts[bad[0]]} at index {bad[0]}")
+    return poses, controls, dts, True
+
+
+def _sightings(pose: Any, landmark: Any) -> tuple[np.ndarray, np.ndarray, bool]:
+    """``(pose, landmark, False)`` for one pair, ``(poses, landmarks, True)`` for N."""
+    if np.ndim(pose) != 2:
+        return _bounded(pose, "pose", (3,)), _bounded(landmark, "landmark", (2,)), False
+    poses = _bounded(pose, "pose", (None, 3))
+    return poses, _matching(landmark, "landmark", poses), True
+
+
+def _matching(value: Any, name: str, poses: np.ndarray) -> np.ndarray:
+    """``value`` as ``(T, 2)``, one row per row of the ``(T, 3)`` poses."""
+    try:
+        return _bounded(value, name, (len(poses), 2))
+    except ValueError as exc:
+        raise ValueError(f"{exc} (pose has shape {poses.shape}: a batch takes one {name} row per pose row)") from None

@@ -3,21 +3,25 @@
 
 use lsoslam_core::filter::{ekf, Landmark};
 use lsoslam_core::{
-    wrap_angle, Bicycle, Control, Measurement, MotionModel, ObservationModel, Point, Pose,
-    RangeBearing, ResamplingScheme,
+    wrap_angle, Control, Measurement, MotionModel, ObservationModel, Point, Pose, RangeBearing,
+    ResamplingScheme, VehicleModel,
 };
-use nalgebra::Matrix2;
+use nalgebra::{Matrix2, SMatrix};
+use numpy::ndarray::{Array2, Array3};
 use numpy::{
-    PyArray1, PyArray2, PyArrayDyn, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
-    PyReadonlyArrayDyn, ToPyArray,
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayDyn, PyReadonlyArray1, PyReadonlyArray2,
+    PyReadonlyArray3, PyReadonlyArrayDyn, ToPyArray,
 };
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
-use crate::convert::{array1, matrix, rows, vector};
+use crate::convert::{array1, controls, matrix, points, rows, vector};
 use crate::errors::{value_error, IntoPyResult};
+use crate::models::vehicle_model;
 
 type Arr1<'py> = Bound<'py, PyArray1<f64>>;
 type Arr2<'py> = Bound<'py, PyArray2<f64>>;
+type Arr3<'py> = Bound<'py, PyArray3<f64>>;
 
 fn pose(a: &PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<Pose> {
     let [x, y, h] = vector::<3>(a, name)?;
@@ -58,41 +62,6 @@ pub fn wrap_angles<'py>(
     angles: PyReadonlyArrayDyn<'py, f64>,
 ) -> Bound<'py, PyArrayDyn<f64>> {
     angles.as_array().mapv(wrap_angle).to_pyarray(py)
-}
-
-/// The bicycle model's next pose.
-#[pyfunction]
-pub fn bicycle_predict<'py>(
-    py: Python<'py>,
-    pose_: PyReadonlyArray1<'py, f64>,
-    control: PyReadonlyArray1<'py, f64>,
-    dt: f64,
-    wheelbase: f64,
-) -> PyResult<Arr1<'py>> {
-    let [v, g] = vector::<2>(&control, "control")?;
-    let next =
-        Bicycle::new(wheelbase)
-            .py_err()?
-            .predict(&pose(&pose_, "pose")?, &Control::new(v, g), dt);
-    Ok(array1(py, next.as_slice().to_vec()))
-}
-
-/// The bicycle model's Jacobians `(d pose' / d pose (3, 3), d pose' / d control (3, 2))`.
-#[pyfunction]
-pub fn bicycle_jacobians<'py>(
-    py: Python<'py>,
-    pose_: PyReadonlyArray1<'py, f64>,
-    control: PyReadonlyArray1<'py, f64>,
-    dt: f64,
-    wheelbase: f64,
-) -> PyResult<(Arr2<'py>, Arr2<'py>)> {
-    let [v, g] = vector::<2>(&control, "control")?;
-    let jac = Bicycle::new(wheelbase).py_err()?.jacobians(
-        &pose(&pose_, "pose")?,
-        &Control::new(v, g),
-        dt,
-    );
-    Ok((matrix(py, &jac.pose)?, matrix(py, &jac.control)?))
 }
 
 /// Range-bearing prediction and Jacobians `(z (2,), d z / d pose (2, 3), d z / d landmark (2, 2))`.
@@ -257,4 +226,162 @@ pub fn pose_nees<'py>(
         .collect();
     let out = py.detach(|| lsoslam_core::nees::pose_nees_all(&errors, &covs));
     Ok(array1(py, out))
+}
+
+// -- batched models: one row a step (or a pose-landmark pair), evaluated without the GIL ----
+
+/// `(N, 3)` poses as core poses.
+fn pose_rows(a: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Vec<Pose>> {
+    Ok(rows::<3>(a, name)?
+        .into_iter()
+        .map(|[x, y, h]| Pose::new(x, y, h))
+        .collect())
+}
+
+/// An error unless every batch has `n` rows.
+fn same_length(n: usize, others: &[(&str, usize)]) -> PyResult<()> {
+    match others.iter().find(|(_, m)| *m != n) {
+        Some((name, m)) => Err(value_error(format!(
+            "{name}: expected {n} rows, one per pose, got {m}"
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// `T` motion steps `(poses (T, 3), controls (T, 2), dts (T,))`, each control checked
+/// against the model's domain as `motion_predict` does.
+fn motion_steps(
+    model: &VehicleModel,
+    poses: &PyReadonlyArray2<'_, f64>,
+    controls_: &PyReadonlyArray2<'_, f64>,
+    dts: &PyReadonlyArray1<'_, f64>,
+) -> PyResult<(Vec<Pose>, Vec<Control>, Vec<f64>)> {
+    let p = pose_rows(poses, "poses")?;
+    let u = controls(controls_, "controls")?;
+    let dt = dts.as_array().to_vec();
+    same_length(p.len(), &[("controls", u.len()), ("dts", dt.len())])?;
+    for (k, c) in u.iter().enumerate() {
+        model
+            .validate_control(c)
+            .map_err(|e| value_error(format!("controls: row {k}: {e}")))?;
+    }
+    Ok((p, u, dt))
+}
+
+/// Row vectors stacked into an `(N, D)` array.
+fn stack_rows<'py, const D: usize>(py: Python<'py>, v: &[SMatrix<f64, D, 1>]) -> Arr2<'py> {
+    Array2::from_shape_fn((v.len(), D), |(k, i)| v[k][i]).into_pyarray(py)
+}
+
+/// Matrices stacked into an `(N, R, C)` array.
+fn stack_blocks<'py, const R: usize, const C: usize>(
+    py: Python<'py>,
+    m: &[SMatrix<f64, R, C>],
+) -> Arr3<'py> {
+    Array3::from_shape_fn((m.len(), R, C), |(k, i, j)| m[k][(i, j)]).into_pyarray(py)
+}
+
+/// The next pose of each of `T` steps under a named vehicle model: `(T, 3)`, headings wrapped.
+#[pyfunction]
+#[pyo3(signature = (model, wheelbase, params, poses, controls, dts))]
+pub fn motion_predict_batch<'py>(
+    py: Python<'py>,
+    model: &str,
+    wheelbase: f64,
+    params: Option<&Bound<'py, PyDict>>,
+    poses: PyReadonlyArray2<'py, f64>,
+    controls: PyReadonlyArray2<'py, f64>,
+    dts: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Arr2<'py>> {
+    let m = vehicle_model(model, wheelbase, params)?;
+    let (p, u, dt) = motion_steps(&m, &poses, &controls, &dts)?;
+    let next: Vec<Pose> = py.detach(|| {
+        p.iter()
+            .zip(&u)
+            .zip(&dt)
+            .map(|((p, u), dt)| m.predict(p, u, *dt))
+            .collect()
+    });
+    Ok(stack_rows(py, &next))
+}
+
+/// The Jacobians of each of `T` steps under a named vehicle model:
+/// `(d pose' / d pose (T, 3, 3), d pose' / d control (T, 3, 2))`.
+#[pyfunction]
+#[pyo3(signature = (model, wheelbase, params, poses, controls, dts))]
+pub fn motion_jacobians_batch<'py>(
+    py: Python<'py>,
+    model: &str,
+    wheelbase: f64,
+    params: Option<&Bound<'py, PyDict>>,
+    poses: PyReadonlyArray2<'py, f64>,
+    controls: PyReadonlyArray2<'py, f64>,
+    dts: PyReadonlyArray1<'py, f64>,
+) -> PyResult<(Arr3<'py>, Arr3<'py>)> {
+    let m = vehicle_model(model, wheelbase, params)?;
+    let (p, u, dt) = motion_steps(&m, &poses, &controls, &dts)?;
+    let (fx, fu): (Vec<_>, Vec<_>) = py.detach(|| {
+        p.iter()
+            .zip(&u)
+            .zip(&dt)
+            .map(|((p, u), dt)| {
+                let jac = m.jacobians(p, u, *dt);
+                (jac.pose, jac.control)
+            })
+            .unzip()
+    });
+    Ok((stack_blocks(py, &fx), stack_blocks(py, &fu)))
+}
+
+/// `N` pose-landmark pairs `(poses (N, 3), landmarks (N, 2))`.
+fn sightings(
+    poses: &PyReadonlyArray2<'_, f64>,
+    landmarks: &PyReadonlyArray2<'_, f64>,
+) -> PyResult<(Vec<Pose>, Vec<Point>)> {
+    let p = pose_rows(poses, "poses")?;
+    let l = points(landmarks, "landmarks")?;
+    same_length(p.len(), &[("landmarks", l.len())])?;
+    Ok((p, l))
+}
+
+/// The range-bearing measurement of each of `N` landmarks from its pose: `(N, 2)`.
+#[pyfunction]
+pub fn range_bearing_batch<'py>(
+    py: Python<'py>,
+    poses: PyReadonlyArray2<'py, f64>,
+    landmarks: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Arr2<'py>> {
+    let (p, l) = sightings(&poses, &landmarks)?;
+    let z: Vec<Measurement> = py.detach(|| {
+        p.iter()
+            .zip(&l)
+            .map(|(p, l)| RangeBearing.predict(p, l))
+            .collect()
+    });
+    Ok(stack_rows(py, &z))
+}
+
+/// Range-bearing predictions and Jacobians of `N` pairs:
+/// `(z (N, 2), d z / d pose (N, 2, 3), d z / d landmark (N, 2, 2))`.
+#[pyfunction]
+pub fn range_bearing_jacobians_batch<'py>(
+    py: Python<'py>,
+    poses: PyReadonlyArray2<'py, f64>,
+    landmarks: PyReadonlyArray2<'py, f64>,
+) -> PyResult<(Arr2<'py>, Arr3<'py>, Arr3<'py>)> {
+    let (p, l) = sightings(&poses, &landmarks)?;
+    let jac: Vec<_> = py.detach(|| {
+        p.iter()
+            .zip(&l)
+            .map(|(p, l)| RangeBearing.jacobians(p, l))
+            .collect()
+    });
+    let z: Vec<Measurement> = jac.iter().map(|j| j.predicted).collect();
+    let hv: Vec<_> = jac.iter().map(|j| j.pose).collect();
+    let hf: Vec<_> = jac.iter().map(|j| j.landmark).collect();
+    Ok((
+        stack_rows(py, &z),
+        stack_blocks(py, &hv),
+        stack_blocks(py, &hf),
+    ))
 }

@@ -32,8 +32,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulator::sim_config, m)?)?;
     m.add_function(wrap_pyfunction!(simulator::webmap, m)?)?;
     m.add_function(wrap_pyfunction!(kernels::wrap_angles, m)?)?;
-    m.add_function(wrap_pyfunction!(kernels::bicycle_predict, m)?)?;
-    m.add_function(wrap_pyfunction!(kernels::bicycle_jacobians, m)?)?;
     m.add_function(wrap_pyfunction!(kernels::range_bearing, m)?)?;
     m.add_function(wrap_pyfunction!(kernels::range_bearing_jacobians, m)?)?;
     m.add_function(wrap_pyfunction!(kernels::landmark_update, m)?)?;
@@ -41,6 +39,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(kernels::new_landmark, m)?)?;
     m.add_function(wrap_pyfunction!(kernels::resample, m)?)?;
     m.add_function(wrap_pyfunction!(kernels::pose_nees, m)?)?;
+    m.add_function(wrap_pyfunction!(kernels::motion_predict_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(kernels::motion_jacobians_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(kernels::range_bearing_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(kernels::range_bearing_jacobians_batch, m)?)?;
     m.add_function(wrap_pyfunction!(models::motion_predict, m)?)?;
     m.add_function(wrap_pyfunction!(models::motion_jacobians, m)?)?;
     Ok(())
