@@ -15,10 +15,11 @@ import numpy as np
 
 from . import _core
 from ._validate import as_array, as_float, as_int, as_noise
+from .kernels import wrap_angle
 from .log import MOTION_MODELS, Log
 from .result import RunResult
 
-__all__ = ["smooth", "bicycle_predict", "bicycle_jacobians", "range_bearing", "range_bearing_jacobians"]
+__all__ = ["smooth"]
 
 # The regulariser of the motion covariance, as a fraction of the typical per-step variance.
 REGULARIZER = 1e-3
@@ -27,102 +28,28 @@ _LAMBDA_INITIAL = 1e-6
 _LAMBDA_MAX = 1e12
 
 
-# -- vectorised models ----------------------------------------------------------------------
-
-
-def _wrap(angles: np.ndarray) -> np.ndarray:
-    return _core.wrap_angles(np.ascontiguousarray(angles, dtype=float))
-
-
-def bicycle_predict(poses: np.ndarray, controls: np.ndarray, dts: np.ndarray, wheelbase: float) -> np.ndarray:
-    """:func:`lsoslam.kernels.bicycle_predict` over N steps at once: poses (N, 3),
-    controls (N, 2), dts (N,) -> next poses (N, 3), heading wrapped."""
-    phi = poses[:, 2]
-    v, g = controls[:, 0], controls[:, 1]
-    d = v * dts
-    out = np.empty_like(poses, dtype=float)
-    out[:, 0] = poses[:, 0] + d * np.cos(phi + g)
-    out[:, 1] = poses[:, 1] + d * np.sin(phi + g)
-    out[:, 2] = _wrap(phi + d * np.sin(g) / wheelbase)
-    return out
-
-
-def bicycle_jacobians(poses: np.ndarray, controls: np.ndarray, dts: np.ndarray, wheelbase: float) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`lsoslam.kernels.bicycle_jacobians` over N steps: ``(d/d pose (N, 3, 3),
-    d/d control (N, 3, 2))``."""
-    n = len(poses)
-    phi = poses[:, 2]
-    v, g = controls[:, 0], controls[:, 1]
-    d = v * dts
-    s, c = np.sin(phi + g), np.cos(phi + g)
-    fx = np.zeros((n, 3, 3))
-    fx[:, 0, 0] = fx[:, 1, 1] = fx[:, 2, 2] = 1.0
-    fx[:, 0, 2] = -d * s
-    fx[:, 1, 2] = d * c
-    fu = np.empty((n, 3, 2))
-    fu[:, 0, 0] = dts * c
-    fu[:, 1, 0] = dts * s
-    fu[:, 2, 0] = dts * np.sin(g) / wheelbase
-    fu[:, 0, 1] = -d * s
-    fu[:, 1, 1] = d * c
-    fu[:, 2, 1] = d * np.cos(g) / wheelbase
-    return fx, fu
-
-
-def range_bearing(poses: np.ndarray, landmarks: np.ndarray) -> np.ndarray:
-    """:func:`lsoslam.kernels.range_bearing` over N pairs: poses (N, 3), landmarks (N, 2)
-    -> ``[range, bearing]`` (N, 2), bearing wrapped."""
-    dx = landmarks[:, 0] - poses[:, 0]
-    dy = landmarks[:, 1] - poses[:, 1]
-    return np.stack([np.sqrt(dx * dx + dy * dy), _wrap(np.arctan2(dy, dx) - poses[:, 2])], axis=1)
-
-
-def range_bearing_jacobians(poses: np.ndarray, landmarks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`lsoslam.kernels.range_bearing_jacobians` over N pairs: ``(z (N, 2),
-    dz/d pose (N, 2, 3), dz/d landmark (N, 2, 2))``."""
-    dx = landmarks[:, 0] - poses[:, 0]
-    dy = landmarks[:, 1] - poses[:, 1]
-    q = dx * dx + dy * dy
-    r = np.sqrt(q)
-    z = np.stack([r, _wrap(np.arctan2(dy, dx) - poses[:, 2])], axis=1)
-    hf = np.empty((len(poses), 2, 2))
-    hf[:, 0, 0] = dx / r
-    hf[:, 0, 1] = dy / r
-    hf[:, 1, 0] = -dy / q
-    hf[:, 1, 1] = dx / q
-    hv = np.zeros((len(poses), 2, 3))
-    hv[:, :, :2] = -hf
-    hv[:, 1, 2] = -1.0
-    return z, hv, hf
-
-
-# -- the problem ----------------------------------------------------------------------------
-
-
 class _Motion:
-    """Predictions and Jacobians of the log's motion model over all steps."""
+    """The log's motion model over all T steps at once: the core's model, one call an array.
+
+    It calls the batched kernels of ``_core`` (those behind :func:`lsoslam.kernels.motion_predict`)
+    without the kernels' range checks: the controls and step lengths are the log's, and
+    a pose of a trial step far out must cost a lot (and be rejected), not raise.
+    """
 
     def __init__(self, log: Log) -> None:
         self.model = log.motion_model
         self.wheelbase = log.wheelbase
         self.params = dict(log.motion_params)
-        self.controls = np.asarray(log.controls, dtype=float)
-        self.dts = np.asarray(log.dts, dtype=float)
+        self.controls = np.ascontiguousarray(log.controls, dtype=float)
+        self.dts = np.ascontiguousarray(log.dts, dtype=float)
 
-    def __call__(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(f (N, 3), d f/d pose (N, 3, 3), d f/d control (N, 3, 2))`` at ``poses``."""
-        if self.model == "bicycle":
-            return (bicycle_predict(poses, self.controls, self.dts, self.wheelbase),
-                    *bicycle_jacobians(poses, self.controls, self.dts, self.wheelbase))
-        # Per-step calls into the core (about 10 us a step): correct for any model.
-        n = len(poses)
-        f, fx, fu = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3, 2))
-        for k in range(n):
-            p, u, dt = np.ascontiguousarray(poses[k]), np.ascontiguousarray(self.controls[k]), float(self.dts[k])
-            f[k] = _core.motion_predict(self.model, self.wheelbase, self.params, p, u, dt)
-            fx[k], fu[k] = _core.motion_jacobians(self.model, self.wheelbase, self.params, p, u, dt)
-        f[:, 2] = _wrap(f[:, 2])
-        return f, fx, fu
+    def predict(self, poses: np.ndarray) -> np.ndarray:
+        """``f (T, 3)``: step k applied at ``poses[k]``, heading wrapped."""
+        return _core.motion_predict_batch(self.model, self.wheelbase, self.params, poses, self.controls, self.dts)
+
+    def jacobians(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(d f/d pose (T, 3, 3), d f/d control (T, 3, 2))`` at ``poses``."""
+        return _core.motion_jacobians_batch(self.model, self.wheelbase, self.params, poses, self.controls, self.dts)
 
 
 def _batched_inverse_cholesky(s: np.ndarray) -> np.ndarray:
@@ -156,7 +83,7 @@ class _Problem:
         # the identity pose. Rotation leaves eps * I unchanged, so whitening the rotated
         # residual by this constant covariance is exactly the global-frame factor with
         # covariance Gu Q Gu' + eps I, and the cost is a fixed function of the unknowns.
-        _, _, gu = self.motion(np.zeros((t, 3)))
+        _, gu = self.motion.jacobians(np.zeros((t, 3)))
         q = np.asarray(motion_noise, dtype=float) ** 2
         s = np.einsum("nik,k,njk->nij", gu, q, gu)
         typical = float(np.mean(np.trace(s, axis1=1, axis2=2))) / 3.0 if t else 0.0
@@ -191,9 +118,8 @@ class _Problem:
 
     def residuals(self, poses: np.ndarray, landmarks: np.ndarray, jacobian: bool = False) -> Any:
         prev = self._previous(poses)
-        f, fx, _ = self.motion(prev)
-        d = poses - f
-        d[:, 2] = _wrap(d[:, 2])
+        d = poses - self.motion.predict(prev)
+        d[:, 2] = wrap_angle(d[:, 2])
         c, s = np.cos(prev[:, 2]), np.sin(prev[:, 2])
         rl = np.zeros((self.t, 3, 3))  # blockdiag(Rot(-phi_prev), 1)
         rl[:, 0, 0] = rl[:, 1, 1] = c
@@ -204,11 +130,11 @@ class _Problem:
         m = landmarks[self.obs_landmark]
         p = poses[self.obs_step]
         if jacobian:
-            h, hv, hf = range_bearing_jacobians(p, m)
+            h, hv, hf = _core.range_bearing_jacobians_batch(p, m)
         else:
-            h = range_bearing(p, m)
+            h = _core.range_bearing_batch(p, m)
         dz = self.z - h
-        dz[:, 1] = _wrap(dz[:, 1])
+        dz[:, 1] = wrap_angle(dz[:, 1])
         e_obs = dz * self.w_obs
         r = np.concatenate([e_motion.ravel(), e_obs.ravel()])
         if not jacobian:
@@ -218,6 +144,7 @@ class _Problem:
         drot = np.zeros((self.t, 3))
         drot[:, 0] = -s * d[:, 0] + c * d[:, 1]
         drot[:, 1] = -c * d[:, 0] - s * d[:, 1]
+        fx, _ = self.motion.jacobians(prev)
         inner = -np.einsum("nij,njk->nik", rl, fx)
         inner[:, :, 2] += drot
         b = np.einsum("nij,njk->nik", self.w_motion, inner)[1:]
@@ -319,9 +246,10 @@ def smooth(
     Solver: Gauss-Newton on the sparse normal equations with Marquardt damping,
     ``(J'J + lambda diag(J'J)) dx = -J'r``, solved with SuperLU (COLAMD ordering); lambda
     is divided by 10 after an accepted step and multiplied by 10 after a rejected one;
-    headings are wrapped after each step. The bicycle model and the sensor are evaluated
-    vectorised in numpy; ``"unicycle"`` and ``"ackermann"`` fall back to per-step calls of
-    the core's models (correct, about 0.1 s more per iteration on 9k steps).
+    headings are wrapped after each step. The motion model (any of the log's) and the
+    sensor are the core's, the ones the filters use, evaluated over all steps in one call
+    (the batched forms of :func:`lsoslam.kernels.motion_predict` and
+    :func:`lsoslam.kernels.range_bearing_jacobians`).
     """
     start_time = time.perf_counter()
     if not isinstance(log, Log):
@@ -339,7 +267,7 @@ def smooth(
         poses = log.dead_reckoning()
     else:
         poses = as_array(initial, "initial", (t, 3)).copy()
-    poses[:, 2] = _wrap(poses[:, 2])
+    poses[:, 2] = wrap_angle(poses[:, 2])
 
     from scipy import sparse
     from scipy.sparse import linalg as splinalg
@@ -370,7 +298,7 @@ def smooth(
                     break
                 continue
             x_new = x + dx
-            x_new[heading] = _wrap(x_new[heading])
+            x_new[heading] = wrap_angle(x_new[heading])
             r_new = prob.residuals(*prob.split(x_new))
             cost_new = 0.5 * float(r_new @ r_new)
             if cost_new <= cost:
