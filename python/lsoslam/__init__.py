@@ -13,6 +13,7 @@ Quick start::
 
 from . import kernels, metrics, scenarios
 from . import bounds
+from . import algorithms
 from ._core import DegenerateWeightsError, WaypointUnreachableError, __version__
 from .ekf_slam import EkfSlam
 from .filters import FastSlam1, FastSlam2
@@ -22,6 +23,7 @@ from .result import RunResult
 from .simulator import Simulator
 
 __all__ = [
+    "algorithms",
     "EkfSlam",
     "bounds",
     "DegenerateWeightsError",
@@ -39,3 +41,13 @@ __all__ = [
     "metrics",
     "scenarios",
 ]
+
+
+def __getattr__(name: str):
+    # The research harness (lsoslam.studies) loads on first use: `import lsoslam` stays
+    # quick and does not import what only the studies need.
+    if name == "studies":
+        import importlib
+
+        return importlib.import_module(".studies", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,254 @@
+"""The algorithm registry: every filter the command line, the studies and the notebooks name.
+
+One entry per algorithm: its canonical name, its label, the names it also answers to, the
+filter and optimiser classes that build it, and the optimiser parameters a study may vary
+(read from the optimiser's signature, so a default lives in one place). Everything that
+names an algorithm (``lsoslam run``, ``compare``, ``sweep``, ``tradeoff``, ``bench``,
+``dataset`` and :mod:`lsoslam.studies`) goes through :func:`get`, so adding an optimiser
+takes one entry in ``_ENTRIES`` below and nothing else in Python.
+
+Example::
+
+    from lsoslam import algorithms
+    lso = algorithms.get("LSO")            # any alias, any case
+    slam = lso.make(100, seed=1, iterations=5, n_threads=1)
+    slam.algorithm                         # 'lso-fastslam2'
+    lso.parameters["step_fraction"]        # 0.1, LsoOptimizer's default
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import re
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any, Mapping
+
+__all__ = ["Algorithm", "entries", "get", "label", "names", "resolve"]
+
+
+@dataclass(frozen=True)
+class Algorithm:
+    """One registry entry.
+
+    Attributes
+    ----------
+    name : str
+        Canonical name, as :attr:`FastSlam2.algorithm` reports it (``"lso-fastslam2"``).
+    label : str
+        Human-readable name for tables and legends (``"LSO-FastSLAM 2.0"``).
+    short : str
+        Compact name for narrow tables (``lsoslam bench``'s first column: ``"lso"``).
+    aliases : tuple of str
+        Further names :func:`get` accepts. The canonical name, the label and the short name
+        are always accepted; matching ignores case, spaces, ``-``, ``_`` and a ``.0``
+        after a digit.
+    filter_name : str
+        The filter class, by its name in the ``lsoslam`` namespace.
+    optimizer_name : str or None
+        The optimiser class, by its name in the ``lsoslam`` namespace; None for a plain
+        filter. Resolved when first used, so an entry may name a class that a build of
+        the extension does not have yet (then only that entry fails, with ImportError).
+    minimize_only : tuple of str
+        Optimiser parameters that apply to ``minimize`` only (the population size: in a
+        filter the swarm is the particle set); not :attr:`parameters`.
+    cost : float
+        Time per particle relative to FastSLAM 2.0, as ``lsoslam bench`` measures it; the
+        studies schedule long tasks first with it. Only an ordering hint.
+    """
+
+    name: str
+    label: str
+    short: str
+    aliases: tuple[str, ...] = ()
+    filter_name: str = "FastSlam2"
+    optimizer_name: str | None = None
+    minimize_only: tuple[str, ...] = ()
+    cost: float = 1.0
+
+    @property
+    def filter_class(self) -> type:
+        """The filter class (``lsoslam.FastSlam1`` or ``lsoslam.FastSlam2``)."""
+        return _resolve_class(self.filter_name, self.name)
+
+    @property
+    def optimizer_class(self) -> type | None:
+        """The optimiser class, or None for a plain filter.
+
+        Raises
+        ------
+        ImportError
+            If this build of lsoslam has no such class.
+        """
+        return None if self.optimizer_name is None else _resolve_class(self.optimizer_name, self.name)
+
+    @property
+    def parameters(self) -> Mapping[str, Any]:
+        """The optimiser's keyword parameters a study may vary, name -> default, in the
+        order of its signature: every parameter but ``seed`` (set from the filter's seed)
+        and :attr:`minimize_only`. Empty for a plain filter."""
+        cls = self.optimizer_class
+        if cls is None:
+            return MappingProxyType({})
+        skip = {"self", "seed", *self.minimize_only}
+        params = {
+            p.name: p.default
+            for p in inspect.signature(cls).parameters.values()
+            if p.name not in skip and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)
+        }
+        return MappingProxyType(params)
+
+    @property
+    def filter_parameters(self) -> tuple[str, ...]:
+        """Keyword arguments :meth:`make` passes on to the filter class (``n_threads``,
+        ``data_association``, ...), sorted: its constructor's, but ``n_particles``,
+        ``seed`` and ``optimizer``, which :meth:`make` sets."""
+        return tuple(sorted(_keywords(self.filter_class) - {"n_particles", "seed", "optimizer"}))
+
+    def make(self, n_particles: int, seed: int, **params: Any) -> Any:
+        """A filter of this algorithm.
+
+        Parameters
+        ----------
+        n_particles : int
+            Number of particles.
+        seed : int
+            Seed of the filter and of its optimiser.
+        **params
+            Optimiser parameters (keys of :attr:`parameters`; the others keep the
+            optimiser's defaults) and filter arguments (:attr:`filter_parameters`).
+
+        Returns
+        -------
+        FastSlam1 or FastSlam2
+
+        Raises
+        ------
+        ValueError
+            For a parameter that neither the optimiser nor the filter takes, or a value
+            they reject.
+        """
+        swept = self.parameters
+        accepted = self.filter_parameters
+        optimizer_params = {k: v for k, v in params.items() if k in swept}
+        filter_params = {k: v for k, v in params.items() if k not in optimizer_params}
+        unknown = sorted(set(filter_params) - set(accepted))
+        if unknown:
+            raise ValueError(
+                f"{self.name}: unknown parameter(s) {', '.join(unknown)}; optimiser parameters: "
+                f"{', '.join(swept) or '(none)'}; filter parameters: {', '.join(accepted)}"
+            )
+        cls = self.optimizer_class
+        if cls is not None:
+            filter_params["optimizer"] = cls(**optimizer_params, seed=seed)
+        return self.filter_class(n_particles, seed=seed, **filter_params)
+
+
+# The registry, in the order tables list the algorithms. `cost`: rough per-particle time
+# over FastSLAM 2.0's at 100 particles with the optimisers' default iterations, as
+# `lsoslam bench` shows it; it orders work and affects no result.
+_ENTRIES: tuple[Algorithm, ...] = (
+    Algorithm("fastslam1", "FastSLAM 1.0", "fastslam1", aliases=("fs1",), filter_name="FastSlam1"),
+    Algorithm("fastslam2", "FastSLAM 2.0", "fastslam2", aliases=("fs2",)),
+    Algorithm("lso-fastslam2", "LSO-FastSLAM 2.0", "lso", aliases=("lso-fs2",), optimizer_name="LsoOptimizer",
+              minimize_only=("n_lions",), cost=10.0),
+    Algorithm("gfa-fastslam2", "GFA-FastSLAM 2.0", "gfa", aliases=("gfa-fs2",), optimizer_name="GfaOptimizer", cost=3.0),
+    Algorithm("pso-fastslam2", "PSO-FastSLAM 2.0", "pso", aliases=("pso-fs2",), optimizer_name="PsoOptimizer",
+              minimize_only=("swarm_size",), cost=10.0),
+)
+
+
+def _key(name: str) -> str:
+    """The form names are matched in: lower case, without separators, ``2.0`` as ``2``."""
+    key = re.sub(r"[\s_\-]+", "", str(name).lower())
+    return re.sub(r"(\d)\.0(?!\d)", r"\1", key)
+
+
+def _index(entries: tuple[Algorithm, ...]) -> dict[str, Algorithm]:
+    index: dict[str, Algorithm] = {}
+    for entry in entries:
+        for alias in (entry.name, entry.label, entry.short, *entry.aliases):
+            other = index.setdefault(_key(alias), entry)
+            if other is not entry:
+                raise ValueError(f"algorithm registry: {alias!r} names both {other.name} and {entry.name}")
+    return index
+
+
+_BY_KEY = _index(_ENTRIES)
+
+
+def get(name: str | Algorithm) -> Algorithm:
+    """The entry of an algorithm given by its canonical name, label, short name or alias.
+
+    Parameters
+    ----------
+    name : str or Algorithm
+        E.g. ``"lso-fastslam2"``, ``"LSO"``, ``"lso_fastslam2"``, ``"FastSLAM 2.0"``. An
+        entry is returned as it is.
+
+    Returns
+    -------
+    Algorithm
+
+    Raises
+    ------
+    ValueError
+        For a name no entry answers to; the message lists the canonical names.
+    """
+    if isinstance(name, Algorithm):
+        return name
+    entry = _BY_KEY.get(_key(name)) if isinstance(name, str) else None
+    if entry is None:
+        raise ValueError(f"algorithm: expected one of {', '.join(names())} (or an alias), got {name!r}")
+    return entry
+
+
+def resolve(name: str | Algorithm) -> str:
+    """The canonical name of an algorithm given by any name :func:`get` accepts."""
+    return get(name).name
+
+
+def label(name: str) -> str:
+    """The label of an algorithm, or ``name`` itself if no entry answers to it (tables also
+    list references such as EKF-SLAM that are not filters of the registry)."""
+    try:
+        return get(name).label
+    except ValueError:
+        return name
+
+
+def names() -> tuple[str, ...]:
+    """The canonical names, in registry order."""
+    return tuple(e.name for e in _ENTRIES)
+
+
+def entries() -> tuple[Algorithm, ...]:
+    """Every entry, in registry order."""
+    return _ENTRIES
+
+
+def _resolve_class(class_name: str, algorithm: str) -> type:
+    # Looked up in the package namespace at use, not imported here: the registry must not
+    # import the filters (they may come to read it), and an entry may name a class that is
+    # not built yet.
+    package = importlib.import_module(__package__ or "lsoslam")
+    cls = getattr(package, class_name, None)
+    if not isinstance(cls, type):
+        raise ImportError(f"{algorithm} needs lsoslam.{class_name}, which this build of lsoslam does not have")
+    return cls
+
+
+def _keywords(cls: type) -> frozenset[str]:
+    """Names a class's constructor takes by keyword, following ``**kwargs`` up the MRO (as
+    FastSlam1 passes them to its base)."""
+    out: set[str] = set()
+    for klass in cls.__mro__:
+        init = klass.__dict__.get("__init__")
+        if init is None:
+            continue
+        params = inspect.signature(init).parameters.values()
+        out |= {p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "self"}
+        if not any(p.kind is p.VAR_KEYWORD for p in params):
+            break
+    return frozenset(out)
