@@ -36,7 +36,7 @@ def test_bench_prints_a_table(capsys):
 
 
 def test_bench_rounds_interleave_configurations_and_pool_their_runs(monkeypatch):
-    from lsoslam import bench
+    from lsoslam.studies import bench
 
     calls = []
     estimate = {}
@@ -45,7 +45,7 @@ def test_bench_rounds_interleave_configurations_and_pool_their_runs(monkeypatch)
         calls.append((name, t))
         k = sum(1 for c in calls if c == (name, t))  # this configuration's round, from 1
         # One thread takes 4 s a run, two threads 1 s, GFA 10 s; runs get slower each round.
-        base = {("fastslam2", 1): 4.0, ("fastslam2", 2): 1.0, ("gfa", 1): 10.0}[(name, t)]
+        base = {("fastslam2", 1): 4.0, ("fastslam2", 2): 1.0, ("gfa-fastslam2", 1): 10.0}[(name, t)]
         est = estimate.setdefault(name, np.arange(3.0))
         return {"times": [base * k] * repeats, "steps": 10, "estimates": est.copy(),
                 "peak_rss_mib": 100.0 + 10 * k * t}
@@ -54,7 +54,7 @@ def test_bench_rounds_interleave_configurations_and_pool_their_runs(monkeypatch)
     rows = bench.run_benchmark([10], ["fastslam2"], loops=1, repeats=2, threads=[2, 1], isolate=False, rounds=3,
                                extra=[("gfa", 10, 1), ("fastslam2", 10, 1), ("gfa", 10, 1)])
     # Each configuration once per round, the rounds one after the other, duplicates dropped.
-    one_round = [("fastslam2", 2), ("fastslam2", 1), ("gfa", 1)]
+    one_round = [("fastslam2", 2), ("fastslam2", 1), ("gfa-fastslam2", 1)]
     assert calls == one_round * 3
     # Rows in order of threads; every run of every round pooled; the largest RSS kept.
     assert [(r["algorithm"], r["threads"]) for r in rows] == [("fastslam2", 1), ("fastslam2", 2), ("gfa", 1)]
@@ -75,7 +75,7 @@ def test_bench_bad_rounds_are_an_error_not_a_traceback(capsys):
 
 
 def test_bench_extras_compare_the_python_loop_and_map_sizes():
-    from lsoslam import bench
+    from lsoslam.studies import bench
 
     loop = bench.python_loop_benchmark(n_particles=10, repeats=1)
     assert loop["identical"] and loop["steps"] == 8779

@@ -1,4 +1,4 @@
-"""The filters on the shared real data through `lsoslam dataset` and lsoslam.dataset_runs."""
+"""The filters on the shared real data through `lsoslam dataset` and lsoslam.studies.dataset_runs."""
 
 import os
 from pathlib import Path
@@ -7,7 +7,7 @@ import numpy as np
 
 import lsoslam
 from lsoslam import cli, datasets, io, metrics
-from lsoslam.dataset_runs import run_dataset
+from lsoslam.studies.dataset_runs import run_dataset
 
 DATA = Path(os.environ.get("LSOSLAM_DATA", Path(__file__).resolve().parent.parent.parent / "shared" / "data"))
 

@@ -1,4 +1,4 @@
-"""The paper-experiment runner (lsoslam.experiments) and ``lsoslam compare``."""
+"""The paper-experiment runner (lsoslam.studies.experiments) and ``lsoslam compare``."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import pytest
 
 import lsoslam
 from lsoslam import cli, metrics
-from lsoslam.experiments import ALGORITHMS, nees_band, run_experiment
+from lsoslam.studies.experiments import ALGORITHMS, nees_band, run_experiment
 
 PARTICLES = (10, 20)
 RUNS = 3
@@ -20,12 +20,12 @@ HAS_MPL = importlib.util.find_spec("matplotlib") is not None
 
 
 @pytest.fixture(scope="module")
-def exp2() -> lsoslam.experiments.ExperimentResult:
+def exp2() -> lsoslam.studies.experiments.ExperimentResult:
     return run_experiment(particles=PARTICLES, runs=RUNS, workers=2, progress=False)
 
 
 @pytest.fixture(scope="module")
-def exp1() -> lsoslam.experiments.ExperimentResult:
+def exp1() -> lsoslam.studies.experiments.ExperimentResult:
     return run_experiment(particles=PARTICLES, runs=RUNS, workers=1, progress=False)
 
 
@@ -141,7 +141,7 @@ def test_tables(exp2):
     lo, hi = nees_band(3)
     assert lo == pytest.approx(0.216, abs=1e-3) and hi == pytest.approx(9.348, abs=1e-3)
     text = exp2.format_tables()
-    for needle in ("Table 2", "Table 3", "Table 4", "Paired", "NEES", "Neff", "3.0535", "17.1674", "LSO-FastSLAM2.0"):
+    for needle in ("Table 2", "Table 3", "Table 4", "Paired", "NEES", "Neff", "3.0535", "17.1674", "LSO-FastSLAM 2.0"):
         assert needle in text
 
 

@@ -1,11 +1,11 @@
-"""lsoslam.sweep: one swarm parameter varied against a shared FastSLAM 2.0 baseline."""
+"""lsoslam.studies.sweep: one swarm parameter varied against a shared FastSLAM 2.0 baseline."""
 
 import numpy as np
 import pytest
 
 import lsoslam
 from lsoslam import cli
-from lsoslam.sweep import format_sweep, run_sweep
+from lsoslam.studies.sweep import format_sweep, run_sweep
 
 
 def test_zero_iterations_differs_from_the_baseline_by_exactly_zero_and_others_are_paired():

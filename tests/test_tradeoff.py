@@ -1,4 +1,4 @@
-"""lsoslam.tradeoff: accuracy against time per (algorithm, N), and the pick per time budget."""
+"""lsoslam.studies.tradeoff: accuracy against time per (algorithm, N), and the pick per time budget."""
 
 import csv
 import json
@@ -11,7 +11,7 @@ from scipy import stats as scipy_stats
 
 import lsoslam
 from lsoslam import cli
-from lsoslam.tradeoff import TradeoffResult, make_filter, run_tradeoff
+from lsoslam.studies.tradeoff import TradeoffResult, make_filter, run_tradeoff
 
 
 @pytest.fixture(scope="module")
@@ -114,7 +114,7 @@ def test_budget_verdicts_on_known_numbers():
     assert close["best"] == "lso-fastslam2" and close["beyond_intervals"] is False and close["overlapping"] == ["fastslam2"]
     assert by_budget[2.0]["best"] == "fastslam2" and by_budget[2.0]["picks"]["fastslam2"]["particles"] == 100
     text = res.format_tables([0.01, 0.07, 0.2, 0.7, 2.0])
-    assert "overlaps FastSLAM2.0" in text and "beyond intervals" in text
+    assert "overlaps FastSLAM 2.0" in text and "beyond intervals" in text
 
 
 def test_one_seed_leaves_the_verdict_undefined():
@@ -165,7 +165,7 @@ def test_save_writes_csv_json_and_png_that_parse(small, tmp_path):
 def test_the_plot_has_one_line_per_algorithm_on_a_log_axis(small):
     ax = small.plot(budgets=[0.02])
     assert ax.get_xscale() == "log"
-    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["FastSLAM2.0", "GFA-FastSLAM2.0"]
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["FastSLAM 2.0", "GFA-FastSLAM 2.0"]
     assert sorted(t.get_text() for t in ax.texts) == ["10", "10", "30", "30"]
 
 
@@ -181,7 +181,7 @@ def test_filters_are_single_threaded_and_aliases_resolve():
     "kwargs,word",
     [({"algorithms": ("ekf",)}, "algorithm"), ({"algorithms": ("lso", "lso-fastslam2")}, "algorithms"),
      ({"particles": (0, 10)}, "particles"), ({"particles": (10, 10)}, "particles"), ({"seeds": 0}, "seeds"),
-     ({"max_seconds": 0.0}, "max_seconds"), ({"lso_kwargs": {"iterations": -1}}, "iterations")],
+     ({"max_seconds": 0.0}, "max_seconds"), ({"params": {"lso": {"iterations": -1}}}, "iterations")],
 )
 def test_bad_arguments_are_rejected(kwargs, word):
     args = {"algorithms": ("fastslam2",), "particles": (10,), "seeds": 1, **kwargs}
@@ -195,7 +195,7 @@ def test_cli_tradeoff(tmp_path, capsys):
             "--out", str(out), "--quiet"]
     assert cli.main(argv) == 0
     text = capsys.readouterr().out
-    assert "FastSLAM1.0" in text and "LSO-FastSLAM2.0" in text and f"saved to {out}" in text
+    assert "FastSLAM 1.0" in text and "LSO-FastSLAM 2.0" in text and f"saved to {out}" in text
     budget_lines = [line for line in text.splitlines() if line.split()[:1] in (["0.001"], ["10"])]
     assert len(budget_lines) == 2
     summary = json.loads((out / "tradeoff.json").read_text())

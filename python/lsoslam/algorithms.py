@@ -18,6 +18,7 @@ Example::
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import inspect
 import re
@@ -25,7 +26,7 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any, Mapping
 
-__all__ = ["Algorithm", "entries", "get", "label", "names", "resolve"]
+__all__ = ["Algorithm", "check_params", "cli_name", "entries", "get", "label", "names", "resolve"]
 
 
 @dataclass(frozen=True)
@@ -209,6 +210,15 @@ def resolve(name: str | Algorithm) -> str:
     return get(name).name
 
 
+def cli_name(text: str) -> str:
+    """:func:`resolve` as an argparse ``type=``: the canonical name, or a usage error that
+    lists the valid names."""
+    try:
+        return resolve(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def label(name: str) -> str:
     """The label of an algorithm, or ``name`` itself if no entry answers to it (tables also
     list references such as EKF-SLAM that are not filters of the registry)."""
@@ -226,6 +236,40 @@ def names() -> tuple[str, ...]:
 def entries() -> tuple[Algorithm, ...]:
     """Every entry, in registry order."""
     return _ENTRIES
+
+
+def check_params(params: Mapping[str, Mapping[str, Any]] | None) -> dict[str, dict[str, Any]]:
+    """Per-algorithm keyword arguments of :meth:`Algorithm.make`, keyed by canonical name.
+
+    A study takes them before minutes of runs; each set is checked here by building a
+    one-particle filter with it, so a bad value fails at once rather than inside a worker.
+    ``seed`` is dropped: a study seeds every run itself.
+
+    Parameters
+    ----------
+    params : mapping, optional
+        Algorithm (any name :func:`get` accepts) -> keyword arguments.
+
+    Returns
+    -------
+    dict
+        Canonical name -> a copy of its arguments.
+
+    Raises
+    ------
+    ValueError
+        For an unknown algorithm, two keys naming one algorithm, or arguments that
+        :meth:`Algorithm.make` rejects.
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for name, kwargs in (params or {}).items():
+        entry = get(name)
+        if entry.name in out:
+            raise ValueError(f"params: {name!r} names {entry.name}, which is given twice")
+        kwargs = {k: v for k, v in dict(kwargs or {}).items() if k != "seed"}
+        entry.make(1, 0, **kwargs)
+        out[entry.name] = kwargs
+    return out
 
 
 def _resolve_class(class_name: str, algorithm: str) -> type:

@@ -7,9 +7,9 @@ import sys
 
 import numpy as np
 
-from . import bench, metrics
-from .filters import FILTERS
+from . import algorithms, metrics
 from .simulator import PRESETS, Simulator
+from .studies import bench
 from .stats import mean_ci
 
 _SHOWN = (
@@ -32,10 +32,11 @@ def _run(args: argparse.Namespace) -> int:
     filter_kwargs = {"data_association": args.association} if args.association == "ml" else {}
     if args.feature_management:
         filter_kwargs["feature_management"] = True
+    entry = algorithms.get(args.algorithm)
     per_seed = []
     for seed in range(args.seed, args.seed + args.seeds):
         log = Simulator(preset=args.preset, seed=seed, **overrides).run()
-        res = FILTERS[args.algorithm](n_particles=args.particles, seed=seed, **filter_kwargs).run(log)
+        res = entry.make(args.particles, seed, **filter_kwargs).run(log)
         per_seed.append(metrics.evaluate(log, res))
     print(f"{args.algorithm}, {args.particles} particles, preset {args.preset!r}, {len(log)} steps, seeds {args.seed}..{args.seed + args.seeds - 1}")
     if args.seeds == 1:
@@ -51,8 +52,11 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from .experiments import run_experiment
+    from .studies.experiments import run_experiment
 
+    # Only the iterations given: the others keep their optimiser's default.
+    params = {e.name: {"iterations": getattr(args, _iterations_dest(e))} for e in _swarm_entries()
+              if getattr(args, _iterations_dest(e)) is not None}
     res = run_experiment(
         particles=args.particles,
         runs=args.runs,
@@ -60,8 +64,7 @@ def _compare(args: argparse.Namespace) -> int:
         preset=args.preset,
         first_seed=args.seed,
         workers=args.workers,
-        lso_kwargs={"iterations": args.lso_iterations},
-        gfa_kwargs={"iterations": args.gfa_iterations},
+        params=params,
         progress=not args.quiet,
     )
     print(res.format_tables())
@@ -81,7 +84,7 @@ def _value(text: str) -> int | float | str:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from .sweep import format_sweep, run_sweep
+    from .studies.sweep import format_sweep, run_sweep
 
     rows = run_sweep(
         args.parameter,
@@ -98,11 +101,23 @@ def _sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _swarm_entries() -> list[algorithms.Algorithm]:
+    return [e for e in algorithms.entries() if e.optimizer_name is not None]
+
+
+def _iterations_dest(entry: algorithms.Algorithm) -> str:
+    return f"{entry.short.replace('-', '_')}_iterations"
+
+
+def _names_help(default: str) -> str:
+    return f"any of {', '.join(algorithms.names())} or an alias (default {default})"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="lsoslam", description="Landmark SLAM with particle filters.")
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="simulate the paper's scenario and print a filter's errors")
-    run.add_argument("--algorithm", choices=sorted(FILTERS), default="fastslam2")
+    run.add_argument("--algorithm", type=algorithms.cli_name, metavar="NAME", default="fastslam2", help=_names_help("fastslam2"))
     run.add_argument("--particles", type=int, default=100)
     run.add_argument("--preset", choices=PRESETS, default="paper")
     run.add_argument("--loops", type=int, default=None, help="override the preset's number of loops")
@@ -115,24 +130,25 @@ def main(argv: list[str] | None = None) -> int:
     b = sub.add_parser("bench", help="time full runs and print a table")
     bench.add_arguments(b)
     b.set_defaults(func=bench.run)
-    from .experiments import ALGORITHMS
+    from .studies.experiments import ALGORITHMS
 
     c = sub.add_parser("compare", help="the paper's experiment: FastSLAM 2.0, GFA- and LSO-FastSLAM 2.0 over particle counts and runs")
     c.add_argument("--particles", type=int, nargs="+", default=[20, 50, 80, 100])
     c.add_argument("--runs", type=int, default=20, help="Monte Carlo runs per algorithm and particle count")
-    c.add_argument("--algorithms", nargs="+", choices=ALGORITHMS, default=list(ALGORITHMS))
+    c.add_argument("--algorithms", nargs="+", type=algorithms.cli_name, metavar="NAME", default=list(ALGORITHMS),
+                   help=_names_help("the paper's: " + " ".join(ALGORITHMS)))
     c.add_argument("--workers", type=int, default=None, help="worker threads (default: all cores)")
     c.add_argument("--out", default="runs/compare", help="output folder (default runs/compare)")
-    c.add_argument("--lso-iterations", type=int, default=10)
-    c.add_argument("--gfa-iterations", type=int, default=5)
+    for e in _swarm_entries():
+        c.add_argument(f"--{e.short}-iterations", dest=_iterations_dest(e), type=int, default=None,
+                       help=f"iterations of {e.label}'s swarm step (default: {e.optimizer_name}'s)")
     c.add_argument("--preset", choices=PRESETS, default="paper")
     c.add_argument("--seed", type=int, default=1, help="seed of the first run (run r uses seed + r)")
     c.add_argument("--quiet", action="store_true", help="no progress line")
     c.set_defaults(func=_compare)
-    from .sweep import SWEEPABLE
-
     w = sub.add_parser("sweep", help="vary one swarm parameter; paired differences against FastSLAM 2.0")
-    w.add_argument("--algorithm", choices=sorted(SWEEPABLE), default="lso-fastslam2")
+    w.add_argument("--algorithm", type=algorithms.cli_name, metavar="NAME", default="lso-fastslam2",
+                   help="an algorithm with an optimiser: " + ", ".join(e.name for e in _swarm_entries()) + " (default lso-fastslam2)")
     w.add_argument("--parameter", required=True, help="e.g. iterations, adult_fraction, step_fraction, variant")
     w.add_argument("--values", nargs="+", required=True)
     w.add_argument("--particles", type=int, nargs="+", default=[20, 100])
@@ -142,12 +158,12 @@ def main(argv: list[str] | None = None) -> int:
     w.add_argument("--seed", type=int, default=1)
     w.add_argument("--quiet", action="store_true", help="no progress line")
     w.set_defaults(func=_sweep)
-    from . import tradeoff
+    from .studies import tradeoff
 
     t = sub.add_parser("tradeoff", help="accuracy against time: the most accurate algorithm for each time budget per run")
     tradeoff.add_arguments(t)
     t.set_defaults(func=tradeoff.run)
-    from . import dataset_runs
+    from .studies import dataset_runs
 
     d = sub.add_parser("dataset", help="run a filter on real data (MRCLAM, Victoria Park, Freiburg) and print its errors")
     dataset_runs.add_arguments(d)

@@ -39,7 +39,10 @@ def covariance_ellipse(mean: Any, cov: Any, confidence: float = CONFIDENCE, poin
     return mean + (circle * radii) @ vectors.T
 
 
-def _axes(ax: Any, figsize: tuple[float, float]) -> Any:
+def ensure_axes(ax: Any = None, figsize: tuple[float, float] = (8, 5)) -> Any:
+    """``ax`` itself, or the Axes of a new ``figsize`` figure drawn off-screen (an Agg canvas,
+    without touching pyplot's global state) when ``ax`` is None. Every plotting function
+    here, and the studies' own plots, start from it."""
     if ax is not None:
         return ax
     from matplotlib.figure import Figure
@@ -69,7 +72,7 @@ def plot_map(
         Each with ``"poses"`` (T, 3) and optionally ``"landmarks"`` (L, 2) and
         ``"landmark_covariances"`` (L, 2, 2) (ellipses at ``confidence``; None: none).
     """
-    ax = _axes(ax, (8, 8))
+    ax = ensure_axes(ax, (8, 8))
     truth = np.asarray(true_poses, dtype=float)
     lm = np.asarray(landmarks, dtype=float).reshape(-1, 2)
     ax.plot(truth[:, 0], truth[:, 1], "k-", lw=1.5, label="true trajectory")
@@ -113,7 +116,7 @@ def plot_neff(neff: Mapping[str, Any], *, ax: Any = None, n_particles: int | Non
     Neff exists only at the updates that change the weights, so it is drawn per update (a
     line through the steps between updates would show values never computed).
     """
-    ax = _axes(ax, (8, 4))
+    ax = ensure_axes(ax, (8, 4))
     for k, (label, values) in enumerate(neff.items()):
         v = np.asarray(values, dtype=float)
         colour = f"C{k}"
@@ -129,7 +132,7 @@ def plot_neff(neff: Mapping[str, Any], *, ax: Any = None, n_particles: int | Non
 def plot_error(errors: Mapping[str, Any], *, times: Any = None, ax: Any = None, bound: Any = None, bound_label: str = "bound", ylabel: str = "position error (m)", title: str | None = None) -> Any:
     """Error per control step (or against ``times``) for each label; ``bound`` (T,) draws a
     reference such as a lower bound."""
-    ax = _axes(ax, (8, 4))
+    ax = ensure_axes(ax, (8, 4))
     for label, values in errors.items():
         v = np.asarray(values, dtype=float)
         x = np.arange(len(v)) if times is None else np.asarray(times, dtype=float)
@@ -147,7 +150,7 @@ def plot_comparison(rows: Sequence[Mapping[str, Any]], *, metric: str = "mean_lo
     """A metric against the particle count per algorithm, with 95% intervals, from rows with
     ``algorithm``, ``particles``, ``metric`` and ``metric + "_ci95"`` (as
     :meth:`ExperimentResult.table2` returns)."""
-    ax = _axes(ax, (7, 4.5))
+    ax = ensure_axes(ax, (7, 4.5))
     algorithms = list(dict.fromkeys(r["algorithm"] for r in rows))
     for alg in algorithms:
         sel = sorted((r for r in rows if r["algorithm"] == alg), key=lambda r: r["particles"])

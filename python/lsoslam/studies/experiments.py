@@ -1,5 +1,6 @@
-"""The paper's Monte Carlo experiment: FastSLAM 2.0, GFA- and LSO-FastSLAM 2.0 over particle
-counts and runs, with common random numbers, and the paper's Tables 2-4 and Figures 4-6.
+"""The paper's Monte Carlo experiment: FastSLAM 2.0, GFA- and LSO-FastSLAM 2.0 (or any
+algorithms of :mod:`lsoslam.algorithms`) over particle counts and runs, with common random
+numbers, and the paper's Tables 2-4 and Figures 4-6 with its numbers beside ours.
 
 Run ``r`` (0-based) simulates the log ``Simulator(preset, seed=first_seed + r)`` and runs every
 algorithm and particle count on that same log, with filter and optimiser seed
@@ -7,7 +8,7 @@ algorithm and particle count on that same log, with filter and optimiser seed
 
 Example::
 
-    from lsoslam.experiments import run_experiment
+    from lsoslam.studies.experiments import run_experiment
     res = run_experiment(particles=(20, 100), runs=10)
     print(res.format_tables())
     res.save("runs/compare")
@@ -15,42 +16,28 @@ Example::
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from . import metrics
-from .metrics import nees_band
-from .filters import FastSlam2
-from .optimizer import GfaOptimizer, LsoOptimizer
-from .simulator import Simulator
-from .stats import mean_ci
+from .. import algorithms as registry
+from .. import metrics
+from ..metrics import nees_band
+from ..simulator import Simulator
+from ..stats import mean_ci
+from . import paper
+from .report import jsonable, label, num, pm, text_table, write_csv
 
-ALGORITHMS = ("fastslam2", "gfa-fastslam2", "lso-fastslam2")
-_LABELS = {"fastslam2": "FastSLAM2.0", "gfa-fastslam2": "GFA-FastSLAM2.0", "lso-fastslam2": "LSO-FastSLAM2.0"}
-
-# The paper's numbers (Sensors 2022, 22(3), 1297).
-PAPER_TABLE2 = {  # N -> algorithm -> (mean localization error, landmark RMSE)
-    20: {"fastslam2": (3.0535, 4.1399), "gfa-fastslam2": (2.9060, 3.3545), "lso-fastslam2": (2.3025, 2.2837)},
-    50: {"fastslam2": (2.7718, 3.2106), "gfa-fastslam2": (2.3629, 2.5990), "lso-fastslam2": (2.0470, 2.2837)},
-    80: {"fastslam2": (2.6843, 2.9199), "gfa-fastslam2": (1.7504, 1.9072), "lso-fastslam2": (1.2745, 1.3762)},
-    100: {"fastslam2": (2.5907, 2.8538), "gfa-fastslam2": (1.3693, 1.6422), "lso-fastslam2": (1.1745, 1.3279)},
-}
-PAPER_TABLE3 = {"fastslam2": (2.7718, 1.6403), "gfa-fastslam2": (1.4036, 0.9059), "lso-fastslam2": (1.1867, 0.2519)}
-PAPER_TABLE4 = {
-    "fastslam2": (2.0447, 2.2676, 2.9871),
-    "gfa-fastslam2": (1.6015, 1.1018, 1.5841),
-    "lso-fastslam2": (0.6932, 1.0518, 1.3383),
-}
-PAPER_NEFF_N20 = {"fastslam2": 13.8256, "gfa-fastslam2": 16.3859, "lso-fastslam2": 17.1674}
+#: The algorithms run by default: the paper's, in its order. Any name of
+#: :mod:`lsoslam.algorithms` may be run.
+ALGORITHMS = paper.ALGORITHMS
 
 # Metrics kept per run (``elapsed`` is kept apart: it is the only non-deterministic one).
 _RUN_KEYS = (
@@ -71,37 +58,25 @@ _RUN_KEYS = (
 )
 
 
-def _make_filter(algorithm: str, n_particles: int, seed: int, lso_kwargs: dict | None, gfa_kwargs: dict | None) -> FastSlam2:
-    if algorithm == "fastslam2":
-        optimizer = None
-    elif algorithm == "lso-fastslam2":
-        optimizer = LsoOptimizer(**{"iterations": 10, **(lso_kwargs or {}), "seed": seed})
-    elif algorithm == "gfa-fastslam2":
-        optimizer = GfaOptimizer(**{"iterations": 5, **(gfa_kwargs or {}), "seed": seed})
-    else:
-        raise ValueError(f"algorithm: expected one of {ALGORITHMS}, got {algorithm!r}")
-    return FastSlam2(n_particles=n_particles, seed=seed, optimizer=optimizer)
-
-
 def run_task(
     algorithm: str,
     n_particles: int,
     run: int,
     seed: int,
     preset: str,
-    lso_kwargs: dict | None,
-    gfa_kwargs: dict | None,
+    params: dict | None,
     keep: tuple[str, ...],
 ) -> dict:
     """One (algorithm, N, run): simulate the run's log, filter it, return its metrics.
 
     A top-level function of plain arguments, so any executor (threads, processes, a
-    ``dask.distributed.Client``) can run it. ``keep`` names the traces to return besides the
-    metrics: ``"neff"`` (neff_steps, neff), ``"error"`` (per-step position error), ``"map"``
-    (estimates, landmarks, landmark_ids).
+    ``dask.distributed.Client``) can run it. ``params`` are keyword arguments of
+    :meth:`lsoslam.algorithms.Algorithm.make` (optimiser parameters, filter arguments).
+    ``keep`` names the traces to return besides the metrics: ``"neff"`` (neff_steps, neff),
+    ``"error"`` (per-step position error), ``"map"`` (estimates, landmarks, landmark_ids).
     """
     log = Simulator(preset=preset, seed=seed).run()
-    res = _make_filter(algorithm, n_particles, seed, lso_kwargs, gfa_kwargs).run(log)
+    res = registry.get(algorithm).make(n_particles, seed, **(params or {})).run(log)
     m = metrics.evaluate(log, res)
     row = {"algorithm": algorithm, "particles": int(n_particles), "run": int(run), "seed": int(seed)}
     row.update({k: m[k] for k in _RUN_KEYS})
@@ -129,8 +104,8 @@ def run_reference(name: str, run: int, seed: int, preset: str) -> dict:
     smoother. Returns the mean square position error over steps (for the bound: the mean trace
     of its position block), the mean localization error (for the bound: the mean of
     ``sqrt(trace)``), and for the bound its per-step ``sqrt(trace)`` when ``run == 0``."""
-    from . import bounds, smoother
-    from .ekf_slam import EkfSlam
+    from .. import bounds, smoother
+    from ..ekf_slam import EkfSlam
 
     log = Simulator(preset=preset, seed=seed).run()
     row: dict[str, Any] = {"reference": name, "run": int(run), "seed": int(seed)}
@@ -190,12 +165,14 @@ class ExperimentResult:
         """The particle count of Figure 4: 20 if run, else the smallest."""
         return 20 if 20 in self.particles else min(self.particles)
 
-    def _values(self, algorithm: str, n: int, key: str) -> np.ndarray:
+    def values(self, algorithm: str, n: int, key: str) -> np.ndarray:
+        """Metric ``key`` of ``algorithm`` at ``n`` particles, one value per run in run order."""
         rows = sorted((r for r in self.runs if r["algorithm"] == algorithm and r["particles"] == n), key=lambda r: r["run"])
         return np.array([r[key] for r in rows], dtype=float)
 
-    def _ci(self, algorithm: str, n: int, key: str) -> tuple[float, float]:
-        return mean_ci(self._values(algorithm, n, key))
+    def ci(self, algorithm: str, n: int, key: str) -> tuple[float, float]:
+        """Mean over runs of metric ``key`` and its 95% Student-t half-width."""
+        return mean_ci(self.values(algorithm, n, key))
 
     # -- tables -----------------------------------------------------------------------
 
@@ -204,9 +181,9 @@ class ExperimentResult:
         out = []
         for n in self.particles:
             for alg in self.algorithms:
-                e, eh = self._ci(alg, n, "mean_localization_error")
-                lm, lmh = self._ci(alg, n, "rmse_landmarks")
-                paper = PAPER_TABLE2.get(n, {}).get(alg, (None, None))
+                e, eh = self.ci(alg, n, "mean_localization_error")
+                lm, lmh = self.ci(alg, n, "rmse_landmarks")
+                paper = paper.TABLE2.get(n, {}).get(alg, (None, None))
                 out.append({
                     "particles": n, "algorithm": alg,
                     "mean_localization_error": e, "mean_localization_error_ci95": eh,
@@ -220,9 +197,9 @@ class ExperimentResult:
         n = self.largest
         out = []
         for alg in self.algorithms:
-            e, eh = self._ci(alg, n, "mean_localization_error")
-            v, vh = self._ci(alg, n, "localization_error_variance")
-            paper = PAPER_TABLE3.get(alg, (None, None))
+            e, eh = self.ci(alg, n, "mean_localization_error")
+            v, vh = self.ci(alg, n, "localization_error_variance")
+            paper = paper.TABLE3.get(alg, (None, None))
             out.append({
                 "particles": n, "algorithm": alg,
                 "mean_localization_error": e, "mean_localization_error_ci95": eh,
@@ -238,8 +215,8 @@ class ExperimentResult:
         for alg in self.algorithms:
             row: dict[str, Any] = {"particles": n, "algorithm": alg}
             for key in ("rmse_x", "rmse_y", "rmse_landmarks"):
-                row[key], row[key + "_ci95"] = self._ci(alg, n, key)
-            paper = PAPER_TABLE4.get(alg, (None, None, None))
+                row[key], row[key + "_ci95"] = self.ci(alg, n, key)
+            paper = paper.TABLE4.get(alg, (None, None, None))
             row.update({"paper_rmse_x": paper[0], "paper_rmse_y": paper[1], "paper_rmse_landmarks": paper[2]})
             out.append(row)
         return out
@@ -274,9 +251,9 @@ class ExperimentResult:
         out = []
         for alg in self.algorithms:
             for n in self.particles:
-                m, h = self._ci(alg, n, "nees_mean")
-                md, mdh = self._ci(alg, n, "nees_median")
-                f, fh = self._ci(alg, n, "nees_in_band")
+                m, h = self.ci(alg, n, "nees_mean")
+                md, mdh = self.ci(alg, n, "nees_median")
+                f, fh = self.ci(alg, n, "nees_in_band")
                 out.append({"algorithm": alg, "particles": n, "nees_mean": m, "nees_mean_ci95": h,
                             "nees_median": md, "nees_median_ci95": mdh,
                             "fraction_in_band": f, "fraction_in_band_ci95": fh, "band_low": lo, "band_high": hi})
@@ -287,9 +264,9 @@ class ExperimentResult:
         out = []
         for alg in self.algorithms:
             for n in self.particles:
-                m, h = self._ci(alg, n, "neff_mean")
+                m, h = self.ci(alg, n, "neff_mean")
                 out.append({"algorithm": alg, "particles": n, "neff_mean": m, "neff_mean_ci95": h,
-                            "paper_neff_mean": PAPER_NEFF_N20.get(alg) if n == 20 else None})
+                            "paper_neff_mean": paper.NEFF_N20.get(alg) if n == 20 else None})
         return out
 
     def reference_table(self) -> list[dict]:
@@ -302,10 +279,10 @@ class ExperimentResult:
         bound_rms = math.sqrt(np.mean([r["mean_square_position"] for r in bound])) if bound else math.nan
         for n in self.particles:
             for alg in self.algorithms:
-                sq = self._values(alg, n, "rmse_position") ** 2
+                sq = self.values(alg, n, "rmse_position") ** 2
                 out.append({"method": alg, "particles": n, "rms_position_error": float(math.sqrt(sq.mean())),
                             "rms_ci95": _rms_interval(sq),
-                            "mean_localization_error": float(self._values(alg, n, "mean_localization_error").mean()),
+                            "mean_localization_error": float(self.values(alg, n, "mean_localization_error").mean()),
                             "ratio_to_bound": float(math.sqrt(sq.mean()) / bound_rms) if bound else math.nan})
         for name in REFERENCES:
             rows = [r for r in self.references if r["reference"] == name]
@@ -334,53 +311,52 @@ class ExperimentResult:
 
     def format_tables(self) -> str:
         """All tables as aligned text, with the paper's numbers beside ours where it has them."""
-        lab = _LABELS.get
         parts = [f"{len(self.runs)} runs: {self.n_runs} per cell, preset {self.preset!r}, seeds "
                  f"{self.first_seed}..{self.first_seed + self.n_runs - 1} (common random numbers); "
                  f"'+-' is the 95% CI half-width over runs"]
-        parts.append(_text_table(
+        parts.append(text_table(
             "Table 2: mean localization error and landmark RMSE (m)",
             ["N", "algorithm", "loc. error", "paper", "landmark RMSE", "paper"],
-            [[r["particles"], lab(r["algorithm"], r["algorithm"]), _pm(r["mean_localization_error"], r["mean_localization_error_ci95"]),
-              _num(r["paper_mean_localization_error"]), _pm(r["rmse_landmarks"], r["rmse_landmarks_ci95"]), _num(r["paper_rmse_landmarks"])]
+            [[r["particles"], label(r["algorithm"]), pm(r["mean_localization_error"], r["mean_localization_error_ci95"]),
+              num(r["paper_mean_localization_error"]), pm(r["rmse_landmarks"], r["rmse_landmarks_ci95"]), num(r["paper_rmse_landmarks"])]
              for r in self.table2()]))
-        parts.append(_text_table(
+        parts.append(text_table(
             f"Table 3: localization error at N = {self.largest}: mean (m) and variance (m^2)",
             ["algorithm", "mean", "paper", "variance", "paper"],
-            [[lab(r["algorithm"], r["algorithm"]), _pm(r["mean_localization_error"], r["mean_localization_error_ci95"]), _num(r["paper_mean"]),
-              _pm(r["localization_error_variance"], r["localization_error_variance_ci95"]), _num(r["paper_variance"])]
+            [[label(r["algorithm"]), pm(r["mean_localization_error"], r["mean_localization_error_ci95"]), num(r["paper_mean"]),
+              pm(r["localization_error_variance"], r["localization_error_variance_ci95"]), num(r["paper_variance"])]
              for r in self.table3()]))
-        parts.append(_text_table(
+        parts.append(text_table(
             f"Table 4: RMSE at N = {self.largest} (m)",
             ["algorithm", "x", "paper", "y", "paper", "landmarks", "paper"],
-            [[lab(r["algorithm"], r["algorithm"]), _pm(r["rmse_x"], r["rmse_x_ci95"]), _num(r["paper_rmse_x"]),
-              _pm(r["rmse_y"], r["rmse_y_ci95"]), _num(r["paper_rmse_y"]),
-              _pm(r["rmse_landmarks"], r["rmse_landmarks_ci95"]), _num(r["paper_rmse_landmarks"])]
+            [[label(r["algorithm"]), pm(r["rmse_x"], r["rmse_x_ci95"]), num(r["paper_rmse_x"]),
+              pm(r["rmse_y"], r["rmse_y_ci95"]), num(r["paper_rmse_y"]),
+              pm(r["rmse_landmarks"], r["rmse_landmarks_ci95"]), num(r["paper_rmse_landmarks"])]
              for r in self.table4()]))
         if "fastslam2" in self.algorithms and len(self.algorithms) > 1:
-            parts.append(_text_table(
-                "Paired differences of the mean localization error vs FastSLAM2.0 (m; negative = better)",
+            parts.append(text_table(
+                f"Paired differences of the mean localization error vs {label('fastslam2')} (m; negative = better)",
                 ["N", "algorithm", "mean difference", "runs", "CI excludes 0"],
-                [[r["particles"], lab(r["algorithm"], r["algorithm"]), _pm(r["mean_difference"], r["ci95"]), r["n_runs"],
+                [[r["particles"], label(r["algorithm"]), pm(r["mean_difference"], r["ci95"]), r["n_runs"],
                   "yes" if r["significant"] else "no"] for r in self.paired_differences()]))
         if self.references:
-            parts.append(_text_table(
+            parts.append(text_table(
                 "Errors and their limits: RMS position error over all steps and runs (m), its ratio to the PCRB, and the mean localization error",
                 ["method", "N", "RMS error", "95% interval", "/ PCRB", "mean loc. error"],
-                [[_REFERENCE_LABELS.get(r["method"], lab(r["method"], r["method"])), r["particles"] or "-", _num(r["rms_position_error"]),
-                  f"{_num(r['rms_ci95'][0], 2)} to {_num(r['rms_ci95'][1], 2)}",
-                  _num(r["ratio_to_bound"], 2), _num(r["mean_localization_error"])] for r in self.reference_table()]))
+                [[_REFERENCE_LABELS.get(r["method"], label(r["method"])), r["particles"] or "-", num(r["rms_position_error"]),
+                  f"{num(r['rms_ci95'][0], 2)} to {num(r['rms_ci95'][1], 2)}",
+                  num(r["ratio_to_bound"], 2), num(r["mean_localization_error"])] for r in self.reference_table()]))
         lo, hi = nees_band(3)
-        parts.append(_text_table(
+        parts.append(text_table(
             f"Pose NEES (3 if consistent) and fraction of steps in the 95% chi-square(3) band [{lo:.3f}, {hi:.3f}]",
             ["algorithm", "N", "mean NEES", "median NEES", "in band"],
-            [[lab(r["algorithm"], r["algorithm"]), r["particles"], _pm(r["nees_mean"], r["nees_mean_ci95"]),
-              _pm(r["nees_median"], r["nees_median_ci95"]),
-              _pm(r["fraction_in_band"], r["fraction_in_band_ci95"])] for r in self.nees_summary()]))
-        parts.append(_text_table(
+            [[label(r["algorithm"]), r["particles"], pm(r["nees_mean"], r["nees_mean_ci95"]),
+              pm(r["nees_median"], r["nees_median_ci95"]),
+              pm(r["fraction_in_band"], r["fraction_in_band_ci95"])] for r in self.nees_summary()]))
+        parts.append(text_table(
             "Mean effective sample size over weighted updates (paper: N = 20 only)",
             ["algorithm", "N", "mean Neff", "paper"],
-            [[lab(r["algorithm"], r["algorithm"]), r["particles"], _pm(r["neff_mean"], r["neff_mean_ci95"]), _num(r["paper_neff_mean"])]
+            [[label(r["algorithm"]), r["particles"], pm(r["neff_mean"], r["neff_mean_ci95"]), num(r["paper_neff_mean"])]
              for r in self.neff_summary()]))
         return "\n\n".join(parts)
 
@@ -391,14 +367,9 @@ class ExperimentResult:
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         written = []
-        path = folder / "runs.csv"
         columns = ["algorithm", "particles", "run", "seed", *_RUN_KEYS, "elapsed"]
-        with path.open("w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=columns)
-            w.writeheader()
-            for r in self.runs:
-                w.writerow({**r, "elapsed": self.elapsed.get((r["algorithm"], r["particles"], r["run"]), "")})
-        written.append(path)
+        rows = [{**r, "elapsed": self.elapsed.get((r["algorithm"], r["particles"], r["run"]), "")} for r in self.runs]
+        written.append(write_csv(folder / "runs.csv", columns, rows))
         try:
             figures = self._figures(folder)
             figure_note = None
@@ -413,34 +384,34 @@ class ExperimentResult:
         if figure_note:
             summary["figures_note"] = figure_note
         path = folder / "summary.json"
-        path.write_text(json.dumps(_jsonable(summary), indent=2, allow_nan=False) + "\n")
+        path.write_text(json.dumps(jsonable(summary), indent=2, allow_nan=False) + "\n")
         written.append(path)
         return written + figures
 
     def _figures(self, folder: Path) -> list[Path]:
-        from .viz import plot
+        from ..viz import plot
 
-        label = {alg: _LABELS.get(alg, alg) for alg in self.algorithms}
+        labels = {alg: label(alg) for alg in self.algorithms}
         out = []
         if self.traces.get("neff"):
-            ax = plot.plot_neff({label[a]: neff for a, (_steps, neff) in self.traces["neff"].items()}, n_particles=self.neff_particles,
+            ax = plot.plot_neff({labels[a]: neff for a, (_steps, neff) in self.traces["neff"].items()}, n_particles=self.neff_particles,
                                 title=f"Figure 4: effective sample size, N = {self.neff_particles}, run 1")
             out.append(plot.save(ax, folder / "figure4_neff.png"))
         if self.traces.get("map"):
             truth = self.traces["truth"]
-            estimates = {label[a]: {"poses": m["estimates"], "landmarks": m["landmarks"], "landmark_covariances": m.get("landmark_covariances")}
+            estimates = {labels[a]: {"poses": m["estimates"], "landmarks": m["landmarks"], "landmark_covariances": m.get("landmark_covariances")}
                          for a, m in self.traces["map"].items()}
             ax = plot.plot_map(truth["true_poses"], truth["landmarks"], estimates, title=f"Figure 5: trajectories and maps, N = {self.largest}, run 1")
             out.append(plot.save(ax, folder / "figure5_trajectories.png"))
         if self.traces.get("error"):
-            errors = {label[a]: err for a, err in self.traces["error"].items()}
+            errors = {labels[a]: err for a, err in self.traces["error"].items()}
             refs = self.traces.get("reference_error", {})
             errors.update({_REFERENCE_LABELS[k]: v for k, v in refs.items() if k != "pcrb"})
             ax = plot.plot_error(errors, bound=refs.get("pcrb"), bound_label="PCRB (RMS bound)", title=f"Figure 6: localization error, N = {self.largest}, run 1; "
                                  "dashed: PCRB, sqrt(trace) of its position block")
             out.append(plot.save(ax, folder / "figure6_error.png"))
         if len(self.particles) > 1:
-            rows = [{**r, "algorithm": label[r["algorithm"]]} for r in self.table2()]
+            rows = [{**r, "algorithm": labels[r["algorithm"]]} for r in self.table2()]
             ax = plot.plot_comparison(rows, ylabel="mean localization error (m)",
                                       title=f"mean localization error over {self.n_runs} runs, 95% intervals")
             out.append(plot.save(ax, folder / "comparison_error.png"))
@@ -455,8 +426,7 @@ def run_experiment(
     first_seed: int = 1,
     workers: int | None = None,
     executor: Any = None,
-    lso_kwargs: dict | None = None,
-    gfa_kwargs: dict | None = None,
+    params: Mapping[str, dict] | None = None,
     progress: bool = True,
     references: Sequence[str] = REFERENCES,
 ) -> ExperimentResult:
@@ -469,7 +439,9 @@ def run_experiment(
     runs : int
         Monte Carlo runs per (algorithm, N).
     algorithms : sequence of str
-        Among ``"fastslam2"``, ``"gfa-fastslam2"``, ``"lso-fastslam2"``.
+        Names of :mod:`lsoslam.algorithms` (aliases too), distinct; default the paper's
+        ``"fastslam2"``, ``"gfa-fastslam2"``, ``"lso-fastslam2"``. Results use the
+        canonical names.
     preset : str
         Simulator preset.
     first_seed : int
@@ -479,8 +451,10 @@ def run_experiment(
     executor : object, optional
         Anything with ``submit(fn, *args)`` returning futures with ``.result()``
         (``concurrent.futures`` executors, ``dask.distributed.Client``).
-    lso_kwargs, gfa_kwargs : dict, optional
-        Arguments of :class:`LsoOptimizer` / :class:`GfaOptimizer` (``seed`` is set per run).
+    params : mapping, optional
+        Algorithm -> keyword arguments of :meth:`~lsoslam.algorithms.Algorithm.make`: its
+        optimiser's parameters (e.g. ``{"lso": {"iterations": 5}}``) or filter arguments;
+        ``seed`` is set per run. The rest keep their defaults.
     progress : bool
         Print ``done/total runs`` to stderr.
     references : sequence of str
@@ -488,11 +462,11 @@ def run_experiment(
         algorithms (once per run, not per N). Default all; ``()`` for none.
     """
     particles = tuple(int(n) for n in particles)
-    algorithms = tuple(algorithms)
+    algorithms = tuple(registry.resolve(a) for a in algorithms)
     if not particles or min(particles) < 1 or len(set(particles)) != len(particles):
         raise ValueError(f"particles: expected distinct counts >= 1, got {particles}")
-    if not algorithms or len(set(algorithms)) != len(algorithms) or any(a not in ALGORITHMS for a in algorithms):
-        raise ValueError(f"algorithms: expected distinct names among {ALGORITHMS}, got {algorithms}")
+    if not algorithms or len(set(algorithms)) != len(algorithms):
+        raise ValueError(f"algorithms: expected distinct names, got {algorithms}")
     references = tuple(references)
     if any(r not in REFERENCES for r in references) or len(set(references)) != len(references):
         raise ValueError(f"references: expected distinct names among {REFERENCES}, got {references}")
@@ -501,17 +475,12 @@ def run_experiment(
         raise ValueError(f"runs: expected >= 1, got {runs}")
     if workers is not None and int(workers) < 1:
         raise ValueError(f"workers: expected >= 1, got {workers}")
-    lso_kwargs = dict(lso_kwargs or {})
-    gfa_kwargs = dict(gfa_kwargs or {})
-    for kw in (lso_kwargs, gfa_kwargs):
-        kw.pop("seed", None)
-    # Fail early on bad optimiser arguments, not inside a worker.
-    _make_filter("lso-fastslam2", 1, 0, lso_kwargs, None)
-    _make_filter("gfa-fastslam2", 1, 0, None, gfa_kwargs)
-
+    # Fails early on bad arguments, not inside a worker.
+    params = registry.check_params(params)
+    # Every parameter in force, defaults included, so the summary says what ran.
+    settings = {"params": {a: {**registry.get(a).parameters, **params.get(a, {})} for a in algorithms}}
     result = ExperimentResult(runs=[], particles=particles, algorithms=algorithms, n_runs=runs, preset=preset,
-                              first_seed=first_seed,
-                              settings={"lso_kwargs": {"iterations": 10, **lso_kwargs}, "gfa_kwargs": {"iterations": 5, **gfa_kwargs}})
+                              first_seed=first_seed, settings=settings)
     neff_n, largest = result.neff_particles, result.largest
     tasks = []
     for alg in algorithms:
@@ -522,10 +491,9 @@ def run_experiment(
                     keep.append("neff")
                 if r == 0 and n == largest:
                     keep += ["error", "map"]
-                tasks.append((alg, n, r, first_seed + r, preset, lso_kwargs, gfa_kwargs, tuple(keep)))
-    # Longest first for load balance; results are sorted afterwards. Relative costs per
-    # particle as `lsoslam bench` measures them (FastSLAM 2.0 = 1).
-    cost = {"fastslam2": 1.0, "gfa-fastslam2": 3.0, "lso-fastslam2": 10.0}
+                tasks.append((alg, n, r, first_seed + r, preset, params.get(alg), tuple(keep)))
+    # Longest first for load balance; results are sorted afterwards.
+    cost = {a: registry.get(a).cost for a in algorithms}
     order = sorted(range(len(tasks)), key=lambda i: -cost[tasks[i][0]] * tasks[i][1])
 
     own = executor is None
@@ -584,44 +552,3 @@ def _rms_interval(mean_squares: np.ndarray) -> tuple[float, float]:
         return (math.nan, math.nan)
     return (math.sqrt(max(mean - half, 0.0)), math.sqrt(mean + half))
 
-
-# -- formatting helpers ------------------------------------------------------------------
-
-
-def _num(v: Any, digits: int = 4) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, float) and not math.isfinite(v):
-        return "nan"
-    return f"{v:.3e}" if abs(v) >= 1e5 else f"{v:.{digits}f}"
-
-
-def _pm(mean: float, half: float) -> str:
-    return f"{_num(mean)} +- {_num(half)}"
-
-
-def _text_table(title: str, header: list[str], rows: list[list[Any]]) -> str:
-    cells = [[str(c) for c in header]] + [[str(c) for c in row] for row in rows]
-    widths = [max(len(row[k]) for row in cells) for k in range(len(header))]
-
-    left = [h == "algorithm" for h in header]
-
-    def line(row: list[str]) -> str:
-        return "  ".join(c.ljust(w) if lf else c.rjust(w) for c, w, lf in zip(row, widths, left)).rstrip()
-
-    sep = "  ".join("-" * w for w in widths)
-    return "\n".join([title, line(cells[0]), sep, *(line(r) for r in cells[1:])])
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj

@@ -16,29 +16,24 @@ from typing import Any
 
 import numpy as np
 
-from . import datasets, io, metrics
-from .filters import FastSlam1, FastSlam2
-from .log import Log
-from .optimizer import GfaOptimizer, LsoOptimizer
-from .stats import mean_ci
-
-ALGORITHMS = ("fastslam2", "fastslam1", "lso-fastslam2", "gfa-fastslam2")
-
-
-def make_filter(algorithm: str, n_particles: int, seed: int, **kwargs: Any) -> FastSlam1 | FastSlam2:
-    """A filter by the name the command line uses."""
-    if algorithm == "fastslam1":
-        return FastSlam1(n_particles, seed=seed, **kwargs)
-    optimizer = {"fastslam2": None, "lso-fastslam2": LsoOptimizer(seed=seed), "gfa-fastslam2": GfaOptimizer(seed=seed)}[algorithm]
-    return FastSlam2(n_particles, seed=seed, optimizer=optimizer, **kwargs)
+from .. import algorithms as registry
+from .. import datasets, io, metrics
+from ..log import Log
+from ..stats import mean_ci
 
 
 def run_dataset(log: Log, algorithm: str = "fastslam2", n_particles: int = 100, seeds: int = 1, first_seed: int = 1, **filter_kwargs: Any) -> list[dict]:
-    """One row of figures per seed (see the module docstring), with the run's result."""
+    """One row of figures per seed (see the module docstring), with the run's result.
+
+    ``algorithm`` is any name :func:`lsoslam.algorithms.get` accepts; ``filter_kwargs`` go
+    to :meth:`~lsoslam.algorithms.Algorithm.make` (filter arguments such as
+    ``data_association``, or optimiser parameters).
+    """
+    entry = registry.get(algorithm)
     rows = []
     for seed in range(first_seed, first_seed + seeds):
         start = time.perf_counter()
-        res = make_filter(algorithm, n_particles, seed, **filter_kwargs).run(log)
+        res = entry.make(n_particles, seed, **filter_kwargs).run(log)
         wall = time.perf_counter() - start
         m = metrics.evaluate(log, res)
         row: dict[str, Any] = {"seed": seed, "time_s": wall, "landmarks_mapped": m["n_landmarks_mapped"], "result": res}
@@ -81,7 +76,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     ]:
         p = sub.add_parser(name, help=help_text)
         p.add_argument("path")
-        p.add_argument("--algorithm", choices=ALGORITHMS, default="fastslam2")
+        p.add_argument("--algorithm", type=registry.cli_name, metavar="NAME", default="fastslam2",
+                       help=f"any of {', '.join(registry.names())} or an alias (default fastslam2)")
         p.add_argument("--particles", type=int, default=100)
         p.add_argument("--seeds", type=int, default=1)
         p.add_argument("--seed", type=int, default=1, help="first seed")

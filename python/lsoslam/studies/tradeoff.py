@@ -10,7 +10,7 @@ lead is beyond the intervals.
 
 Run it with ``lsoslam tradeoff``, or::
 
-    from lsoslam.tradeoff import run_tradeoff
+    from lsoslam.studies.tradeoff import run_tradeoff
     res = run_tradeoff(("fastslam2", "lso"), particles=(10, 100), seeds=5)
     print(res.format_tables())
     res.save("runs/tradeoff")
@@ -19,37 +19,27 @@ Run it with ``lsoslam tradeoff``, or::
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import os
 import statistics
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from . import metrics
-from .experiments import _LABELS as _EXPERIMENT_LABELS
-from .experiments import _jsonable, _num, _pm, _text_table
-from .filters import FILTERS, FastSlam2
-from .optimizer import GfaOptimizer, LsoOptimizer
-from .simulator import Simulator
-from .stats import mean_ci
+from .. import algorithms as registry
+from .. import metrics
+from ..simulator import Simulator
+from ..stats import mean_ci
+from .report import jsonable, label, machine, num, pm, text_table, write_csv
 
-#: The algorithms by their canonical names: the plain filters of :data:`lsoslam.filters.FILTERS`
-#: and FastSLAM 2.0 with a swarm step (as :mod:`lsoslam.experiments` builds them).
-ALGORITHMS = ("fastslam1", "fastslam2", "lso-fastslam2", "gfa-fastslam2")
-#: Short names accepted for the swarm filters.
-ALIASES = {"lso": "lso-fastslam2", "gfa": "gfa-fastslam2"}
 DEFAULT_PARTICLES = (10, 30, 100, 300, 1000, 3000, 10000)
 DEFAULT_BUDGETS = (0.01, 0.03, 0.1, 0.3, 1.0, 3.0)
-
-_LABELS = {"fastslam1": "FastSLAM1.0", **_EXPERIMENT_LABELS}
 
 # Columns of the per-run and per-cell CSV files, in order.
 _RUN_COLUMNS = ("algorithm", "particles", "seed", "time_s", "mean_localization_error")
@@ -59,63 +49,28 @@ _PICK_COLUMNS = ("budget_s", "algorithm", "particles", "time_median_s", "mean_lo
                  "best", "beyond_intervals")
 
 
-def canonical_algorithm(name: str) -> str:
-    """The canonical name of an algorithm given by its name or alias.
-
-    Parameters
-    ----------
-    name : str
-        One of :data:`ALGORITHMS` or a key of :data:`ALIASES` (``"lso"``, ``"gfa"``).
-
-    Returns
-    -------
-    str
-        The canonical name, e.g. ``"lso-fastslam2"`` for ``"lso"``.
-
-    Raises
-    ------
-    ValueError
-        For an unknown name.
-    """
-    name = ALIASES.get(name, name)
-    if name not in ALGORITHMS:
-        raise ValueError(f"algorithm: expected one of {ALGORITHMS + tuple(ALIASES)}, got {name!r}")
-    return name
-
-
-def make_filter(algorithm: str, n_particles: int, seed: int, *, lso_kwargs: dict | None = None,
-                gfa_kwargs: dict | None = None) -> Any:
-    """A single-threaded filter of the given algorithm.
-
-    The swarm filters are FastSLAM 2.0 with an optimiser seeded like the filter, with the
-    optimisers' default iterations (10 for LSO, 5 for GFA), as ``lsoslam compare`` runs them.
+def make_filter(algorithm: str, n_particles: int, seed: int, **params: Any) -> Any:
+    """A single-threaded filter of the given algorithm, as the trade-off times it.
 
     Parameters
     ----------
     algorithm : str
-        A name or alias accepted by :func:`canonical_algorithm`.
+        Any name :func:`lsoslam.algorithms.get` accepts.
     n_particles : int
         Number of particles.
     seed : int
         Seed of the filter and of its optimiser.
-    lso_kwargs, gfa_kwargs : dict, optional
-        Arguments of :class:`~lsoslam.LsoOptimizer` / :class:`~lsoslam.GfaOptimizer`
-        (``seed`` is overridden).
+    **params
+        Keyword arguments of :meth:`~lsoslam.algorithms.Algorithm.make` (optimiser
+        parameters; the optimisers' defaults otherwise, as ``lsoslam compare`` runs them).
 
     Returns
     -------
     FastSlam1 or FastSlam2
     """
-    algorithm = canonical_algorithm(algorithm)
     # One thread: the budgets are per run on one core, and a multi-threaded time would
     # depend on the machine's core count and load rather than on the algorithm.
-    if algorithm in FILTERS:
-        return FILTERS[algorithm](n_particles=n_particles, seed=seed, n_threads=1)
-    if algorithm == "lso-fastslam2":
-        optimizer: Any = LsoOptimizer(**{**(lso_kwargs or {}), "seed": seed})
-    else:
-        optimizer = GfaOptimizer(**{**(gfa_kwargs or {}), "seed": seed})
-    return FastSlam2(n_particles=n_particles, seed=seed, n_threads=1, optimizer=optimizer)
+    return registry.get(algorithm).make(n_particles, seed, **{**params, "n_threads": 1})
 
 
 @dataclass
@@ -253,35 +208,34 @@ class TradeoffResult:
         -------
         str
         """
-        lab = _label
         s = self.settings
         parts = [f"{len(self.runs)} runs, seeds {_seed_range(self.seeds)} (same logs for every algorithm), "
                  f"{s.get('loops', 1)} loop(s), {s.get('steps', '?')} steps per run, 1 thread; "
                  "'+-' is the 95% t-interval half-width over seeds"]
-        parts.append(_text_table(
+        parts.append(text_table(
             "Mean localization error (m) and filter time per run (s)",
             ["algorithm", "N", "runs", "mean loc. error", "95% interval", "median s", "min s", "max s"],
-            [[lab(c["algorithm"]), c["particles"], c["runs"], _pm(c["mean_localization_error"], c["ci95"]),
-              f"{_num(c['ci_low'], 3)} to {_num(c['ci_high'], 3)}",
+            [[label(c["algorithm"]), c["particles"], c["runs"], pm(c["mean_localization_error"], c["ci95"]),
+              f"{num(c['ci_low'], 3)} to {num(c['ci_high'], 3)}",
               _sec(c["time_median_s"]), _sec(c["time_min_s"]), _sec(c["time_max_s"])] for c in self.cells()]))
         skipped = {a: ns for a, ns in self.skipped.items() if ns}
         if skipped:
             parts.append(f"not run (a smaller N took over {s.get('max_seconds')} s): "
-                         + "; ".join(f"{lab(a)} N = {', '.join(map(str, ns))}" for a, ns in skipped.items()))
+                         + "; ".join(f"{label(a)} N = {', '.join(map(str, ns))}" for a, ns in skipped.items()))
         rows = []
         for b in self.budget_table(budgets):
             line = [_sec(b["budget_s"])]
             for alg in self.algorithms:
                 c = b["picks"][alg]
-                line.append("-" if c is None else f"N={c['particles']}: {_pm(c['mean_localization_error'], c['ci95'])}")
-            line.append(lab(b["best"]) if b["best"] else "-")
+                line.append("-" if c is None else f"N={c['particles']}: {pm(c['mean_localization_error'], c['ci95'])}")
+            line.append(label(b["best"]) if b["best"] else "-")
             line.append({True: "yes", False: "no", None: "-"}[b["beyond_intervals"]]
-                        + (f" (overlaps {', '.join(lab(a) for a in b['overlapping'])})" if b["overlapping"] else ""))
-            line.append("-" if b["runner_up"] is None else f"{_pm(b['paired_difference'], b['paired_ci95'])} vs {lab(b['runner_up'])}")
+                        + (f" (overlaps {', '.join(label(a) for a in b['overlapping'])})" if b["overlapping"] else ""))
+            line.append("-" if b["runner_up"] is None else f"{pm(b['paired_difference'], b['paired_ci95'])} vs {label(b['runner_up'])}")
             rows.append(line)
-        parts.append(_text_table(
+        parts.append(text_table(
             "Most accurate for a time budget per run: each algorithm at its largest N whose median time fits",
-            ["budget s", *(lab(a) for a in self.algorithms), "best", "beyond intervals", "paired lead (m)"], rows))
+            ["budget s", *(label(a) for a in self.algorithms), "best", "beyond intervals", "paired lead (m)"], rows))
         return "\n\n".join(parts)
 
     # -- output ----------------------------------------------------------------------
@@ -300,9 +254,9 @@ class TradeoffResult:
         -------
         matplotlib Axes
         """
-        from .viz.plot import _axes
+        from ..viz.plot import ensure_axes
 
-        ax = _axes(ax, (8, 5))
+        ax = ensure_axes(ax, (8, 5))
         cells = self.cells()
         for alg in self.algorithms:
             sel = [c for c in cells if c["algorithm"] == alg]
@@ -311,8 +265,8 @@ class TradeoffResult:
             t = np.array([c["time_median_s"] for c in sel])
             y = np.array([c["mean_localization_error"] for c in sel])
             # One seed leaves the half-width NaN: draw no bar rather than none of the line.
-            e = np.nan_to_num(np.array([c["ci95"] for c in sel]))
-            line = ax.errorbar(t, y, yerr=e, marker="o", capsize=3, label=_LABELS.get(alg, alg))
+            e = np.nan_tonum(np.array([c["ci95"] for c in sel]))
+            line = ax.errorbar(t, y, yerr=e, marker="o", capsize=3, label=label(alg))
             for c in sel:
                 ax.annotate(str(c["particles"]), (c["time_median_s"], c["mean_localization_error"]), textcoords="offset points",
                             xytext=(4, 4), fontsize=7, color=line[0].get_color())
@@ -356,9 +310,9 @@ class TradeoffResult:
             for b in budget_rows for alg, c in b["picks"].items() if c is not None
         ]
         written = [
-            _write_csv(folder / "tradeoff_runs.csv", _RUN_COLUMNS, self.runs),
-            _write_csv(folder / "tradeoff.csv", _CELL_COLUMNS, self.cells()),
-            _write_csv(folder / "tradeoff_budgets.csv", _PICK_COLUMNS, picks),
+            write_csv(folder / "tradeoff_runs.csv", _RUN_COLUMNS, self.runs),
+            write_csv(folder / "tradeoff.csv", _CELL_COLUMNS, self.cells()),
+            write_csv(folder / "tradeoff_budgets.csv", _PICK_COLUMNS, picks),
         ]
         summary = {
             "settings": {"algorithms": list(self.algorithms), "particles": list(self.particles), "seeds": list(self.seeds),
@@ -370,32 +324,32 @@ class TradeoffResult:
         }
         path = folder / "tradeoff.json"
         # NaN (undefined intervals) becomes null: strict JSON, readable by any parser.
-        path.write_text(json.dumps(_jsonable(summary), indent=2, allow_nan=False) + "\n")
+        path.write_text(json.dumps(jsonable(summary), indent=2, allow_nan=False) + "\n")
         written.append(path)
-        from .viz.plot import save
+        from ..viz.plot import save
 
         written.append(Path(save(self.plot(budgets=budgets), folder / "tradeoff.png")))
         return written
 
 
 def run_tradeoff(
-    algorithms: Sequence[str] = ALGORITHMS,
+    algorithms: Sequence[str] | None = None,
     particles: Sequence[int] = DEFAULT_PARTICLES,
     seeds: int = 5,
     *,
     loops: int = 1,
     first_seed: int = 1,
     max_seconds: float = 60.0,
-    lso_kwargs: dict | None = None,
-    gfa_kwargs: dict | None = None,
+    params: Mapping[str, dict] | None = None,
     progress: Callable[[dict], None] | None = None,
 ) -> TradeoffResult:
     """Run every algorithm at every particle count on every seed's log and time the filter.
 
     Parameters
     ----------
-    algorithms : sequence of str
-        Names or aliases (see :func:`canonical_algorithm`), distinct.
+    algorithms : sequence of str, optional
+        Names or aliases of :mod:`lsoslam.algorithms`, distinct; default every algorithm
+        of the registry.
     particles : sequence of int
         Particle counts, distinct, >= 1; run in ascending order.
     seeds : int
@@ -408,8 +362,9 @@ def run_tradeoff(
     max_seconds : float
         Once a run of an algorithm takes longer (s), its larger particle counts are
         skipped (the current count still runs on every seed). ``inf`` for no limit.
-    lso_kwargs, gfa_kwargs : dict, optional
-        Arguments of the optimisers (see :func:`make_filter`).
+    params : mapping, optional
+        Algorithm -> optimiser parameters (see :func:`make_filter`); the rest keep their
+        defaults.
     progress : callable, optional
         Called with each run's row (as in :attr:`TradeoffResult.runs`) when it finishes.
 
@@ -417,7 +372,7 @@ def run_tradeoff(
     -------
     TradeoffResult
     """
-    algorithms = tuple(canonical_algorithm(a) for a in algorithms)
+    algorithms = tuple(registry.resolve(a) for a in (registry.names() if algorithms is None else algorithms))
     if not algorithms or len(set(algorithms)) != len(algorithms):
         raise ValueError(f"algorithms: expected distinct names, got {algorithms}")
     particles = tuple(sorted(int(n) for n in particles))
@@ -428,8 +383,7 @@ def run_tradeoff(
     if not max_seconds > 0:
         raise ValueError(f"max_seconds: expected > 0, got {max_seconds}")
     # Fail on bad optimiser arguments before minutes of runs, not in the middle.
-    make_filter("lso-fastslam2", 1, 0, lso_kwargs=lso_kwargs)
-    make_filter("gfa-fastslam2", 1, 0, gfa_kwargs=gfa_kwargs)
+    params = registry.check_params(params)
     seed_list = tuple(range(int(first_seed), int(first_seed) + int(seeds)))
     # Simulate once per seed, outside the timed region, and share the logs: every
     # algorithm and N sees the same data, so their differences are paired.
@@ -444,7 +398,7 @@ def run_tradeoff(
                 skipped[alg].append(n)
                 continue
             for s in seed_list:
-                slam = make_filter(alg, n, s, lso_kwargs=lso_kwargs, gfa_kwargs=gfa_kwargs)
+                slam = make_filter(alg, n, s, **params.get(alg, {}))
                 start = time.perf_counter()
                 res = slam.run(logs[s])
                 elapsed = time.perf_counter() - start
@@ -454,19 +408,13 @@ def run_tradeoff(
                 if progress is not None:
                     progress(row)
                 too_slow = too_slow or elapsed > max_seconds
-    from .bench import machine
-
     settings = {"preset": "paper", "loops": int(loops), "steps": len(logs[seed_list[0]]), "threads": 1,
-                "max_seconds": float(max_seconds), "lso_kwargs": dict(lso_kwargs or {}), "gfa_kwargs": dict(gfa_kwargs or {}),
+                "max_seconds": float(max_seconds), "params": {a: {**registry.get(a).parameters, **params.get(a, {})} for a in algorithms},
                 "machine": machine()}
     return TradeoffResult(runs=runs, algorithms=algorithms, particles=particles, seeds=seed_list, skipped=skipped, settings=settings)
 
 
 # -- helpers -------------------------------------------------------------------------------
-
-
-def _label(algorithm: str) -> str:
-    return _LABELS.get(algorithm, algorithm)
 
 
 def _check_budgets(budgets: Sequence[float]) -> list[float]:
@@ -485,14 +433,6 @@ def _sec(t: float) -> str:
     return f"{t:.3g}"
 
 
-def _write_csv(path: Path, columns: Sequence[str], rows: Sequence[dict]) -> Path:
-    with path.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(columns), extrasaction="ignore")
-        w.writeheader()
-        w.writerows(rows)
-    return path
-
-
 # -- command line --------------------------------------------------------------------------
 
 
@@ -503,7 +443,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     ----------
     parser : argparse.ArgumentParser
     """
-    parser.add_argument("--algorithms", nargs="+", choices=ALGORITHMS + tuple(ALIASES), default=list(ALGORITHMS))
+    parser.add_argument("--algorithms", nargs="+", type=registry.cli_name, metavar="NAME", default=list(registry.names()),
+                        help=f"any of {', '.join(registry.names())} or an alias (default all)")
     parser.add_argument("--particles", type=int, nargs="+", default=list(DEFAULT_PARTICLES))
     parser.add_argument("--seeds", type=int, default=5, help="number of seeds (simulated logs) per cell")
     parser.add_argument("--seed", type=int, default=1, help="first seed")
@@ -544,7 +485,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m lsoslam.tradeoff``: as ``lsoslam tradeoff``."""
+    """``python -m lsoslam.studies.tradeoff``: as ``lsoslam tradeoff``."""
     parser = argparse.ArgumentParser(prog="lsoslam tradeoff", description=__doc__.splitlines()[0])
     add_arguments(parser)
     return run(parser.parse_args(argv))

@@ -1,6 +1,6 @@
 """Benchmarks: one table of configuration, time, per-particle-step cost and memory.
 
-Run it with ``lsoslam bench`` (or ``python -m lsoslam.bench``). Three parts:
+Run it with ``lsoslam bench`` (or ``python -m lsoslam.studies.bench``). Three parts:
 
 * **whole runs** of the paper scenario (webmap, two loops by default) per algorithm,
   particle count and thread count, each configuration in a fresh process: the median and
@@ -20,8 +20,6 @@ The Rust side has the same measurements as criterion benchmarks:
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import resource
 import statistics
 import time
@@ -29,10 +27,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .filters import FastSlam2
-from .simulator import Simulator
+from .. import algorithms as registry
+from ..filters import FastSlam2
+from ..simulator import Simulator
+from .report import machine
 
-_LABELS = {"fastslam1": "fastslam1", "fastslam2": "fastslam2", "lso-fastslam2": "lso", "gfa-fastslam2": "gfa"}
+#: The reference of the ratio lines: every algorithm's time over this one's at the same N.
+BASELINE = "fastslam2"
 
 
 def _reset_peak_rss() -> bool:
@@ -60,11 +61,7 @@ def _peak_rss_mib() -> float:
 def _make(algorithm: str, n: int, seed: int, threads: int):
     # The swarm filters as `lsoslam compare` builds them (optimiser defaults, seeded like
     # the filter).
-    from .tradeoff import canonical_algorithm, make_filter
-
-    slam = make_filter(canonical_algorithm(algorithm), n, seed)
-    slam.n_threads = threads
-    return slam
+    return registry.get(algorithm).make(n, seed, n_threads=threads)
 
 
 def _time_config(name: str, n: int, threads: int, loops: int, repeats: int, seed: int, max_seconds: float,
@@ -87,7 +84,7 @@ def _time_config(name: str, n: int, threads: int, loops: int, repeats: int, seed
 
 def run_benchmark(
     particles: Sequence[int] = (100, 1000, 10000),
-    algorithms: Sequence[str] = ("fastslam2", "fastslam1"),
+    algorithms: Sequence[str] = (BASELINE, "fastslam1"),
     loops: int = 2,
     repeats: int = 3,
     threads: Sequence[int] = (1, 2),
@@ -105,7 +102,8 @@ def run_benchmark(
     particles : sequence of int
         Particle counts.
     algorithms : sequence of str
-        ``fastslam1``, ``fastslam2``, ``lso`` (LSO-FastSLAM 2.0), ``gfa`` (GFA-FastSLAM 2.0).
+        Names of :mod:`lsoslam.algorithms` (``fastslam2``, ``lso``, ...); rows name them
+        by their short names.
     loops : int
         Loops of the webmap (1 loop = 8,779 control steps; 2 = 17,382).
     repeats : int
@@ -143,8 +141,8 @@ def run_benchmark(
         if not isinstance(value, int) or value < 1:
             raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
     # Each configuration once, in order: the grid, then the extra ones it does not hold.
-    grid = [(name, n, t) for name in algorithms for n in particles for t in threads]
-    configs = list(dict.fromkeys([*grid, *(tuple(c) for c in extra)]))
+    grid = [(registry.resolve(name), n, t) for name in algorithms for n in particles for t in threads]
+    configs = list(dict.fromkeys([*grid, *((registry.resolve(a), n, t) for a, n, t in extra)]))
     outs: dict[tuple, dict] = {}
     for _ in range(rounds):
         for name, n, t in configs:
@@ -174,7 +172,7 @@ def run_benchmark(
         times = out["times"]
         med = statistics.median(times)
         row = {
-            "algorithm": _LABELS.get(name, name),
+            "algorithm": registry.get(name).short,
             "particles": n,
             "threads": t,
             "steps": out["steps"],
@@ -297,23 +295,13 @@ def format_table(rows: list[dict]) -> str:
 
 def format_ratios(rows: list[dict]) -> str:
     """Each algorithm's single-thread time over FastSLAM 2.0's at the same N (when both ran)."""
-    base = {r["particles"]: r["time_s"] for r in rows if r["algorithm"] == "fastslam2" and r["threads"] == 1}
+    ref = registry.get(BASELINE).short
+    base = {r["particles"]: r["time_s"] for r in rows if r["algorithm"] == ref and r["threads"] == 1}
     out = []
     for r in rows:
-        if r["algorithm"] != "fastslam2" and r["threads"] == 1 and r["particles"] in base:
-            out.append(f"{r['algorithm']} / fastslam2 at N={r['particles']}: {r['time_s'] / base[r['particles']]:.2f}x")
+        if r["algorithm"] != ref and r["threads"] == 1 and r["particles"] in base:
+            out.append(f"{r['algorithm']} / {ref} at N={r['particles']}: {r['time_s'] / base[r['particles']]:.2f}x")
     return "\n".join(out)
-
-
-def machine() -> str:
-    """A one-line description of this machine."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), cpu)
-    except OSError:
-        pass
-    return f"{cpu}, {os.cpu_count()} logical cores, Python {platform.python_version()}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -324,10 +312,12 @@ def main(argv: list[str] | None = None) -> int:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--particles", type=int, nargs="+", default=[100, 1000, 10000])
-    parser.add_argument("--algorithms", nargs="+", choices=["fastslam1", "fastslam2", "lso", "gfa"],
-                        default=["fastslam2", "fastslam1", "lso", "gfa"])
+    # Default: every algorithm, the baseline of the ratios first.
+    default = [BASELINE, *(n for n in registry.names() if n != BASELINE)]
+    parser.add_argument("--algorithms", nargs="+", type=registry.cli_name, metavar="NAME", default=default,
+                        help=f"any of {', '.join(registry.names())} or an alias (default all)")
     parser.add_argument("--swarm-particles", type=int, nargs="+", default=[100],
-                        help="particle counts for lso and gfa (default 100)")
+                        help="particle counts for the algorithms with an optimiser (default 100)")
     parser.add_argument("--loops", type=int, default=2)
     parser.add_argument("--preset", choices=["paper", "bailey"], default="paper",
                         help="simulator preset; 'bailey' is the configuration of benchmarks/thirdparty")
@@ -344,13 +334,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    plain = [a for a in args.algorithms if a in ("fastslam1", "fastslam2")]
-    swarm = [a for a in args.algorithms if a in ("lso", "gfa")]
+    # Plain filters over the whole grid; the swarm filters, slower by their iterations, at
+    # their own particle counts.
+    plain = [a for a in args.algorithms if registry.get(a).optimizer_name is None]
+    swarm = [a for a in args.algorithms if registry.get(a).optimizer_name is not None]
     iso = not args.in_process
     common = dict(max_seconds=args.max_seconds, isolate=iso, preset=args.preset, rounds=args.rounds)
     # The swarm filters and their FastSLAM 2.0 reference at the swarm's N, one thread, in the
     # same rounds as the rest.
-    extra = [(name, n, 1) for name in ["fastslam2", *swarm] for n in args.swarm_particles] if swarm else []
+    extra = [(name, n, 1) for name in [BASELINE, *swarm] for n in args.swarm_particles] if swarm else []
     rows = run_benchmark(args.particles, plain, args.loops, args.repeats, args.threads, extra=extra, **common)
     print(f"machine: {machine()}")
     runs = f"{args.repeats} x {args.rounds} rounds" if args.rounds > 1 else f"{args.repeats}"
