@@ -30,14 +30,14 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=1_000_000)
     parser.add_argument("--particles", type=int, default=20)
-    parser.add_argument("--algorithm", choices=("fastslam2", "fastslam1"), default="fastslam2")
+    parser.add_argument("--algorithm", type=lsoslam.algorithms.cli_name, default="fastslam2",
+                        help="any name of lsoslam.algorithms (default fastslam2)")
     args = parser.parse_args()
     # A loop after the first is about 8,600 steps; observe every 8 steps exactly, so a
     # million steps hold 125,000 observation instants (about 110,000 with landmarks in view).
     loops = math.ceil(args.steps / 8600) + 1
     log = lsoslam.Simulator(seed=1, loops=loops, observation_timing="exact").run()
-    cls = lsoslam.FastSlam2 if args.algorithm == "fastslam2" else lsoslam.FastSlam1
-    slam = cls(args.particles, seed=1)
+    slam = lsoslam.algorithms.get(args.algorithm).make(args.particles, seed=1)
     slam.reset(log)
     obs_steps = log.observations[:, 0].astype(np.int64)
     starts = np.searchsorted(obs_steps, np.arange(len(log) + 1))

@@ -265,7 +265,7 @@ class TradeoffResult:
             t = np.array([c["time_median_s"] for c in sel])
             y = np.array([c["mean_localization_error"] for c in sel])
             # One seed leaves the half-width NaN: draw no bar rather than none of the line.
-            e = np.nan_tonum(np.array([c["ci95"] for c in sel]))
+            e = np.nan_to_num(np.array([c["ci95"] for c in sel]))
             line = ax.errorbar(t, y, yerr=e, marker="o", capsize=3, label=label(alg))
             for c in sel:
                 ax.annotate(str(c["particles"]), (c["time_median_s"], c["mean_localization_error"]), textcoords="offset points",
