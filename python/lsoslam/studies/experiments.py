@@ -183,12 +183,12 @@ class ExperimentResult:
             for alg in self.algorithms:
                 e, eh = self.ci(alg, n, "mean_localization_error")
                 lm, lmh = self.ci(alg, n, "rmse_landmarks")
-                paper = paper.TABLE2.get(n, {}).get(alg, (None, None))
+                published = paper.TABLE2.get(n, {}).get(alg, (None, None))
                 out.append({
                     "particles": n, "algorithm": alg,
                     "mean_localization_error": e, "mean_localization_error_ci95": eh,
                     "rmse_landmarks": lm, "rmse_landmarks_ci95": lmh,
-                    "paper_mean_localization_error": paper[0], "paper_rmse_landmarks": paper[1],
+                    "paper_mean_localization_error": published[0], "paper_rmse_landmarks": published[1],
                 })
         return out
 
@@ -199,12 +199,12 @@ class ExperimentResult:
         for alg in self.algorithms:
             e, eh = self.ci(alg, n, "mean_localization_error")
             v, vh = self.ci(alg, n, "localization_error_variance")
-            paper = paper.TABLE3.get(alg, (None, None))
+            published = paper.TABLE3.get(alg, (None, None))
             out.append({
                 "particles": n, "algorithm": alg,
                 "mean_localization_error": e, "mean_localization_error_ci95": eh,
                 "localization_error_variance": v, "localization_error_variance_ci95": vh,
-                "paper_mean": paper[0], "paper_variance": paper[1],
+                "paper_mean": published[0], "paper_variance": published[1],
             })
         return out
 
@@ -216,8 +216,8 @@ class ExperimentResult:
             row: dict[str, Any] = {"particles": n, "algorithm": alg}
             for key in ("rmse_x", "rmse_y", "rmse_landmarks"):
                 row[key], row[key + "_ci95"] = self.ci(alg, n, key)
-            paper = paper.TABLE4.get(alg, (None, None, None))
-            row.update({"paper_rmse_x": paper[0], "paper_rmse_y": paper[1], "paper_rmse_landmarks": paper[2]})
+            published = paper.TABLE4.get(alg, (None, None, None))
+            row.update({"paper_rmse_x": published[0], "paper_rmse_y": published[1], "paper_rmse_landmarks": published[2]})
             out.append(row)
         return out
 
