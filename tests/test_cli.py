@@ -23,6 +23,19 @@ def test_run_over_seeds_prints_intervals(capsys):
     assert "95% CI" in out and "seeds 1..3" in out
 
 
+def test_run_takes_any_registry_algorithm_by_alias(capsys):
+    assert cli.main(["run", "--particles", "5", "--algorithm", "GFA"]) == 0
+    out = capsys.readouterr().out
+    log = lsoslam.Simulator(seed=1).run()
+    expected = lsoslam.metrics.evaluate(log, lsoslam.FastSlam2(5, seed=1, optimizer=lsoslam.GfaOptimizer(seed=1)).run(log))
+    assert out.startswith("gfa-fastslam2, 5 particles")
+    line = next(l for l in out.splitlines() if l.strip().startswith("mean_localization_error"))
+    assert float(line.split()[-1]) == round(expected["mean_localization_error"], 4)
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["run", "--algorithm", "ekf"])
+    assert exc.value.code == 2 and "lso-fastslam2" in capsys.readouterr().err
+
+
 def test_bench_prints_a_table(capsys):
     args = ["bench", "--particles", "10", "20", "--algorithms", "fastslam2", "--loops", "1", "--repeats", "1",
             "--threads", "1", "2", "--skip-extras"]
