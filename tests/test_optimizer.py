@@ -177,6 +177,8 @@ def test_every_optimizer_minimizes_and_a_seed_fixes_the_result(cls, size):
         ({"inertia": True}, "inertia"),
         ({"inertia": "high"}, "inertia"),
         ({"seed": 2**64}, "seed"),
+        ({"swarm_size": 10**12}, "swarm_size"),
+        ({"iterations": 10**7}, "iterations"),
     ],
 )
 def test_pso_rejects_bad_parameters_by_name(kwargs, word):

@@ -154,9 +154,10 @@ _ENTRIES: tuple[Algorithm, ...] = (
     Algorithm("fastslam2", "FastSLAM 2.0", "fastslam2", aliases=("fs2",)),
     Algorithm("lso-fastslam2", "LSO-FastSLAM 2.0", "lso", aliases=("lso-fs2",), optimizer_name="LsoOptimizer",
               minimize_only=("n_lions",), cost=10.0),
-    Algorithm("gfa-fastslam2", "GFA-FastSLAM 2.0", "gfa", aliases=("gfa-fs2",), optimizer_name="GfaOptimizer", cost=3.0),
+    Algorithm("gfa-fastslam2", "GFA-FastSLAM 2.0", "gfa", aliases=("gfa-fs2",), optimizer_name="GfaOptimizer",
+              minimize_only=("population",), cost=3.0),
     Algorithm("pso-fastslam2", "PSO-FastSLAM 2.0", "pso", aliases=("pso-fs2",), optimizer_name="PsoOptimizer",
-              minimize_only=("swarm_size",), cost=10.0),
+              minimize_only=("swarm_size",), cost=3.0),
 )
 
 

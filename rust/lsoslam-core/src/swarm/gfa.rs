@@ -64,13 +64,7 @@ pub struct GfaOptimizer {
 impl GfaOptimizer {
     /// A GFA step; parameters are checked against their documented domains.
     pub fn new(config: GfaConfig) -> Result<Self> {
-        if config.population < 2 {
-            return Err(Error::param(
-                "population",
-                "an integer >= 2",
-                config.population,
-            ));
-        }
+        super::check_sizes("population", config.population, config.iterations)?;
         if !(0.0..=1.0).contains(&config.attraction) {
             return Err(Error::param(
                 "attraction",

@@ -210,9 +210,7 @@ impl Batch {
 impl LsoOptimizer {
     /// An optimiser; every parameter is checked against its documented domain.
     pub fn new(config: LsoConfig) -> Result<Self> {
-        if config.n_lions < 2 {
-            return Err(Error::param("n_lions", "an integer >= 2", config.n_lions));
-        }
+        super::check_sizes("n_lions", config.n_lions, config.iterations)?;
         if !(0.0..=0.5).contains(&config.adult_fraction) {
             return Err(Error::param(
                 "adult_fraction",

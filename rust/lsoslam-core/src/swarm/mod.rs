@@ -23,6 +23,38 @@ use std::fmt::Debug;
 use rand::Rng;
 
 use crate::angle::wrap_angle;
+use crate::error::{Error, Result};
+
+/// The largest population [`PopulationOptimizer::minimize`] builds, as the largest particle
+/// set a filter takes: beyond it the population's arrays alone would exhaust memory.
+pub const MAX_POPULATION: usize = 10_000_000;
+
+/// The largest iteration count an optimiser accepts (a bound on the time of one call).
+pub const MAX_ITERATIONS: usize = 1_000_000;
+
+/// Checks a population size (`2..=MAX_POPULATION`) and an iteration count
+/// (`0..=MAX_ITERATIONS`), naming the parameters.
+pub(crate) fn check_sizes(
+    population_name: &'static str,
+    population: usize,
+    iterations: usize,
+) -> Result<()> {
+    if !(2..=MAX_POPULATION).contains(&population) {
+        return Err(Error::param(
+            population_name,
+            format!("an integer in [2, {MAX_POPULATION}]"),
+            population,
+        ));
+    }
+    if iterations > MAX_ITERATIONS {
+        return Err(Error::param(
+            "iterations",
+            format!("an integer in [0, {MAX_ITERATIONS}]"),
+            iterations,
+        ));
+    }
+    Ok(())
+}
 
 /// A population moved in place by a [`PopulationOptimizer`].
 ///
@@ -82,7 +114,7 @@ pub trait PopulationOptimizer: Debug + Send + Sync {
         lower: &[f64],
         upper: &[f64],
         observer: Option<&mut dyn Observer>,
-    ) -> crate::Result<Minimum> {
+    ) -> Result<Minimum> {
         minimize(self, f, lower, upper, observer)
     }
 }

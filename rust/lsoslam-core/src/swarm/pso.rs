@@ -64,13 +64,7 @@ pub struct PsoOptimizer {
 impl PsoOptimizer {
     /// An optimiser; every parameter is checked against its documented domain.
     pub fn new(config: PsoConfig) -> Result<Self> {
-        if config.swarm_size < 2 {
-            return Err(Error::param(
-                "swarm_size",
-                "an integer >= 2",
-                config.swarm_size,
-            ));
-        }
+        super::check_sizes("swarm_size", config.swarm_size, config.iterations)?;
         if !(0.0..=1.0).contains(&config.inertia) {
             return Err(Error::param(
                 "inertia",
