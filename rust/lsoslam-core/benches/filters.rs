@@ -6,7 +6,7 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use lsoslam_core::filter::{ekf, Landmark, SwarmStep};
+use lsoslam_core::fastslam::{landmark_ekf, Landmark, SwarmStep};
 use lsoslam_core::swarm::gfa::{GfaConfig, GfaOptimizer};
 use lsoslam_core::swarm::lso::{LsoConfig, LsoOptimizer};
 use lsoslam_core::{
@@ -59,13 +59,19 @@ fn kernels(c: &mut Criterion) {
     c.bench_function("landmark_update", |b| {
         b.iter(|| {
             let mut l = lm;
-            ekf::update_landmark(&RangeBearing, &mut l, black_box(&pose), black_box(&z), &r)
+            landmark_ekf::update_landmark(
+                &RangeBearing,
+                &mut l,
+                black_box(&pose),
+                black_box(&z),
+                &r,
+            )
         })
     });
     c.bench_function("pose_proposal_update", |b| {
         b.iter(|| {
             let (mut x, mut p) = (pose, Matrix3::identity() * 0.01);
-            ekf::update_pose_proposal(
+            landmark_ekf::update_pose_proposal(
                 &RangeBearing,
                 &mut x,
                 &mut p,
@@ -157,7 +163,7 @@ fn trigonometry(c: &mut Criterion) {
     c.bench_function("sin_cos/lsoslam x1024", |b| {
         b.iter(|| {
             xs.iter()
-                .map(|&x| lsoslam_core::trig::sin_cos(black_box(x)).0)
+                .map(|&x| lsoslam_core::math::trig::sin_cos(black_box(x)).0)
                 .sum::<f64>()
         })
     });
@@ -167,7 +173,7 @@ fn trigonometry(c: &mut Criterion) {
     c.bench_function("atan2/lsoslam x1024", |b| {
         b.iter(|| {
             xs.windows(2)
-                .map(|w| lsoslam_core::trig::atan2(black_box(w[0]), w[1]))
+                .map(|w| lsoslam_core::math::trig::atan2(black_box(w[0]), w[1]))
                 .sum::<f64>()
         })
     });

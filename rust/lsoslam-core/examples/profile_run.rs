@@ -2,7 +2,7 @@
 //! target for `perf record` when profiling.
 //! `cargo run --release --example profile_run -- [fs2|lso|gfa|fs1] [particles] [threads]`.
 
-use lsoslam_core::filter::SwarmStep;
+use lsoslam_core::fastslam::SwarmStep;
 use lsoslam_core::swarm::gfa::{GfaConfig, GfaOptimizer};
 use lsoslam_core::swarm::lso::{LsoConfig, LsoOptimizer};
 use lsoslam_core::{

@@ -1,6 +1,6 @@
 //! Classic joint-state EKF-SLAM (Probabilistic Robotics Table 10.1; Tim Bailey's `ekfslam`
-//! code: `predict`, `update`, `augment`, `data_associate`) and the posterior Cramér-Rao bound
-//! of the pose (Tichavský, Muravchik and Nehorai 1998) computed with the same recursion.
+//! code: `predict`, `update`, `augment`, `data_associate`). Its covariance recursion also
+//! gives the posterior Cramér-Rao bound ([`crate::bounds::pcrb`]).
 //!
 //! The state is `[x, y, heading, m1x, m1y, m2x, m2y, ...]` with one dense joint covariance.
 //!
@@ -28,11 +28,12 @@ use std::collections::HashMap;
 
 use nalgebra::{DMatrix, DVector, Dyn, Matrix2, Matrix2x3, Matrix3, OMatrix, U2};
 
-use crate::angle::wrap_angle;
 use crate::error::{finite, Error, Result};
-use crate::filter::{validate_control, validate_observations, validate_run, MapEstimate};
+use crate::fastslam::MapEstimate;
 use crate::log::Observation;
+use crate::math::angle::wrap_angle;
 use crate::models::{MotionJacobians, MotionModel, Noise2, ObservationModel, RangeBearing};
+use crate::validate::{validate_control, validate_observations, validate_run};
 use crate::{Control, Measurement, Point, Pose};
 
 /// `P H'` of one observation: n x 2.
@@ -478,7 +479,7 @@ enum MlDecision {
     Discard,
 }
 
-fn check_observation_noise(noise: &Noise2) -> Result<()> {
+pub(crate) fn check_observation_noise(noise: &Noise2) -> Result<()> {
     if noise.is_positive() {
         return Ok(());
     }
@@ -490,7 +491,10 @@ fn check_observation_noise(noise: &Noise2) -> Result<()> {
     ))
 }
 
-fn validate_model_controls<M: MotionModel>(motion: &M, controls: &[Control]) -> Result<()> {
+pub(crate) fn validate_model_controls<M: MotionModel>(
+    motion: &M,
+    controls: &[Control],
+) -> Result<()> {
     for (k, c) in controls.iter().enumerate() {
         motion.validate_control(c).map_err(|e| match e {
             Error::InvalidInput { name, reason } => {
@@ -507,7 +511,7 @@ fn symmetrised_dyn(p: &DMatrix<f64>) -> DMatrix<f64> {
 }
 
 /// Bailey's `predict` on the covariance: `P_vv = G P_vv G' + Gu Q Gu'`, `P_vm = G P_vm`.
-fn predict_covariance(p: &mut DMatrix<f64>, jac: &MotionJacobians, q: &Matrix2<f64>) {
+pub(crate) fn predict_covariance(p: &mut DMatrix<f64>, jac: &MotionJacobians, q: &Matrix2<f64>) {
     let g = jac.pose;
     let pvv: Matrix3<f64> = p.fixed_view::<3, 3>(0, 0).into_owned();
     let pvv = g * pvv * g.transpose() + jac.control * q * jac.control.transpose();
@@ -540,7 +544,7 @@ fn innovation_covariance(
 /// The covariance part of one EKF update (Probabilistic Robotics Table 10.1 lines 17-19 for
 /// one feature), Joseph form: returns the gain `K` (n x 2) and `S^-1`, or `None` (untouched)
 /// when `S` is not invertible.
-fn update_covariance(
+pub(crate) fn update_covariance(
     p: &mut DMatrix<f64>,
     fm: usize,
     hv: &Matrix2x3<f64>,
@@ -560,7 +564,7 @@ fn update_covariance(
 }
 
 /// Bailey's `augment` on the covariance: `P_mm = Gv P_vv Gv' + Gz R Gz'`, `P_mx = Gv P_v.`.
-fn augment_covariance(
+pub(crate) fn augment_covariance(
     p: &mut DMatrix<f64>,
     gv: &Matrix2x3<f64>,
     gz: &Matrix2<f64>,
@@ -576,151 +580,6 @@ fn augment_covariance(
     p.view_mut((0, n), (n, 2)).copy_from(&pmx.transpose());
     p.fixed_view_mut::<2, 2>(n, n)
         .copy_from(&((pmm + pmm.transpose()) * 0.5));
-}
-
-/// The inputs of [`pcrb`] that describe the truth.
-#[derive(Debug, Clone, Copy)]
-pub struct TrueRun<'a> {
-    /// The pose before the first step (known exactly).
-    pub start_pose: Pose,
-    /// The true pose after each step.
-    pub poses: &'a [Pose],
-    /// The noise-free controls of each step.
-    pub controls: &'a [Control],
-    /// The step durations.
-    pub dts: &'a [f64],
-    /// `(step, landmark id)` of every observation, ordered by step.
-    pub observations: &'a [(usize, u64)],
-    /// The id of each true landmark.
-    pub landmark_ids: &'a [u64],
-    /// The true landmarks.
-    pub landmarks: &'a [Point],
-}
-
-/// The filtering posterior Cramér-Rao bound of the pose for SLAM with static landmarks and
-/// known association (Tichavský, Muravchik and Nehorai 1998): the pose block of `J_k^-1`
-/// after every step.
-///
-/// For additive Gaussian noise and a deterministic true trajectory the PCRB's information
-/// recursion is `J_{k+1} = (F J_k^-1 F' + Q)^-1 + H' R^-1 H` with the Jacobians at the true
-/// state; it is computed here in covariance form, as the EKF-SLAM covariance recursion
-/// (prediction, Joseph update, augmentation) with every Jacobian evaluated at the **true**
-/// pose, true control and true landmark and no state update. The start pose is known (zero
-/// covariance). A landmark enters at its first observation with the augmentation covariance
-/// at the truth, which equals the limit of an uninformative prior updated by that
-/// observation. The motion noise enters as `Gu Q Gu'` (singular: the covariance form needs
-/// no inverse of it).
-///
-/// Errors: lengths that differ, non-finite poses or controls, `dt` <= 0, observation noise
-/// not > 0, observations not ordered by step, past the last step, repeated within a step or
-/// of an id without a true landmark, repeated landmark ids, a landmark at the true pose.
-pub fn pcrb<M: MotionModel>(
-    motion: &M,
-    truth: &TrueRun<'_>,
-    motion_noise: Noise2,
-    observation_noise: Noise2,
-) -> Result<Vec<Matrix3<f64>>> {
-    check_observation_noise(&observation_noise)?;
-    let t = truth.controls.len();
-    if truth.poses.len() != t {
-        return Err(Error::input(
-            "true_poses",
-            format!(
-                "expected one pose per control ({t}), got {}",
-                truth.poses.len()
-            ),
-        ));
-    }
-    if truth.landmark_ids.len() != truth.landmarks.len() {
-        return Err(Error::input(
-            "landmark_ids",
-            format!(
-                "expected one id per landmark ({}), got {}",
-                truth.landmarks.len(),
-                truth.landmark_ids.len()
-            ),
-        ));
-    }
-    finite("start_pose", truth.start_pose.as_slice())?;
-    for (k, p) in truth.poses.iter().enumerate() {
-        finite(&format!("true_poses at step {k}"), p.as_slice())?;
-    }
-    for (k, lm) in truth.landmarks.iter().enumerate() {
-        finite(&format!("landmarks row {k}"), lm.as_slice())?;
-    }
-    // Reuse the run validation (lengths, controls, dts, ordering) with dummy measurements.
-    let as_obs: Vec<Observation> = truth
-        .observations
-        .iter()
-        .map(|&(step, id)| Observation {
-            step,
-            measurement: Measurement::new(1.0, 0.0),
-            id,
-        })
-        .collect();
-    validate_run(truth.controls, truth.dts, &as_obs)?;
-    validate_model_controls(motion, truth.controls)?;
-    let mut landmark_of: HashMap<u64, Point> = HashMap::with_capacity(truth.landmarks.len());
-    for (&id, lm) in truth.landmark_ids.iter().zip(truth.landmarks) {
-        if landmark_of.insert(id, *lm).is_some() {
-            return Err(Error::input(
-                "landmark_ids",
-                format!("id {id} appears twice"),
-            ));
-        }
-    }
-    for (row, &(_, id)) in truth.observations.iter().enumerate() {
-        if !landmark_of.contains_key(&id) {
-            return Err(Error::input(
-                "observations",
-                format!("row {row}: landmark id {id} has no true landmark"),
-            ));
-        }
-    }
-
-    let sensor = RangeBearing;
-    let q = motion_noise.covariance();
-    let r = observation_noise.covariance();
-    let mut p = DMatrix::<f64>::zeros(3, 3);
-    let mut slot_of: HashMap<u64, usize> = HashMap::new();
-    let mut out = Vec::with_capacity(t);
-    let mut prior = truth.start_pose;
-    let mut cursor = 0;
-    for k in 0..t {
-        let jac = motion.jacobians(&prior, &truth.controls[k], truth.dts[k]);
-        predict_covariance(&mut p, &jac, &q);
-        let pose = truth.poses[k];
-        let mut new_ids = Vec::new();
-        while cursor < truth.observations.len() && truth.observations[cursor].0 == k {
-            let id = truth.observations[cursor].1;
-            let lm = landmark_of.get(&id).copied().unwrap_or_else(Point::zeros);
-            if (lm - pose.xy()).norm() <= 0.0 {
-                return Err(Error::input(
-                    "landmarks",
-                    format!("landmark {id} is at the true pose of step {k}"),
-                ));
-            }
-            match slot_of.get(&id) {
-                Some(&slot) => {
-                    let oj = sensor.jacobians(&pose, &lm);
-                    // S = H P H' + R >= R > 0: always invertible.
-                    let _ = update_covariance(&mut p, 3 + 2 * slot, &oj.pose, &oj.landmark, &r);
-                }
-                None => new_ids.push((id, lm)),
-            }
-            cursor += 1;
-        }
-        for (id, lm) in new_ids {
-            let oj = sensor.jacobians(&pose, &lm);
-            let (_, gz) = sensor.inverse(&pose, &oj.predicted);
-            let gv = -(gz * oj.pose);
-            slot_of.insert(id, slot_of.len());
-            augment_covariance(&mut p, &gv, &gz, &r);
-        }
-        out.push(p.fixed_view::<3, 3>(0, 0).into_owned());
-        prior = pose;
-    }
-    Ok(out)
 }
 
 #[cfg(test)]
@@ -838,40 +697,6 @@ mod tests {
             .sum::<f64>()
             / t as f64;
         assert!(err.is_finite() && err < 10.0, "mean error {err}");
-        Ok(())
-    }
-
-    #[test]
-    fn pcrb_is_finite_and_psd() -> Result<()> {
-        let log = Simulator::new(SimConfig::paper(), Scenario::webmap(), 2)?.run()?;
-        let t = 1500.min(log.len());
-        let obs: Vec<(usize, u64)> = log
-            .observations
-            .iter()
-            .filter(|o| o.step < t)
-            .map(|o| (o.step, o.id))
-            .collect();
-        let ids: Vec<u64> = (0..log.landmarks.len() as u64).collect();
-        let truth = TrueRun {
-            start_pose: log.start_pose,
-            poses: &log.true_poses[..t],
-            controls: &log.true_controls[..t],
-            dts: &log.dts[..t],
-            observations: &obs,
-            landmark_ids: &ids,
-            landmarks: &log.landmarks,
-        };
-        let bound = pcrb(
-            &Bicycle::new(log.wheelbase)?,
-            &truth,
-            log.motion_noise,
-            log.observation_noise,
-        )?;
-        assert_eq!(bound.len(), t);
-        for b in &bound[1..] {
-            assert!(b.iter().all(|v| v.is_finite()));
-            assert!(b.cholesky().is_some() || b.symmetric_eigen().eigenvalues.min() >= -1e-12);
-        }
         Ok(())
     }
 

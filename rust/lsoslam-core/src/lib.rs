@@ -6,6 +6,20 @@
 //!
 //! The crate has no Python dependency; `lsoslam-py` wraps it as `lsoslam._core`.
 //!
+//! Layout, by what each part is in the algorithm:
+//! - [`fastslam`]: the particle filters (FastSLAM 1.0 and 2.0, and the swarm step of LSO- and
+//!   GFA-FastSLAM 2.0): configuration, particles and their landmark maps, the prediction, the
+//!   per-particle update and the per-landmark EKF, saving and restoring a state;
+//! - [`swarm`]: the population optimisers (LSO, GFA) the swarm step uses, also usable alone;
+//! - [`ekf_slam`]: joint-state EKF-SLAM, the classic baseline;
+//! - [`bounds`]: the posterior Cramér-Rao bound of the pose;
+//! - [`models`]: the vehicle (motion) models and the range-bearing sensor;
+//! - [`simulator`], [`scenario`], [`log`]: the paper's simulated runs and their data;
+//! - [`math`]: angle wrapping, deterministic trigonometry, robust Gaussian densities;
+//! - [`resampling`], [`rng`], [`nees`]: resampling schemes, keyed random streams, consistency;
+//! - `parallel` (private): the chunked fork-join passes that keep results bit-identical on
+//!   any number of threads, and the tuning constants of the filters.
+//!
 //! Conventions used everywhere:
 //! - a pose is `[x, y, heading]` in metres and radians, heading wrapped by [`wrap_angle`];
 //! - a bicycle control is `[speed, steer]` in m/s and radians (steer relative to the body);
@@ -17,24 +31,26 @@
 
 #![deny(unsafe_code)]
 
-pub mod angle;
+pub mod bounds;
 pub mod ekf_slam;
 pub mod error;
-pub mod filter;
+pub mod fastslam;
 pub mod log;
+pub mod math;
 pub mod models;
 pub mod nees;
+mod parallel;
 pub mod resampling;
 pub mod rng;
 pub mod scenario;
 pub mod simulator;
 pub mod swarm;
-pub mod trig;
+mod validate;
 
-pub use angle::wrap_angle;
 pub use error::{Error, Result};
-pub use filter::{FilterConfig, ParticleFilter, Proposal, RunOutput};
+pub use fastslam::{FilterConfig, ParticleFilter, Proposal, RunOutput};
 pub use log::{Log, Observation};
+pub use math::angle::wrap_angle;
 pub use models::{
     Ackermann, Bicycle, MotionModel, Noise2, ObservationModel, RangeBearing, Unicycle, VehicleModel,
 };

@@ -4,7 +4,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::filter::gaussian::cholesky3;
+use crate::math::gaussian::cholesky3;
 
 /// A covariance whose smallest eigenvalue is at most this fraction of its largest is
 /// numerically singular (a depleted particle set gives one): its inverse is round-off, so it

@@ -9,9 +9,9 @@
 use rand::RngExt;
 use rand_distr::StandardNormal;
 
-use crate::angle::wrap_angle;
 use crate::error::{positive, Error, Result};
 use crate::log::{Log, Observation};
+use crate::math::angle::wrap_angle;
 use crate::models::{Bicycle, MotionModel, Noise2, ObservationModel, RangeBearing};
 use crate::rng::{stream, Domain};
 use crate::scenario::Scenario;

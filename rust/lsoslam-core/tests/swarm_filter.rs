@@ -1,6 +1,6 @@
 //! LSO- and GFA-FastSLAM 2.0 against plain FastSLAM 2.0 on the paper's scenario.
 
-use lsoslam_core::filter::{SwarmStep, Weighting};
+use lsoslam_core::fastslam::{SwarmStep, Weighting};
 use lsoslam_core::swarm::gfa::{GfaConfig, GfaOptimizer};
 use lsoslam_core::swarm::lso::{LsoConfig, LsoOptimizer};
 use lsoslam_core::{

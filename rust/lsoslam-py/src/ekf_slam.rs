@@ -1,8 +1,7 @@
 //! `EkfSlam`: joint-state EKF-SLAM, and `pcrb`, the posterior Cramér-Rao bound of the pose.
 
-use lsoslam_core::ekf_slam::{
-    pcrb as core_pcrb, EkfAssociation, EkfSlam, EkfUpdateReport, TrueRun,
-};
+use lsoslam_core::bounds::{pcrb as core_pcrb, TrueRun};
+use lsoslam_core::ekf_slam::{EkfAssociation, EkfSlam, EkfUpdateReport};
 use lsoslam_core::{Control, Noise2, Pose, VehicleModel};
 use nalgebra::{DMatrix, DVector};
 use numpy::ndarray::Array2;

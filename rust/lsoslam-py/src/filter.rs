@@ -1,6 +1,6 @@
 //! `ParticleFilter`: FastSLAM 1.0 / 2.0 over the bicycle model.
 
-use lsoslam_core::filter::{
+use lsoslam_core::fastslam::{
     FeatureManagement, FilterState, FilterStats, Landmark, MaximumLikelihood, OnDegenerate,
     Particle, SharedPrediction, UpdateReport, Weighting,
 };

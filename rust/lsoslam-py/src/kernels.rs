@@ -1,7 +1,7 @@
 //! The single steps of the filters and models, exposed for checking and for users who
 //! assemble their own filters. Each mirrors one core function.
 
-use lsoslam_core::filter::{ekf, Landmark};
+use lsoslam_core::fastslam::{landmark_ekf, Landmark};
 use lsoslam_core::{
     wrap_angle, Bicycle, Control, Measurement, MotionModel, ObservationModel, Point, Pose,
     RangeBearing, ResamplingScheme,
@@ -122,7 +122,7 @@ pub fn landmark_update<'py>(
 ) -> PyResult<(Arr1<'py>, Arr2<'py>, Arr1<'py>, Arr2<'py>)> {
     let mut lm = Landmark::new(vec2(&mean, "mean")?, square::<2>(&cov, "cov")?);
     let r = noise_cov(&observation_noise, "observation_noise")?;
-    let innovation = ekf::update_landmark(
+    let innovation = landmark_ekf::update_landmark(
         &RangeBearing,
         &mut lm,
         &pose(&pose_, "pose")?,
@@ -156,7 +156,7 @@ pub fn pose_proposal_update<'py>(
         square::<2>(&landmark_cov, "landmark_cov")?,
     );
     let r = noise_cov(&observation_noise, "observation_noise")?;
-    ekf::update_pose_proposal(&RangeBearing, &mut x, &mut p, &lm, &vec2(&z, "z")?, &r)
+    landmark_ekf::update_pose_proposal(&RangeBearing, &mut x, &mut p, &lm, &vec2(&z, "z")?, &r)
         .ok_or_else(|| value_error("the innovation covariance is not invertible"))?;
     Ok((array1(py, x.as_slice().to_vec()), matrix(py, &p)?))
 }
@@ -171,7 +171,7 @@ pub fn new_landmark<'py>(
 ) -> PyResult<(Arr1<'py>, Arr2<'py>)> {
     let r = noise_cov(&observation_noise, "observation_noise")?;
     let z: Measurement = vec2(&z, "z")?;
-    let lm = ekf::init_landmark(&RangeBearing, &pose(&pose_, "pose")?, &z, &r);
+    let lm = landmark_ekf::init_landmark(&RangeBearing, &pose(&pose_, "pose")?, &z, &r);
     Ok((
         array1(py, lm.mean.as_slice().to_vec()),
         matrix(py, &lm.cov)?,

@@ -1,7 +1,7 @@
 //! `LsoOptimizer` and `GfaOptimizer`: the swarm optimisers, standalone and as the swarm step
 //! of a particle filter.
 
-use lsoslam_core::filter::SwarmStep;
+use lsoslam_core::fastslam::SwarmStep;
 use lsoslam_core::swarm::gfa::{GfaConfig, GfaOptimizer};
 use lsoslam_core::swarm::lso::{LsoConfig, LsoMode, LsoOptimizer, Minimum};
 use lsoslam_core::swarm::{objectives, IterationState, Observer};

@@ -6,9 +6,10 @@
 
 use nalgebra::Vector3;
 
-use super::fork;
-use super::{Associated, Particle, ParticleUpdate, PositionTerm, Proposed};
+use super::update::{ParticleUpdate, PositionTerm, Proposed};
+use super::{Associated, Particle};
 use crate::error::{Error, Result};
+use crate::parallel::{fork, in_pool};
 use crate::rng::{keyed, mix64, Domain};
 use crate::swarm::gfa::GfaOptimizer;
 use crate::swarm::lso::LsoOptimizer;
@@ -156,7 +157,7 @@ impl Objective for SlamObjective<'_, '_> {
                 this.evaluate_rows(&mut Memo::default(), candidates, owners, out);
             });
         };
-        super::in_pool(this.pool, work);
+        in_pool(this.pool, work);
     }
 }
 
@@ -254,7 +255,7 @@ pub(super) fn move_particles(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::filter::{ekf::Landmark, Proposal, Weighting};
+    use crate::fastslam::{Landmark, Proposal, Weighting};
     use crate::models::RangeBearing;
     use crate::{Measurement, Point};
     use nalgebra::Matrix2;

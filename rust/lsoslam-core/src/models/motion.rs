@@ -1,7 +1,7 @@
 use nalgebra::{Matrix3, Matrix3x2, Vector3};
 
-use crate::angle::wrap_angle;
 use crate::error::{positive, Result};
+use crate::math::angle::wrap_angle;
 use crate::{Control, Pose};
 
 /// Jacobians of a motion model at `(pose, control)`.
@@ -80,14 +80,14 @@ pub trait MotionModel: Send + Sync {
     /// The pose after applying `control` for `dt` seconds; the heading is wrapped.
     #[inline]
     fn predict(&self, pose: &Pose, control: &Control, dt: f64) -> Pose {
-        let (s, c) = crate::trig::sin_cos(pose[2]);
+        let (s, c) = crate::math::trig::sin_cos(pose[2]);
         self.body_motion(control, dt).apply(pose, s, c)
     }
 
     /// The Jacobians of [`MotionModel::predict`] at `(pose, control, dt)`.
     #[inline]
     fn jacobians(&self, pose: &Pose, control: &Control, dt: f64) -> MotionJacobians {
-        let (s, c) = crate::trig::sin_cos(pose[2]);
+        let (s, c) = crate::math::trig::sin_cos(pose[2]);
         self.body_motion(control, dt).jacobians(s, c)
     }
 
@@ -99,7 +99,7 @@ pub trait MotionModel: Send + Sync {
         control: &Control,
         dt: f64,
     ) -> (Pose, MotionJacobians) {
-        let (s, c) = crate::trig::sin_cos(pose[2]);
+        let (s, c) = crate::math::trig::sin_cos(pose[2]);
         let step = self.body_motion(control, dt);
         (step.apply(pose, s, c), step.jacobians(s, c))
     }
@@ -135,7 +135,7 @@ impl MotionModel for Bicycle {
     fn body_motion(&self, control: &Control, dt: f64) -> BodyMotion {
         let (speed, steer) = (control[0], control[1]);
         let distance = speed * dt;
-        let (sg, cg) = crate::trig::sin_cos(steer);
+        let (sg, cg) = crate::math::trig::sin_cos(steer);
         let l = self.wheelbase;
         #[rustfmt::skip]
         let control_jac = Matrix3x2::new(

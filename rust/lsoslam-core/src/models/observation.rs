@@ -1,6 +1,6 @@
 use nalgebra::{Matrix2, Matrix2x3};
 
-use crate::angle::wrap_angle;
+use crate::math::angle::wrap_angle;
 use crate::{Measurement, Point, Pose};
 
 /// The predicted measurement of a landmark and the Jacobians of the measurement function.
@@ -52,7 +52,7 @@ impl RangeBearing {
              c,          s,
             -s * inv_d,  c * inv_d,
         );
-        (d, crate::trig::atan2(dy, dx), landmark_jac)
+        (d, crate::math::trig::atan2(dy, dx), landmark_jac)
     }
 
     /// The measurement from a [`RangeBearing::position_part`] and the heading.
@@ -69,7 +69,7 @@ impl ObservationModel for RangeBearing {
         let dy = landmark[1] - pose[1];
         Measurement::new(
             dx.hypot(dy),
-            wrap_angle(crate::trig::atan2(dy, dx) - pose[2]),
+            wrap_angle(crate::math::trig::atan2(dy, dx) - pose[2]),
         )
     }
 
@@ -103,7 +103,7 @@ impl ObservationModel for RangeBearing {
     #[inline]
     fn inverse(&self, pose: &Pose, measurement: &Measurement) -> (Point, Matrix2<f64>) {
         let (range, bearing) = (measurement[0], measurement[1]);
-        let (s, c) = crate::trig::sin_cos(pose[2] + bearing);
+        let (s, c) = crate::math::trig::sin_cos(pose[2] + bearing);
         let landmark = Point::new(pose[0] + range * c, pose[1] + range * s);
         // d landmark / d [range, bearing]; equals the inverse of the landmark Jacobian.
         #[rustfmt::skip]

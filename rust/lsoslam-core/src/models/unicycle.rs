@@ -16,7 +16,7 @@ impl MotionModel for Unicycle {
         let (v, omega) = (control[0], control[1]);
         let d = v * dt;
         // The chord of the step leaves at half the turn: [d cos(w dt/2), d sin(w dt/2)].
-        let (s, c) = crate::trig::sin_cos(0.5 * omega * dt);
+        let (s, c) = crate::math::trig::sin_cos(0.5 * omega * dt);
         #[rustfmt::skip]
         let control_jac = Matrix3x2::new(
             dt * c, -0.5 * d * dt * s,

@@ -16,8 +16,8 @@
 use rand::{Rng, RngExt};
 
 use super::{argmax, summarise, Objective, Observer, Space};
-use crate::angle::wrap_angle;
 use crate::error::{Error, Result};
+use crate::math::angle::wrap_angle;
 
 /// Parameters of the GFA step.
 #[derive(Debug, Clone, PartialEq)]
@@ -122,7 +122,7 @@ impl GfaOptimizer {
                 let lambda =
                     cfg.attraction * (1.0 - masses[i] / mc).clamp(0.0, 1.0) * rng.random::<f64>();
                 let phi = phi_max * (2.0 * rng.random::<f64>() - 1.0);
-                let (s, c) = crate::trig::sin_cos(phi);
+                let (s, c) = crate::math::trig::sin_cos(phi);
                 let (mut ox, mut oy) = (
                     (1.0 - lambda) * (c * dx - s * dy),
                     (1.0 - lambda) * (s * dx + c * dy),

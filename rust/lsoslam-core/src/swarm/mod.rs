@@ -9,7 +9,7 @@ pub mod gfa;
 pub mod lso;
 pub mod objectives;
 
-use crate::angle::wrap_angle;
+use crate::math::angle::wrap_angle;
 
 /// Fitness of candidate positions (higher is better).
 pub trait Objective {

@@ -5,8 +5,8 @@ use std::sync::Arc;
 
 use nalgebra::Matrix3;
 
-use super::grid::GridIndex;
-use super::landmark_map::LandmarkMap;
+use super::map::grid::GridIndex;
+use super::map::LandmarkMap;
 use crate::Pose;
 
 /// One particle.

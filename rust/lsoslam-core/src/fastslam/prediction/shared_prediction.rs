@@ -22,10 +22,11 @@
 
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
-use super::gaussian::{cholesky3, symmetrised};
-use super::particle::Particle;
-use crate::angle::wrap_angle;
+use crate::fastslam::particle::Particle;
+use crate::math::angle::wrap_angle;
+use crate::math::gaussian::{cholesky3, symmetrised};
 use crate::models::BodyMotion;
+use crate::parallel::chunk_results;
 use crate::Pose;
 use std::f64::consts::PI;
 
@@ -60,7 +61,7 @@ impl SharedPrediction {
     /// `P = Gv P Gv' + Gu Q Gu'` with the Jacobians at the prior pose, applied at the origin.
     #[inline]
     pub fn advance(&mut self, step: &BodyMotion, q: &Matrix2<f64>) {
-        let (s, c) = crate::trig::sin_cos(self.offset[2]);
+        let (s, c) = crate::math::trig::sin_cos(self.offset[2]);
         let jac = step.jacobians(s, c);
         self.cov = symmetrised(
             &(jac.pose * self.cov * jac.pose.transpose()
@@ -207,7 +208,7 @@ impl SegmentMoments {
         parallel: bool,
     ) -> Self {
         let n = particles.len();
-        let firsts = super::chunk_results(pool, parallel, n, |range| {
+        let firsts = chunk_results(pool, parallel, n, |range| {
             let (mut xy, mut c_sum, mut s_sum) = (Vector2::zeros(), 0.0, 0.0);
             for i in range {
                 let (w, (s, c)) = (weights[i], trig[i]);
@@ -223,7 +224,7 @@ impl SegmentMoments {
             mean_cos += c;
             mean_sin += s;
         }
-        let mean_heading = crate::trig::atan2(mean_sin, mean_cos);
+        let mean_heading = crate::math::trig::atan2(mean_sin, mean_cos);
         let empty = Self {
             mean_xy,
             mean_cos,
@@ -249,7 +250,7 @@ impl SegmentMoments {
             p33_cos_sin: 0.0,
             p33_sin2: 0.0,
         };
-        let parts = super::chunk_results(pool, parallel, n, |range| {
+        let parts = chunk_results(pool, parallel, n, |range| {
             let mut m = empty;
             for i in range {
                 let (p, w, (s, c)) = (&particles[i], weights[i], trig[i]);
@@ -452,13 +453,13 @@ mod tests {
         let prior = SharedPrior::new(&shared).ok_or(crate::Error::param("cov", "pd", 0))?;
         for mut p in particles() {
             p.pose_cov = Matrix3::zeros();
-            let trig = crate::trig::sin_cos(p.pose[2]);
+            let trig = crate::math::trig::sin_cos(p.pose[2]);
             let frame = shared.apply_to(&mut p, trig);
             assert_eq!(frame, Some(trig));
             let d = Vector3::new(0.03, -0.02, 0.004);
             assert_relative_eq!(
                 prior.log_density(&d, trig),
-                crate::filter::log_density3(&d, &p.pose_cov),
+                crate::math::gaussian::log_density3(&d, &p.pose_cov),
                 max_relative = 1e-11
             );
             // A particle with its own covariance is not the shared case.

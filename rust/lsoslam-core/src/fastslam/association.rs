@@ -9,8 +9,8 @@ use std::collections::HashMap;
 
 use nalgebra::Matrix2;
 
-use super::grid::GridIndex;
-use super::landmark_map::LandmarkMap;
+use super::map::grid::GridIndex;
+use super::map::LandmarkMap;
 use super::particle::Particle;
 use crate::models::ObservationModel;
 use crate::{Measurement, Pose};

@@ -15,7 +15,7 @@
 use std::mem::{offset_of, size_of};
 use std::sync::Arc;
 
-use super::ekf::Landmark;
+use crate::fastslam::landmark_ekf::Landmark;
 
 const BITS: u32 = 4;
 const WIDTH: usize = 1 << BITS;

@@ -13,7 +13,7 @@
 //! or the order of claims; results come back in chunk order. So every pass gives the same bits
 //! on any number of threads.
 //!
-//! [`ParticleFilter::run`]: super::ParticleFilter::run
+//! [`ParticleFilter::run`]: crate::fastslam::ParticleFilter::run
 
 use std::cell::Cell;
 use std::collections::VecDeque;

@@ -1,7 +1,7 @@
 //! Validated configuration of the particle filters.
 
 use super::association::{FeatureManagement, MaximumLikelihood};
-use super::optimize::{SwarmFitness, SwarmStep};
+use super::swarm_step::{SwarmFitness, SwarmStep};
 use crate::error::{Error, Result};
 use crate::models::Noise2;
 use crate::resampling::ResamplingScheme;

@@ -8,20 +8,6 @@ use std::f64::consts::PI;
 /// definite, so densities and samples stay finite.
 const EIGEN_FLOOR: f64 = 1e-12;
 
-/// `log N(v; 0, s)` for a 2-D innovation; `None` when `s` is not positive definite.
-#[inline]
-pub fn log_density2(v: &Vector2<f64>, s: &Matrix2<f64>) -> Option<f64> {
-    let det = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)];
-    if !(det > 0.0 && s[(0, 0)] > 0.0 && det.is_finite()) {
-        return None;
-    }
-    // v' S^-1 v with the closed-form 2x2 inverse.
-    let q = (s[(1, 1)] * v[0] * v[0] - (s[(0, 1)] + s[(1, 0)]) * v[0] * v[1]
-        + s[(0, 0)] * v[1] * v[1])
-        / det;
-    Some(-0.5 * q - 0.5 * ((2.0 * PI).powi(2) * det).ln())
-}
-
 /// A zero-mean 2-D Gaussian prepared for repeated densities: the inverse and the log
 /// normaliser, so each density costs a quadratic form (no division, no logarithm).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,8 +17,8 @@ pub struct Gaussian2 {
 }
 
 impl Gaussian2 {
-    /// `N(0, s)`; `None` when `s` is not positive definite (the cases where
-    /// [`log_density2`] is `None`).
+    /// `N(0, s)`; `None` when `s` is not positive definite (determinant and leading entry
+    /// not both finite and > 0).
     #[inline]
     pub fn new(s: &Matrix2<f64>) -> Option<Self> {
         let det = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)];
@@ -85,12 +71,8 @@ pub fn log_density3(d: &Vector3<f64>, p: &Matrix3<f64>) -> f64 {
 }
 
 /// A matrix `L` with `L L' = p` for a symmetric positive semi-definite `p` (Cholesky when it
-/// succeeds, otherwise an eigen square root with negative round-off clamped to zero).
-pub fn sqrt_psd3(p: &Matrix3<f64>) -> Matrix3<f64> {
-    sqrt_psd3_log_det(p).0
-}
-
-/// [`sqrt_psd3`] and, when `p` is positive definite (its Cholesky factor exists), `log det p`.
+/// succeeds, otherwise an eigen square root with negative round-off clamped to zero) and,
+/// when `p` is positive definite (its Cholesky factor exists), `log det p`.
 pub fn sqrt_psd3_log_det(p: &Matrix3<f64>) -> (Matrix3<f64>, Option<f64>) {
     if let Some(l) = cholesky3(p) {
         let log_det = 2.0 * (l[(0, 0)] * l[(1, 1)] * l[(2, 2)]).ln();

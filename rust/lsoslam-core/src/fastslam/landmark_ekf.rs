@@ -8,8 +8,8 @@
 
 use nalgebra::{Matrix2, Matrix3, Vector2};
 
-use super::gaussian::{symmetrised, Gaussian2};
-use crate::angle::wrap_angle;
+use crate::math::angle::wrap_angle;
+use crate::math::gaussian::{symmetrised, Gaussian2};
 use crate::models::ObservationModel;
 use crate::{Measurement, Point, Pose};
 

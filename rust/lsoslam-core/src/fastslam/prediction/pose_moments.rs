@@ -10,7 +10,7 @@
 
 use nalgebra::Matrix3;
 
-use crate::angle::wrap_angle;
+use crate::math::angle::wrap_angle;
 use crate::Pose;
 
 /// Weighted sums over particles about a reference pose `r`: the weight, the offsets
@@ -78,7 +78,7 @@ impl PoseMoments {
     pub fn estimate(&self, reference: &Pose) -> (Pose, Matrix3<f64>) {
         let w = self.w;
         let (mx, my, mh) = (self.x / w, self.y / w, self.h / w);
-        let heading = crate::trig::atan2(self.sin, self.cos);
+        let heading = crate::math::trig::atan2(self.sin, self.cos);
         let c = wrap_angle(heading - reference[2]);
         let xx = self.xx / w - mx * mx;
         let xy = self.xy / w - mx * my;
@@ -134,7 +134,7 @@ mod tests {
         for reference in [poses[0], poses[5], Pose::new(2.0, 0.0, -3.1)] {
             let mut m = PoseMoments::default();
             for (p, wi) in poses.iter().zip(&w) {
-                let (sin, cos) = crate::trig::sin_cos(p[2]);
+                let (sin, cos) = crate::math::trig::sin_cos(p[2]);
                 m.add(&reference, p, sin, cos, *wi);
             }
             let (mean, cov) = m.estimate(&reference);

@@ -4,7 +4,7 @@
 
 use std::collections::HashMap;
 
-use super::ekf::Landmark;
+use crate::fastslam::landmark_ekf::Landmark;
 use crate::Point;
 
 /// Slots of landmarks by grid cell.

@@ -1,0 +1,204 @@
+//! FastSLAM 1.0's prediction: every particle through a run of control steps, each drawing
+//! its own noisy control, with the estimate of each step accumulated on the way.
+//!
+//! Between two observation updates every FastSLAM 1.0 particle moves on its own (its noisy
+//! controls come from its own keyed stream), so a run of steps is done particle by particle,
+//! in fixed chunks of particles, in parallel: one fork per run of steps instead of one per
+//! step. Each step's estimate is accumulated as [`PoseMoments`] about a reference pose
+//! (particle 0's pose at that step, computed first), per chunk, and the chunks are combined
+//! in order: the same bits on any number of threads, and the same as one step at a time.
+
+use nalgebra::Matrix3;
+use rand::RngExt;
+use rand_distr::StandardNormal;
+
+use super::pose_moments::PoseMoments;
+use crate::fastslam::filter::ParticleFilter;
+use crate::fastslam::particle::Particle;
+use crate::models::MotionModel;
+use crate::parallel::{map_chunk_pairs, CHUNK, LANES, PARALLEL_MIN_PREDICT};
+use crate::rng::{Domain, KeyedStreams};
+use crate::{Control, Pose};
+
+impl<M: MotionModel + Clone> ParticleFilter<M> {
+    /// FastSLAM 1.0: every particle through `steps`, each step drawing the particle's noisy
+    /// control from the stream keyed by (draw, particle); with `estimates`, the estimate and
+    /// covariance after each step (as [`ParticleFilter::estimate_with_covariance`] gives
+    /// them). One fork for all the steps: particles are independent between updates.
+    pub(in crate::fastslam) fn advance_motion(
+        &mut self,
+        steps: &[(Control, f64)],
+        estimates: bool,
+    ) -> Vec<(Pose, Matrix3<f64>)> {
+        let first_draw = self.draws + 1;
+        self.draws += steps.len() as u64;
+        debug_assert_eq!(self.heading_trig.len(), self.particles.len());
+        let sigma = self.config.motion_noise.sigma();
+        let seed = self.config.seed;
+        let motion = &self.motion;
+        let streams: Vec<KeyedStreams> = (0..steps.len() as u64)
+            .map(|j| KeyedStreams::new(seed, Domain::Particle, first_draw + j))
+            .collect();
+        // Particle i's noisy control at step j, from its own stream.
+        let noisy_control = |j: usize, i: usize| {
+            let control = &steps[j].0;
+            let mut rng = streams[j].get(i as u64);
+            let nv: f64 = rng.sample(StandardNormal);
+            let ng: f64 = rng.sample(StandardNormal);
+            Control::new(control[0] + sigma[0] * nv, control[1] + sigma[1] * ng)
+        };
+        let advance = |i: usize, pose: &mut Pose, trig: &mut (f64, f64), j: usize| {
+            *pose = motion
+                .body_motion(&noisy_control(j, i), steps[j].1)
+                .apply(pose, trig.0, trig.1);
+            *trig = crate::math::trig::sin_cos(pose[2]);
+        };
+        // The reference of each step's moments: particle 0's pose then.
+        let references: Vec<Pose> = if estimates {
+            let (mut pose, mut trig) = (self.particles[0].pose, self.heading_trig[0]);
+            (0..steps.len())
+                .map(|j| {
+                    advance(0, &mut pose, &mut trig, j);
+                    pose
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let weights = &self.weights;
+        // Step by step over the chunk (which stays in L1), so that a step's moments live in
+        // one local accumulator rather than in a vector indexed by step, and `LANES`
+        // particles at a time, so that their independent chains of arithmetic sit side by
+        // side. Every particle goes through `advance`'s operations (its noisy control, the
+        // motion, then `sin_cos`, which `sin_cos_lanes` equals bit for bit), and the
+        // particles are summed in index order.
+        let chunk = |c: usize, ps: &mut [Particle], ts: &mut [(f64, f64)]| {
+            let first = c * CHUNK;
+            let ws = &weights[first..first + ps.len()];
+            let lanes_end = ps.len() - ps.len() % LANES;
+            let mut moments = Vec::with_capacity(references.len());
+            for (j, (_, dt)) in steps.iter().enumerate() {
+                let mut m = PoseMoments::default();
+                let reference = references.get(j);
+                for k in (0..lanes_end).step_by(LANES) {
+                    let (lane_ps, lane_ts) = (&mut ps[k..k + LANES], &ts[k..k + LANES]);
+                    let noisy: [Control; LANES] =
+                        std::array::from_fn(|l| noisy_control(j, first + k + l));
+                    let mut headings = [0.0; LANES];
+                    for (l, (p, t)) in lane_ps.iter_mut().zip(lane_ts).enumerate() {
+                        p.pose = motion.body_motion(&noisy[l], *dt).apply(&p.pose, t.0, t.1);
+                        headings[l] = p.pose[2];
+                    }
+                    let (sin, cos) = crate::math::trig::sin_cos_lanes(headings);
+                    for l in 0..LANES {
+                        ts[k + l] = (sin[l], cos[l]);
+                        if let Some(r) = reference {
+                            m.add(r, &ps[k + l].pose, sin[l], cos[l], ws[k + l]);
+                        }
+                    }
+                }
+                for k in lanes_end..ps.len() {
+                    advance(first + k, &mut ps[k].pose, &mut ts[k], j);
+                    if let Some(r) = reference {
+                        m.add(r, &ps[k].pose, ts[k].0, ts[k].1, ws[k]);
+                    }
+                }
+                if reference.is_some() {
+                    moments.push(m);
+                }
+            }
+            moments
+        };
+        let parallel = self.parallel(PARALLEL_MIN_PREDICT);
+        let parts = map_chunk_pairs(
+            self.pool.as_deref(),
+            parallel,
+            &mut self.particles,
+            &mut self.heading_trig,
+            chunk,
+        );
+        references
+            .iter()
+            .enumerate()
+            .map(|(j, reference)| {
+                let mut total = PoseMoments::default();
+                for part in &parts {
+                    total.combine(&part[j]);
+                }
+                total.estimate(reference)
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fastslam::{FilterConfig, Proposal};
+    use crate::math::angle::wrap_angle;
+    use crate::models::Bicycle;
+    use crate::Result;
+
+    /// FastSLAM 1.0's segment prediction (256-particle chunks, four lanes, the remainder)
+    /// moves each particle exactly as predicting it alone, step by step, with its own
+    /// stream; each step's estimate is the weighted moments summed in particle order, chunk
+    /// by chunk; and the heading trigonometry left behind is that of the final headings.
+    #[test]
+    fn segment_prediction_moves_each_particle_as_if_alone() -> Result<()> {
+        let model = Bicycle::new(4.0)?;
+        let bits = |p: &Pose| p.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        for n in [1, 3, 4, 5, 259, 1003] {
+            let config = FilterConfig::new(Proposal::Motion)
+                .with_n_particles(n)?
+                .with_seed(7);
+            let mut f = ParticleFilter::new(config, model)?;
+            // Distinct poses and weights, so that a lane taking another's value shows.
+            for (i, p) in f.particles.iter_mut().enumerate() {
+                let x = i as f64;
+                p.pose = Pose::new(0.1 * x, -0.05 * x, wrap_angle(3.0 + 0.37 * x));
+            }
+            f.heading_trig = f
+                .particles
+                .iter()
+                .map(|p| crate::math::trig::sin_cos(p.pose[2]))
+                .collect();
+            f.weights = (0..n).map(|i| 1.0 + (i % 7) as f64).collect();
+            let steps: Vec<(Control, f64)> = (0..5)
+                .map(|j| (Control::new(3.0, 0.1 * f64::from(j) - 0.2), 0.025))
+                .collect();
+            let mut poses: Vec<Pose> = f.particles.iter().map(|p| p.pose).collect();
+            let (first_draw, sigma) = (f.draws + 1, f.config.motion_noise.sigma());
+            let estimates = f.advance_motion(&steps, true);
+            assert_eq!(estimates.len(), steps.len());
+            for (j, ((u, dt), (mean, cov))) in steps.iter().zip(&estimates).enumerate() {
+                let streams = KeyedStreams::new(7, Domain::Particle, first_draw + j as u64);
+                for (i, pose) in poses.iter_mut().enumerate() {
+                    let mut rng = streams.get(i as u64);
+                    let nv: f64 = rng.sample(StandardNormal);
+                    let ng: f64 = rng.sample(StandardNormal);
+                    let noisy = Control::new(u[0] + sigma[0] * nv, u[1] + sigma[1] * ng);
+                    *pose = model.predict(pose, &noisy, *dt);
+                }
+                let reference = poses[0];
+                let mut total = PoseMoments::default();
+                for (ps, ws) in poses.chunks(CHUNK).zip(f.weights.chunks(CHUNK)) {
+                    let mut m = PoseMoments::default();
+                    for (p, w) in ps.iter().zip(ws) {
+                        let (sin, cos) = crate::math::trig::sin_cos(p[2]);
+                        m.add(&reference, p, sin, cos, *w);
+                    }
+                    total.combine(&m);
+                }
+                let (want_mean, want_cov) = total.estimate(&reference);
+                assert_eq!(bits(mean), bits(&want_mean), "n = {n}, step {j}");
+                let cov_bits = |c: &Matrix3<f64>| c.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(cov_bits(cov), cov_bits(&want_cov), "n = {n}, step {j}");
+            }
+            for (i, (p, pose)) in f.particles.iter().zip(&poses).enumerate() {
+                assert_eq!(bits(&p.pose), bits(pose), "n = {n}, particle {i}");
+                assert_eq!(f.heading_trig[i], crate::math::trig::sin_cos(pose[2]));
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,327 @@
+//! The observation update over the particle set: association, the per-particle update (or
+//! the swarm step between sampling and mapping), then weighting and resampling.
+
+use super::association::Associated;
+use super::config::{DataAssociation, Proposal};
+use super::filter::ParticleFilter;
+use super::particle::Particle;
+use super::prediction::{SharedPrediction, SharedPrior};
+use super::results::UpdateReport;
+use super::state::FilterState;
+use super::swarm_step;
+use super::update::ParticleUpdate;
+use crate::error::{Error, Result};
+use crate::models::MotionModel;
+use crate::parallel::{
+    for_each_particle, for_each_particle_ahead, map_particles, map_particles_ahead,
+    map_particles_mut, PARALLEL_MIN_UPDATE, PREFETCH_MIN_PARTICLES,
+};
+use crate::rng::{Domain, KeyedStreams};
+use crate::Measurement;
+
+impl<M: MotionModel + Clone> ParticleFilter<M> {
+    pub(super) fn update_particles(
+        &mut self,
+        observations: &[(Measurement, u64)],
+        snapshot: Option<FilterState>,
+        pending: Option<SharedPrediction>,
+    ) -> Result<UpdateReport> {
+        let mut report = UpdateReport {
+            n_known: 0,
+            n_new: 0,
+            neff: None,
+            resampled: false,
+            degenerate: false,
+        };
+        let parallel = self.parallel(PARALLEL_MIN_UPDATE);
+        // Known association: one table for every particle. Maximum likelihood: each particle
+        // decides at its own predicted pose, against its own map.
+        let (shared, per_particle) = match self.config.data_association {
+            DataAssociation::Known => (self.association.associate(observations), Vec::new()),
+            DataAssociation::MaximumLikelihood(ml) => {
+                let (sensor, r) = (&self.sensor, &self.observation_cov);
+                let each =
+                    map_particles(self.pool.as_deref(), parallel, &self.particles, |_, p| {
+                        ml.associate(sensor, p, observations, r)
+                    });
+                (Associated::default(), each)
+            }
+        };
+        let associations: Vec<&Associated> = if per_particle.is_empty() {
+            vec![&shared; self.particles.len()]
+        } else {
+            per_particle.iter().collect()
+        };
+        let best = self.best_particle();
+        report.n_known = associations[best].known.len();
+        report.n_new = associations[best].new.len();
+        let any_known = associations.iter().any(|a| !a.known.is_empty());
+        let ml = match self.config.data_association {
+            DataAssociation::MaximumLikelihood(ml) => Some(ml),
+            DataAssociation::Known => None,
+        };
+        let weights_change =
+            any_known || (ml.is_some() && associations.iter().any(|a| !a.new.is_empty()));
+        let (seed, draw) = (self.config.seed, self.next_draw());
+        let streams = KeyedStreams::new(seed, Domain::Particle, draw);
+        self.swarm_history.clear();
+        let step = ParticleUpdate {
+            shared_prior: pending.as_ref().and_then(SharedPrior::new),
+            sensor: &self.sensor,
+            observation_cov: &self.observation_cov,
+            proposal: self.config.proposal,
+            weighting: self.config.weighting,
+            new_landmark_log_likelihood: ml
+                .map(|m| m.new_landmark_log_likelihood(&self.config.observation_noise.sigma())),
+            feature_management: if ml.is_some() {
+                self.config.feature_management
+            } else {
+                None
+            },
+        };
+        let skipped = std::sync::atomic::AtomicU64::new(0);
+        let count = |failures: u64| {
+            if failures > 0 {
+                skipped.fetch_add(failures, std::sync::atomic::Ordering::Relaxed);
+            }
+        };
+        let swarm = self
+            .config
+            .optimizer
+            .as_ref()
+            .filter(|s| s.iterations() > 0 && step.proposal == Proposal::Optimal && any_known);
+        match swarm {
+            None => {
+                let trig = &self.heading_trig;
+                // Prefetching pays once the maps outgrow the caches; below, it is overhead.
+                // The slot of particle 0's first known observation is every particle's with
+                // known association; under maximum likelihood another particle's may differ,
+                // and a wrong hint only costs the loads it asked for. Two levels reach the
+                // leaves of maps of up to 256 landmarks; deeper maps get their top two.
+                let first_slot = associations
+                    .first()
+                    .and_then(|a| a.known.first())
+                    .map(|k| k.1)
+                    .filter(|_| self.particles.len() >= PREFETCH_MIN_PARTICLES);
+                let prefetch = |ahead: &Particle, levels: u32| {
+                    if let Some(slot) = first_slot {
+                        ahead.map.prefetch(slot, levels);
+                    }
+                };
+                let update = |i: usize, p: &mut Particle, log_w: &mut f64| {
+                    let frame = pending.as_ref().and_then(|pd| pd.apply_to(p, trig[i]));
+                    let mut rng = streams.get(i as u64);
+                    count(step.apply(p, log_w, &mut rng, associations[i], frame));
+                };
+                let (pool, particles) = (self.pool.as_deref(), &mut self.particles);
+                let log_weights = &mut self.log_weights;
+                if step.proposal == Proposal::Optimal {
+                    // FastSLAM 2.0 sampled new poses: their sines and cosines, which rotate the
+                    // next segment's shared prediction, are taken here while each pose is in
+                    // this core's cache, rather than in a pass of their own. Resampling
+                    // reorders them with the particles.
+                    self.heading_trig = map_particles_ahead(
+                        pool,
+                        parallel,
+                        particles,
+                        log_weights,
+                        prefetch,
+                        |i, p, w| {
+                            update(i, p, w);
+                            crate::math::trig::sin_cos(p.pose[2])
+                        },
+                    );
+                } else {
+                    // FastSLAM 1.0's update leaves the poses, and their sines and cosines, as
+                    // they were.
+                    for_each_particle_ahead(
+                        pool,
+                        parallel,
+                        particles,
+                        log_weights,
+                        prefetch,
+                        update,
+                    );
+                }
+            }
+            Some(swarm) => {
+                // LSO / GFA-FastSLAM 2.0: sample every particle, move the samples as a swarm,
+                // then weight and update the maps at the final poses. A particle with nothing
+                // associated keeps its sample (its fitness is flat).
+                let trig = &self.heading_trig;
+                let proposals = map_particles_mut(
+                    self.pool.as_deref(),
+                    parallel,
+                    &mut self.particles,
+                    |i, p| {
+                        let frame = pending.as_ref().and_then(|pd| pd.apply_to(p, trig[i]));
+                        let mut rng = streams.get(i as u64);
+                        step.propose(p, &mut rng, associations[i], frame)
+                    },
+                );
+                let (moved, history) = swarm_step::move_particles(
+                    swarm,
+                    self.config.swarm_fitness,
+                    &step,
+                    &self.particles,
+                    &associations,
+                    &self.log_weights,
+                    &proposals,
+                    seed,
+                    draw,
+                    self.pool.as_deref(),
+                    parallel,
+                );
+                self.swarm_history = history;
+                for_each_particle(
+                    self.pool.as_deref(),
+                    parallel,
+                    &mut self.particles,
+                    &mut self.log_weights,
+                    |i, p, log_w| {
+                        let (proposed, pose, assoc) = (&proposals[i], moved[i], associations[i]);
+                        let increment = if pose == proposed.sample {
+                            proposed.increment
+                        } else {
+                            step.weight_at(
+                                proposed,
+                                &pose,
+                                step.log_likelihood(&p.map, &pose, assoc),
+                            )
+                        };
+                        count(proposed.failures + step.finish(p, log_w, pose, increment, assoc));
+                    },
+                );
+                // The poses moved.
+                self.heading_trig.clear();
+            }
+        }
+        self.stats.skipped_ekf_steps += skipped.into_inner();
+        if !weights_change {
+            return Ok(report);
+        }
+        self.stats.weighted_updates += 1;
+        report.degenerate = self.normalise();
+        if let (true, Some(before)) = (report.degenerate, snapshot) {
+            let update = self.stats.weighted_updates;
+            self.set_state(before)?;
+            return Err(Error::DegenerateWeights { update });
+        }
+        let neff = self.neff();
+        report.neff = Some(neff);
+        if neff < self.config.neff_threshold * self.particles.len() as f64 {
+            self.resample();
+            report.resampled = true;
+        }
+        Ok(report)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fastslam::{FilterConfig, OnDegenerate, SwarmStep};
+    use crate::models::Bicycle;
+    use crate::parallel::PARALLEL_MIN_UPDATE;
+    use crate::Control;
+
+    /// A filter that has mapped landmark 0 and moved on, with every weight forced to zero.
+    fn degenerate(on: OnDegenerate) -> Result<ParticleFilter> {
+        let config = FilterConfig::new(Proposal::Optimal)
+            .with_n_particles(8)?
+            .with_seed(1)
+            .with_on_degenerate(on);
+        let mut f = ParticleFilter::new(config, Bicycle::new(4.0)?)?;
+        f.predict(&Control::new(3.0, 0.0), 0.025)?;
+        f.update(&[(Measurement::new(10.0, 0.1), 0)])?;
+        f.predict(&Control::new(3.0, 0.0), 0.025)?;
+        f.log_weights
+            .iter_mut()
+            .for_each(|w| *w = f64::NEG_INFINITY);
+        Ok(f)
+    }
+
+    /// After every FastSLAM 2.0 update, the heading trigonometry the next segment rotates
+    /// its prediction with is that of each particle's own final heading: computed inside the
+    /// update's pass and reordered by resampling (always or never resampling, on one and two
+    /// threads, in the parallel path's chunks and its remainder), and recomputed by the
+    /// segment's start after a swarm step has moved the poses.
+    #[test]
+    fn update_leaves_the_final_headings_trigonometry() -> Result<()> {
+        let model = Bicycle::new(4.0)?;
+        let lso = SwarmStep::Lso(crate::swarm::lso::LsoOptimizer::new(
+            crate::swarm::lso::LsoConfig {
+                iterations: 2,
+                ..Default::default()
+            },
+        )?);
+        for (n, threads, neff_threshold, optimizer) in [
+            (40, 1, 1.0, None),
+            (40, 1, 0.0, None),
+            (PARALLEL_MIN_UPDATE + 3, 2, 1.0, None),
+            (PARALLEL_MIN_UPDATE + 3, 2, 0.0, None),
+            (40, 1, 1.0, Some(lso)),
+        ] {
+            let swarm = optimizer.is_some();
+            let config = FilterConfig::new(Proposal::Optimal)
+                .with_n_particles(n)?
+                .with_seed(3)
+                .with_threads(Some(threads))?
+                .with_neff_threshold(neff_threshold)?
+                .with_optimizer(optimizer);
+            let mut f = ParticleFilter::new(config, model)?;
+            let mut resampled = 0;
+            for k in 0..6 {
+                for _ in 0..3 {
+                    f.predict(&Control::new(3.0, 0.3), 0.025)?;
+                }
+                let z = [
+                    (Measurement::new(10.0 - f64::from(k) * 0.2, 0.4), 0),
+                    (Measurement::new(7.0, -0.9 + f64::from(k) * 0.05), 1),
+                ];
+                resampled += usize::from(f.update(&z)?.resampled);
+                // From the second update on, both landmarks are mapped and the swarm moves.
+                assert_eq!(!f.swarm_history().is_empty(), swarm && k > 0, "update {k}");
+                // begin_segment has run: the trigonometry is present either way.
+                assert_eq!(f.heading_trig.len(), n);
+                for (i, (p, trig)) in f.particles.iter().zip(&f.heading_trig).enumerate() {
+                    let want = crate::math::trig::sin_cos(p.pose[2]);
+                    assert_eq!(
+                        (trig.0.to_bits(), trig.1.to_bits()),
+                        (want.0.to_bits(), want.1.to_bits()),
+                        "n = {n}, update {k}, particle {i}, swarm {swarm}"
+                    );
+                }
+            }
+            assert_eq!(resampled > 0, neff_threshold > 0.0, "n = {n}");
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn degenerate_weights_reset_to_uniform_and_are_counted() -> Result<()> {
+        let mut f = degenerate(OnDegenerate::Reset)?;
+        let report = f.update(&[(Measurement::new(9.9, 0.1), 0)])?;
+        assert!(report.degenerate);
+        assert_eq!(f.stats().degenerate_resets, 1);
+        assert!(f.weights().iter().all(|&w| w == 1.0 / 8.0));
+        assert!(f.estimate().iter().all(|v| v.is_finite()));
+        Ok(())
+    }
+
+    #[test]
+    fn degenerate_weights_raise_and_undo_the_update() -> Result<()> {
+        let mut f = degenerate(OnDegenerate::Raise)?;
+        let before = f.state();
+        let outcome = f.update(&[(Measurement::new(9.9, 0.1), 0)]);
+        assert!(
+            matches!(outcome, Err(Error::DegenerateWeights { .. })),
+            "{outcome:?}"
+        );
+        let after = f.state();
+        assert_eq!(after.particles, before.particles);
+        assert_eq!(after.draws, before.draws);
+        assert_eq!(after.stats, before.stats);
+        Ok(())
+    }
+}

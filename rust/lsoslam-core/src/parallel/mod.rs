@@ -1,0 +1,230 @@
+//! Parallel passes over the particle set: fork-join over fixed chunks ([`fork`]) and the
+//! chunked helpers the filters call, each with a serial path for small sets.
+//!
+//! Invariant (the determinism promise): an item's result depends only on the item and its
+//! index, and a reduction sums fixed chunks of [`CHUNK`] items combined in chunk order. So
+//! for one seed every pass gives the same bits whether it runs serially or on any number of
+//! threads.
+
+pub(crate) mod fork;
+pub(crate) mod tuning;
+
+pub(crate) use tuning::{
+    CHUNK, LANES, MAX_SEGMENT, MIN_TASK, PARALLEL_MIN_PREDICT, PARALLEL_MIN_UPDATE,
+    PREFETCH_MIN_PARTICLES,
+};
+
+/// `work` inside `pool`; without one, on the calling thread (the passes in it then fork on
+/// rayon's global pool).
+pub(crate) fn in_pool<R: Send>(
+    pool: Option<&rayon::ThreadPool>,
+    work: impl FnOnce() -> R + Send,
+) -> R {
+    match pool {
+        Some(pool) => pool.install(work),
+        None => work(),
+    }
+}
+
+/// `f` over the chunks `0..CHUNK, CHUNK..2 CHUNK, ...` of `0..n`, in order; on the pool when
+/// `parallel` and there is more than one chunk.
+pub(crate) fn chunk_results<T, F>(
+    pool: Option<&rayon::ThreadPool>,
+    parallel: bool,
+    n: usize,
+    f: F,
+) -> Vec<T>
+where
+    T: Send,
+    F: Fn(std::ops::Range<usize>) -> T + Send + Sync,
+{
+    let ranges: Vec<std::ops::Range<usize>> = (0..n)
+        .step_by(CHUNK)
+        .map(|s| s..(s + CHUNK).min(n))
+        .collect();
+    if !parallel || ranges.len() < 2 {
+        return ranges.into_iter().map(f).collect();
+    }
+    let work = || fork::map_chunks(ranges.into_iter(), |_, r| f(r));
+    in_pool(pool, work)
+}
+
+/// `f(chunk index, a chunk, b chunk)` over the matching `CHUNK`-long chunks of `a` and `b`,
+/// results in chunk order; on the pool when `parallel`.
+pub(crate) fn map_chunk_pairs<A, B, T, F>(
+    pool: Option<&rayon::ThreadPool>,
+    parallel: bool,
+    a: &mut [A],
+    b: &mut [B],
+    f: F,
+) -> Vec<T>
+where
+    A: Send,
+    B: Send,
+    T: Send,
+    F: Fn(usize, &mut [A], &mut [B]) -> T + Send + Sync,
+{
+    if !parallel {
+        return a
+            .chunks_mut(CHUNK)
+            .zip(b.chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, (x, y))| f(c, x, y))
+            .collect();
+    }
+    let work = || {
+        fork::map_chunks(a.chunks_mut(CHUNK).zip(b.chunks_mut(CHUNK)), |c, (x, y)| {
+            f(c, x, y)
+        })
+    };
+    in_pool(pool, work)
+}
+
+/// `f(i, particle, extra)` for every particle and its entry of `extra` (a log weight, a
+/// heading's trigonometry), on the pool when `parallel`.
+pub(crate) fn for_each_particle<P, T, F>(
+    pool: Option<&rayon::ThreadPool>,
+    parallel: bool,
+    particles: &mut [P],
+    log_weights: &mut [T],
+    f: F,
+) where
+    P: Send + Sync,
+    T: Send,
+    F: Fn(usize, &mut P, &mut T) + Send + Sync,
+{
+    for_each_particle_ahead(pool, parallel, particles, log_weights, |_, _| {}, f);
+}
+
+/// `f(i, particle)` for every particle, which it may change, results in particle order; on
+/// the pool when `parallel`.
+pub(crate) fn map_particles_mut<P, T, F>(
+    pool: Option<&rayon::ThreadPool>,
+    parallel: bool,
+    particles: &mut [P],
+    f: F,
+) -> Vec<T>
+where
+    P: Send,
+    T: Send,
+    F: Fn(usize, &mut P) -> T + Send + Sync,
+{
+    if !parallel {
+        return particles
+            .iter_mut()
+            .enumerate()
+            .map(|(i, p)| f(i, p))
+            .collect();
+    }
+    in_pool(pool, || map_task_chunks(particles.chunks_mut(MIN_TASK), &f))
+}
+
+/// As [`for_each_particle`], calling `ahead(particle k + 2, 0)` and `ahead(particle k + 1, 1)`
+/// before particle `k`: prefetches that start each particle's memory loads early.
+pub(crate) fn for_each_particle_ahead<P, T, A, F>(
+    pool: Option<&rayon::ThreadPool>,
+    parallel: bool,
+    particles: &mut [P],
+    log_weights: &mut [T],
+    ahead: A,
+    f: F,
+) where
+    P: Send + Sync,
+    T: Send,
+    A: Fn(&P, u32) + Send + Sync,
+    F: Fn(usize, &mut P, &mut T) + Send + Sync,
+{
+    // `()` results: the vectors hold no memory.
+    map_particles_ahead(pool, parallel, particles, log_weights, ahead, f);
+}
+
+/// [`for_each_particle_ahead`] that keeps `f`'s result for every particle, in particle order.
+pub(crate) fn map_particles_ahead<P, T, R, A, F>(
+    pool: Option<&rayon::ThreadPool>,
+    parallel: bool,
+    particles: &mut [P],
+    log_weights: &mut [T],
+    ahead: A,
+    f: F,
+) -> Vec<R>
+where
+    P: Send + Sync,
+    T: Send,
+    R: Send,
+    A: Fn(&P, u32) + Send + Sync,
+    F: Fn(usize, &mut P, &mut T) -> R + Send + Sync,
+{
+    let run = |start: usize, ps: &mut [P], ws: &mut [T]| {
+        debug_assert_eq!(ps.len(), ws.len());
+        let mut out = Vec::with_capacity(ps.len());
+        for k in 0..ps.len().min(ws.len()) {
+            if let Some(p) = ps.get(k + 2) {
+                ahead(p, 0);
+            }
+            if let Some(p) = ps.get(k + 1) {
+                ahead(p, 1);
+            }
+            out.push(f(start + k, &mut ps[k], &mut ws[k]));
+        }
+        out
+    };
+    if !parallel {
+        return run(0, particles, log_weights);
+    }
+    let n = particles.len();
+    let chunks = particles
+        .chunks_mut(MIN_TASK)
+        .zip(log_weights.chunks_mut(MIN_TASK));
+    let work = || fork::map_chunks(chunks, |c, (ps, ws)| run(c * MIN_TASK, ps, ws));
+    concat_parts(in_pool(pool, work), n)
+}
+
+/// `f(i, particle)` for every particle, results in particle order; on the pool when
+/// `parallel`.
+pub(crate) fn map_particles<P, T, F>(
+    pool: Option<&rayon::ThreadPool>,
+    parallel: bool,
+    particles: &[P],
+    f: F,
+) -> Vec<T>
+where
+    P: Sync,
+    T: Send,
+    F: Fn(usize, &P) -> T + Send + Sync,
+{
+    if !parallel {
+        return particles.iter().enumerate().map(|(i, p)| f(i, p)).collect();
+    }
+    in_pool(pool, || map_task_chunks(particles.chunks(MIN_TASK), &f))
+}
+
+/// `f(i, item i)` over items given as consecutive chunks of `MIN_TASK`, results in order; on
+/// the current pool.
+pub(crate) fn map_task_chunks<C, T, F>(chunks: C, f: F) -> Vec<T>
+where
+    C: ExactSizeIterator + Send,
+    C::Item: IntoIterator + Send,
+    T: Send,
+    F: Fn(usize, <C::Item as IntoIterator>::Item) -> T + Sync,
+{
+    let parts = fork::map_chunks(chunks, |c, chunk| {
+        let first = c * MIN_TASK;
+        chunk
+            .into_iter()
+            .enumerate()
+            .map(|(k, x)| f(first + k, x))
+            .collect::<Vec<T>>()
+    });
+    let n = parts.iter().map(Vec::len).sum();
+    concat_parts(parts, n)
+}
+
+/// The chunks' results as one vector of `n`: one block copy per chunk (`append`), not a move
+/// per item through `flatten`.
+fn concat_parts<T>(parts: Vec<Vec<T>>, n: usize) -> Vec<T> {
+    let mut out = Vec::with_capacity(n);
+    for mut part in parts {
+        out.append(&mut part);
+    }
+    out
+}

@@ -1,0 +1,132 @@
+//! Input validation shared by every estimator (the particle filters and EKF-SLAM): the
+//! checks that keep a state finite, applied before any state changes.
+
+use crate::error::{finite, Error, Result};
+use crate::log::Observation;
+use crate::{Control, Measurement};
+
+/// Largest accepted magnitude of a range (m), a control component and a time step (s):
+/// beyond it squares overflow and a filter's state would turn into inf and NaN.
+pub(crate) const MAX_MAGNITUDE: f64 = 1e6;
+
+/// Largest accepted bearing magnitude (rad); bearings are wrapped on input.
+pub(crate) const MAX_BEARING: f64 = 2.0 * std::f64::consts::TAU;
+
+/// A finite control with components within [`MAX_MAGNITUDE`], and a finite time step in
+/// `(0, MAX_MAGNITUDE]`.
+pub(crate) fn validate_control(control: &Control, dt: f64) -> Result<()> {
+    finite("control", control.as_slice())?;
+    if control.iter().any(|c| c.abs() > MAX_MAGNITUDE) {
+        return Err(Error::input(
+            "control",
+            format!(
+                "expected components within +-{MAX_MAGNITUDE:e}, got [{}, {}]",
+                control[0], control[1]
+            ),
+        ));
+    }
+    if !(dt.is_finite() && dt > 0.0 && dt <= MAX_MAGNITUDE) {
+        return Err(Error::input(
+            "dt",
+            format!("expected a finite time step > 0 s and <= {MAX_MAGNITUDE:e} s, got {dt}"),
+        ));
+    }
+    Ok(())
+}
+
+/// A set of observations `(measurement, id)`: finite ranges in `(0, MAX_MAGNITUDE]`, finite
+/// bearings within [`MAX_BEARING`], ids distinct within the set.
+pub(crate) fn validate_observations(name: &str, observations: &[(Measurement, u64)]) -> Result<()> {
+    for (k, (z, id)) in observations.iter().enumerate() {
+        if !(z[0].is_finite() && z[0] > 0.0 && z[0] <= MAX_MAGNITUDE) {
+            return Err(Error::input(
+                name,
+                format!(
+                    "row {k}: expected a finite range > 0 m and <= {MAX_MAGNITUDE:e} m, got {}",
+                    z[0]
+                ),
+            ));
+        }
+        if !(z[1].is_finite() && z[1].abs() <= MAX_BEARING) {
+            return Err(Error::input(
+                name,
+                format!(
+                    "row {k}: expected a finite bearing within [-4 pi, 4 pi] rad, got {}",
+                    z[1]
+                ),
+            ));
+        }
+        if observations[..k].iter().any(|(_, other)| other == id) {
+            return Err(Error::input(
+                name,
+                format!("row {k}: landmark id {id} appears twice in one update"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A whole log: one time step per control, each control valid, observations ordered by step,
+/// none past the last step, and each step's set valid.
+pub(crate) fn validate_run(
+    controls: &[Control],
+    dts: &[f64],
+    observations: &[Observation],
+) -> Result<()> {
+    if controls.len() != dts.len() {
+        return Err(Error::input(
+            "dts",
+            format!(
+                "expected one time step per control ({}), got {}",
+                controls.len(),
+                dts.len()
+            ),
+        ));
+    }
+    for (k, (c, &dt)) in controls.iter().zip(dts).enumerate() {
+        validate_control(c, dt).map_err(|e| match e {
+            Error::InvalidInput { name, reason } => {
+                Error::input(format!("{name} at step {k}"), reason)
+            }
+            other => other,
+        })?;
+    }
+    let mut start = 0;
+    while start < observations.len() {
+        let step = observations[start].step;
+        if step >= controls.len() {
+            return Err(Error::input(
+                "observations",
+                format!(
+                    "row {start}: step {step} is past the last control step {}",
+                    controls.len().saturating_sub(1)
+                ),
+            ));
+        }
+        let mut end = start;
+        while end < observations.len() && observations[end].step == step {
+            end += 1;
+        }
+        if end < observations.len() && observations[end].step < step {
+            return Err(Error::input(
+                "observations",
+                format!(
+                    "row {end}: expected rows ordered by step, got step {} after {step}",
+                    observations[end].step
+                ),
+            ));
+        }
+        let batch: Vec<(Measurement, u64)> = observations[start..end]
+            .iter()
+            .map(|o| (o.measurement, o.id))
+            .collect();
+        validate_observations("observations", &batch).map_err(|e| match e {
+            Error::InvalidInput { reason, .. } => {
+                Error::input("observations", format!("at step {step}, {reason}"))
+            }
+            other => other,
+        })?;
+        start = end;
+    }
+    Ok(())
+}
