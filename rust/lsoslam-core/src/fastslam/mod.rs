@@ -24,7 +24,6 @@ mod prediction;
 mod results;
 mod run;
 mod state;
-#[path = "../filter/optimize.rs"]
 mod swarm_step;
 mod update;
 mod update_pass;
