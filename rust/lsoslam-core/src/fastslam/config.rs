@@ -63,44 +63,45 @@ pub enum DataAssociation {
 }
 
 /// Configuration of a [`crate::ParticleFilter`], built with [`FilterConfig::new`] and the
-/// validated `with_*` setters.
+/// validated `with_*` setters, read through the getters of the same names: the fields are
+/// private, so every configuration a filter sees has passed its setter's checks.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FilterConfig {
     /// FastSLAM 1.0 or 2.0.
-    pub proposal: Proposal,
+    proposal: Proposal,
     /// Number of particles (>= 1). Default 100.
-    pub n_particles: usize,
+    n_particles: usize,
     /// Resampling scheme. Default stratified (Bailey's).
-    pub resampling: ResamplingScheme,
+    resampling: ResamplingScheme,
     /// Resample when `Neff < neff_threshold * n_particles`; in `[0, 1]`, 0 never resamples,
     /// 1 resamples at every update with unequal weights. Default 0.75 (Bailey's).
-    pub neff_threshold: f64,
+    neff_threshold: f64,
     /// Control noise the filter assumes `[speed (m/s), steer (rad)]`. Default: the paper's
     /// Table 1 (0.3 m/s, 1.5 deg).
-    pub motion_noise: Noise2,
+    motion_noise: Noise2,
     /// Sensor noise the filter assumes `[range (m), bearing (rad)]`, both > 0. Default 0.1 m,
     /// 1 deg.
-    pub observation_noise: Noise2,
+    observation_noise: Noise2,
     /// FastSLAM 2.0 weight. Default [`Weighting::Sample`].
-    pub weighting: Weighting,
+    weighting: Weighting,
     /// Seed of the filter's random streams. Default 0.
-    pub seed: u64,
+    seed: u64,
     /// Pose of every particle at the start. Default the origin.
-    pub start_pose: Pose,
+    start_pose: Pose,
     /// Worker threads for this filter (`None`: rayon's global pool). Results do not depend
     /// on it.
-    pub threads: Option<usize>,
+    threads: Option<usize>,
     /// FastSLAM 2.0 only: a swarm step that moves the sampled poses before the landmark
     /// updates (LSO- or GFA-FastSLAM 2.0). Default none.
-    pub optimizer: Option<SwarmStep>,
+    optimizer: Option<SwarmStep>,
     /// What the swarm maximises. Default [`SwarmFitness::Likelihood`] (the paper's).
-    pub swarm_fitness: SwarmFitness,
+    swarm_fitness: SwarmFitness,
     /// Data association. Default [`DataAssociation::Known`].
-    pub data_association: DataAssociation,
+    data_association: DataAssociation,
     /// Feature management (with maximum-likelihood association only). Default none.
-    pub feature_management: Option<FeatureManagement>,
+    feature_management: Option<FeatureManagement>,
     /// Degenerate weights: reset or raise. Default [`OnDegenerate::Reset`].
-    pub on_degenerate: OnDegenerate,
+    on_degenerate: OnDegenerate,
 }
 
 impl FilterConfig {
@@ -274,5 +275,83 @@ impl FilterConfig {
         }
         self.threads = threads;
         Ok(self)
+    }
+}
+
+/// Getters: one per field, documented on the field.
+impl FilterConfig {
+    /// See the field `proposal`.
+    pub fn proposal(&self) -> Proposal {
+        self.proposal
+    }
+
+    /// See the field `n_particles`.
+    pub fn n_particles(&self) -> usize {
+        self.n_particles
+    }
+
+    /// See the field `resampling`.
+    pub fn resampling(&self) -> ResamplingScheme {
+        self.resampling
+    }
+
+    /// See the field `neff_threshold`.
+    pub fn neff_threshold(&self) -> f64 {
+        self.neff_threshold
+    }
+
+    /// See the field `motion_noise`.
+    pub fn motion_noise(&self) -> Noise2 {
+        self.motion_noise
+    }
+
+    /// See the field `observation_noise`.
+    pub fn observation_noise(&self) -> Noise2 {
+        self.observation_noise
+    }
+
+    /// See the field `weighting`.
+    pub fn weighting(&self) -> Weighting {
+        self.weighting
+    }
+
+    /// See the field `seed`.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// See the field `start_pose`.
+    pub fn start_pose(&self) -> Pose {
+        self.start_pose
+    }
+
+    /// See the field `threads`.
+    pub fn threads(&self) -> Option<usize> {
+        self.threads
+    }
+
+    /// See the field `optimizer`.
+    pub fn optimizer(&self) -> Option<&SwarmStep> {
+        self.optimizer.as_ref()
+    }
+
+    /// See the field `swarm_fitness`.
+    pub fn swarm_fitness(&self) -> SwarmFitness {
+        self.swarm_fitness
+    }
+
+    /// See the field `data_association`.
+    pub fn data_association(&self) -> DataAssociation {
+        self.data_association
+    }
+
+    /// See the field `feature_management`.
+    pub fn feature_management(&self) -> Option<FeatureManagement> {
+        self.feature_management
+    }
+
+    /// See the field `on_degenerate`.
+    pub fn on_degenerate(&self) -> OnDegenerate {
+        self.on_degenerate
     }
 }

@@ -61,18 +61,18 @@ pub struct ParticleFilter<M: MotionModel = Bicycle> {
 impl<M: MotionModel + Clone> ParticleFilter<M> {
     /// A filter with every particle at the configured start pose and an empty map.
     pub fn new(config: FilterConfig, motion: M) -> Result<Self> {
-        if config.n_particles == 0 {
+        if config.n_particles() == 0 {
             return Err(Error::param("n_particles", "an integer >= 1", 0));
         }
-        if !config.observation_noise.is_positive() {
-            let s = config.observation_noise.sigma();
+        if !config.observation_noise().is_positive() {
+            let s = config.observation_noise().sigma();
             return Err(Error::param(
                 "observation_noise",
                 "two finite standard deviations > 0",
                 format!("[{}, {}]", s[0], s[1]),
             ));
         }
-        let pool = match config.threads {
+        let pool = match config.threads() {
             None => None,
             Some(n) => Some(Arc::new(
                 rayon::ThreadPoolBuilder::new()
@@ -83,15 +83,15 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     })?,
             )),
         };
-        let n = config.n_particles;
+        let n = config.n_particles();
         let mut filter = Self {
-            motion_cov: config.motion_noise.covariance(),
-            observation_cov: config.observation_noise.covariance(),
+            motion_cov: config.motion_noise().covariance(),
+            observation_cov: config.observation_noise().covariance(),
             particles: Vec::new(),
             log_weights: Vec::new(),
             weights: Vec::new(),
             association: KnownAssociation::default(),
-            resample_rng: stream(config.seed, Domain::Filter),
+            resample_rng: stream(config.seed(), Domain::Filter),
             resample_draws: 0,
             draws: 0,
             stats: FilterStats::default(),
@@ -112,16 +112,16 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     /// Back to the state right after construction: same start pose, empty maps, uniform
     /// weights, random streams restarted from the seed.
     pub fn reset(&mut self) {
-        let n = self.config.n_particles;
-        let cell = match self.config.data_association {
+        let n = self.config.n_particles();
+        let cell = match self.config.data_association() {
             DataAssociation::MaximumLikelihood(ml) => ml.search_radius,
             DataAssociation::Known => 0.0,
         };
-        self.particles = vec![Particle::with_index(self.config.start_pose, cell); n];
+        self.particles = vec![Particle::with_index(self.config.start_pose(), cell); n];
         self.log_weights = vec![0.0; n];
         self.weights = vec![1.0 / n as f64; n];
         self.association = KnownAssociation::default();
-        self.resample_rng = stream(self.config.seed, Domain::Filter);
+        self.resample_rng = stream(self.config.seed(), Domain::Filter);
         self.resample_draws = 0;
         self.draws = 0;
         self.stats = FilterStats::default();
@@ -154,7 +154,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             })
             .concat();
         }
-        self.moments = (self.config.proposal == Proposal::Optimal).then(|| {
+        self.moments = (self.config.proposal() == Proposal::Optimal).then(|| {
             SegmentMoments::new(
                 &self.particles,
                 &self.weights,
@@ -287,7 +287,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     /// maximum-likelihood association the particles' maps differ, and the estimate is the
     /// map of the highest-weight particle, its landmarks numbered by slot.
     pub fn map(&self) -> MapEstimate {
-        if let DataAssociation::MaximumLikelihood(_) = self.config.data_association {
+        if let DataAssociation::MaximumLikelihood(_) = self.config.data_association() {
             let map = &self.particles[self.best_particle()].map;
             return MapEstimate {
                 ids: (0..map.len() as u64).collect(),
@@ -327,7 +327,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     }
 
     pub(super) fn predict_unchecked(&mut self, control: &Control, dt: f64) {
-        match self.config.proposal {
+        match self.config.proposal() {
             Proposal::Optimal => {
                 // Bailey's predict, Pv = Gv Pv Gv' + Gu Q Gu', once for every particle.
                 let step = self.motion.body_motion(control, dt);
@@ -367,11 +367,11 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         }
         // Raising on degenerate weights undoes the update: keep the state to return to
         // (cheap: maps are shared, not copied).
-        let snapshot = (self.config.on_degenerate == OnDegenerate::Raise).then(|| self.state());
+        let snapshot = (self.config.on_degenerate() == OnDegenerate::Raise).then(|| self.state());
         // With known association, each particle is materialised inside the update's own pass
         // (one fork fewer per update, and the motion prior's density is shared); otherwise
         // first, since maximum-likelihood association needs every pose.
-        let fused = self.config.data_association == DataAssociation::Known;
+        let fused = self.config.data_association() == DataAssociation::Known;
         let pending = if fused && !self.pending.is_empty() {
             Some(std::mem::take(&mut self.pending))
         } else {
@@ -448,7 +448,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     pub(super) fn resample(&mut self) {
         let (rng, count) = (&mut self.resample_rng, &mut self.resample_draws);
         // One u64 per uniform: `count` lets a restored state advance a fresh stream to here.
-        let indices = self.config.resampling.resample(&self.weights, || {
+        let indices = self.config.resampling().resample(&self.weights, || {
             *count += 1;
             rng.random::<f64>()
         });

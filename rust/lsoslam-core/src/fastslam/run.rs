@@ -76,7 +76,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         while k < steps {
             // FastSLAM 1.0 predicts the steps up to the next update in one go (bounded, so
             // the per-step moments stay small); FastSLAM 2.0's prediction is O(1) per step.
-            let (last, mut ahead) = match self.config.proposal {
+            let (last, mut ahead) = match self.config.proposal() {
                 Proposal::Motion => {
                     let next = observations.get(cursor).map_or(usize::MAX, |o| o.step);
                     let last = next.min(steps - 1).min(k + MAX_SEGMENT - 1);

@@ -55,7 +55,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     /// Restores a [`FilterState`]: particle count as configured, finite poses and weights,
     /// landmark maps of the size the association table implies (known association).
     pub fn set_state(&mut self, state: FilterState) -> Result<()> {
-        let n = self.config.n_particles;
+        let n = self.config.n_particles();
         if state.particles.len() != n || state.log_weights.len() != n {
             return Err(Error::input(
                 "state",
@@ -81,7 +81,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     format!("particle {i}: expected finite poses, covariances and landmarks"),
                 ));
             }
-            if self.config.data_association == DataAssociation::Known
+            if self.config.data_association() == DataAssociation::Known
                 && p.map.len() != state.association_ids.len()
             {
                 return Err(Error::input(
@@ -100,7 +100,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             .iter()
             .chain(state.pending.cov.iter())
             .all(|v| v.is_finite())
-            && (self.config.proposal == Proposal::Optimal || state.pending.is_empty());
+            && (self.config.proposal() == Proposal::Optimal || state.pending.is_empty());
         if !pending_ok {
             return Err(Error::input(
                 "state",
@@ -127,7 +127,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         if association.ids() != state.association_ids.as_slice() {
             return Err(Error::input("state", "expected distinct landmark ids"));
         }
-        let cell = match self.config.data_association {
+        let cell = match self.config.data_association() {
             DataAssociation::MaximumLikelihood(ml) => ml.search_radius,
             DataAssociation::Known => 0.0,
         };
@@ -142,7 +142,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         self.log_weights = state.log_weights;
         self.association = association;
         self.draws = state.draws;
-        self.resample_rng = stream(self.config.seed, Domain::Filter);
+        self.resample_rng = stream(self.config.seed(), Domain::Filter);
         self.resample_rng.advance(u128::from(state.resample_draws));
         self.resample_draws = state.resample_draws;
         self.stats = state.stats;

@@ -36,7 +36,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         let parallel = self.parallel(PARALLEL_MIN_UPDATE);
         // Known association: one table for every particle. Maximum likelihood: each particle
         // decides at its own predicted pose, against its own map.
-        let (shared, per_particle) = match self.config.data_association {
+        let (shared, per_particle) = match self.config.data_association() {
             DataAssociation::Known => (self.association.associate(observations), Vec::new()),
             DataAssociation::MaximumLikelihood(ml) => {
                 let (sensor, r) = (&self.sensor, &self.observation_cov);
@@ -56,25 +56,25 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         report.n_known = associations[best].known.len();
         report.n_new = associations[best].new.len();
         let any_known = associations.iter().any(|a| !a.known.is_empty());
-        let ml = match self.config.data_association {
+        let ml = match self.config.data_association() {
             DataAssociation::MaximumLikelihood(ml) => Some(ml),
             DataAssociation::Known => None,
         };
         let weights_change =
             any_known || (ml.is_some() && associations.iter().any(|a| !a.new.is_empty()));
-        let (seed, draw) = (self.config.seed, self.next_draw());
+        let (seed, draw) = (self.config.seed(), self.next_draw());
         let streams = KeyedStreams::new(seed, Domain::Particle, draw);
         self.swarm_history.clear();
         let step = ParticleUpdate {
             shared_prior: pending.as_ref().and_then(SharedPrior::new),
             sensor: &self.sensor,
             observation_cov: &self.observation_cov,
-            proposal: self.config.proposal,
-            weighting: self.config.weighting,
+            proposal: self.config.proposal(),
+            weighting: self.config.weighting(),
             new_landmark_log_likelihood: ml
-                .map(|m| m.new_landmark_log_likelihood(&self.config.observation_noise.sigma())),
+                .map(|m| m.new_landmark_log_likelihood(&self.config.observation_noise().sigma())),
             feature_management: if ml.is_some() {
-                self.config.feature_management
+                self.config.feature_management()
             } else {
                 None
             },
@@ -87,8 +87,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         };
         let swarm = self
             .config
-            .optimizer
-            .as_ref()
+            .optimizer()
             .filter(|s| s.iterations() > 0 && step.proposal == Proposal::Optimal && any_known);
         match swarm {
             None => {
@@ -161,7 +160,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                 );
                 let (moved, history) = swarm_step::move_particles(
                     swarm,
-                    self.config.swarm_fitness,
+                    self.config.swarm_fitness(),
                     &step,
                     &self.particles,
                     &associations,
@@ -209,7 +208,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         }
         let neff = self.neff();
         report.neff = Some(neff);
-        if neff < self.config.neff_threshold * self.particles.len() as f64 {
+        if neff < self.config.neff_threshold() * self.particles.len() as f64 {
             self.resample();
             report.resampled = true;
         }

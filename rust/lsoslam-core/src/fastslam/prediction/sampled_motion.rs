@@ -33,8 +33,8 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         let first_draw = self.draws + 1;
         self.draws += steps.len() as u64;
         debug_assert_eq!(self.heading_trig.len(), self.particles.len());
-        let sigma = self.config.motion_noise.sigma();
-        let seed = self.config.seed;
+        let sigma = self.config.motion_noise().sigma();
+        let seed = self.config.seed();
         let motion = &self.motion;
         let streams: Vec<KeyedStreams> = (0..steps.len() as u64)
             .map(|j| KeyedStreams::new(seed, Domain::Particle, first_draw + j))
@@ -167,7 +167,7 @@ mod tests {
                 .map(|j| (Control::new(3.0, 0.1 * f64::from(j) - 0.2), 0.025))
                 .collect();
             let mut poses: Vec<Pose> = f.particles.iter().map(|p| p.pose).collect();
-            let (first_draw, sigma) = (f.draws + 1, f.config.motion_noise.sigma());
+            let (first_draw, sigma) = (f.draws + 1, f.config.motion_noise().sigma());
             let estimates = f.advance_motion(&steps, true);
             assert_eq!(estimates.len(), steps.len());
             for (j, ((u, dt), (mean, cov))) in steps.iter().zip(&estimates).enumerate() {
