@@ -1,5 +1,7 @@
-//! Motion and observation models, shared by the simulator and every filter: there is one
-//! vehicle model and one sensor model in the codebase.
+//! Motion and observation models, shared by the simulator and every filter: three vehicle
+//! models behind one trait ([`MotionModel`]: the paper's [`Bicycle`], [`Ackermann`] and
+//! [`Unicycle`], chosen at run time through [`VehicleModel`]) and one sensor model
+//! ([`RangeBearing`]). Each is written once, here.
 
 mod ackermann;
 mod motion;

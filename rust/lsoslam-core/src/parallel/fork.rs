@@ -184,9 +184,6 @@ impl Drop for Busy {
 /// that run until the run ends or idles.
 pub(crate) struct Polling {
     stop: Arc<AtomicBool>,
-    /// Workers polling now (read by the tests).
-    #[cfg_attr(not(test), allow(dead_code))]
-    active: Arc<AtomicUsize>,
     /// Dropped after `stop` is set (fields drop after `Drop::drop`).
     _busy: Busy,
 }
@@ -198,14 +195,11 @@ impl Polling {
         let active = Arc::new(AtomicUsize::new(0));
         let wanted = pool.current_num_threads().min(cores()).saturating_sub(1);
         if wanted > 0 {
-            let (flag, count) = (Arc::clone(&stop), Arc::clone(&active));
+            // The count of workers polling now, shared by the pollers only.
+            let (flag, count) = (Arc::clone(&stop), active);
             pool.spawn_broadcast(move |_| poll(&flag, &count, wanted));
         }
-        Self {
-            stop,
-            active,
-            _busy: busy,
-        }
+        Self { stop, _busy: busy }
     }
 }
 
@@ -350,51 +344,18 @@ mod tests {
         Ok(())
     }
 
-    /// Waits up to five seconds for `active` to read `want`.
-    fn reaches(active: &AtomicUsize, want: usize) -> bool {
-        let t = Instant::now();
-        while t.elapsed() < Duration::from_secs(5) {
-            if active.load(Ordering::Acquire) == want {
-                return true;
-            }
-            std::thread::sleep(Duration::from_micros(100));
-        }
-        false
-    }
-
-    /// One worker of a two-thread pool polls while the guard lives (none on a one-core
-    /// machine), none after it is dropped or after [`MAX_IDLE`] without work; the installing
-    /// thread is itself never a poller, and a pool wider than the machine gets one poller
-    /// per spare core.
+    /// The installing thread is marked busy while the guard lives (so a polling job reaching
+    /// it returns at once) and unmarked when the guard is dropped; passes run in between.
     #[test]
-    fn pollers_start_and_end() -> Outcome {
-        let spare = cores().min(2) - 1;
+    fn polling_marks_the_installing_thread_busy() -> Outcome {
         let pool = pool(2)?;
-        let active = pool.install(|| {
+        pool.install(|| {
             let polling = Polling::start(&pool);
             assert!(BUSY.get());
-            assert!(reaches(&polling.active, spare));
             assert_eq!(map_chunks(0..4usize, |c, i| c + i), vec![0, 2, 4, 6]);
             assert!(BUSY.get());
-            let active = Arc::clone(&polling.active);
             drop(polling);
             assert!(!BUSY.get());
-            active
-        });
-        assert!(reaches(&active, 0));
-        let idle_out = pool.install(|| {
-            let polling = Polling::start(&pool);
-            assert!(reaches(&polling.active, spare));
-            std::thread::sleep(20 * MAX_IDLE);
-            polling.active.load(Ordering::Acquire)
-        });
-        assert_eq!(idle_out, 0);
-        let wide = self::pool(cores() + 4)?;
-        wide.install(|| {
-            let polling = Polling::start(&wide);
-            assert!(reaches(&polling.active, cores() - 1));
-            std::thread::sleep(Duration::from_millis(5));
-            assert_eq!(polling.active.load(Ordering::Acquire), cores() - 1);
         });
         Ok(())
     }

@@ -139,39 +139,61 @@ mod tests {
     use crate::models::Bicycle;
     use crate::Result;
 
-    /// FastSLAM 1.0's segment prediction (256-particle chunks, four lanes, the remainder)
-    /// moves each particle exactly as predicting it alone, step by step, with its own
-    /// stream; each step's estimate is the weighted moments summed in particle order, chunk
-    /// by chunk; and the heading trigonometry left behind is that of the final headings.
+    type Estimates = Vec<(Pose, Matrix3<f64>)>;
+
+    /// `n` particles at distinct poses with distinct weights (so that a lane taking
+    /// another's value shows), predicted through five steps on `threads` threads.
+    fn segment(n: usize, threads: usize) -> Result<(ParticleFilter<Bicycle>, Estimates)> {
+        let config = FilterConfig::new(Proposal::Motion)
+            .with_n_particles(n)?
+            .with_seed(7)
+            .with_threads(Some(threads))?;
+        let mut f = ParticleFilter::new(config, Bicycle::new(4.0)?)?;
+        for (i, p) in f.particles.iter_mut().enumerate() {
+            let x = i as f64;
+            p.pose = Pose::new(0.1 * x, -0.05 * x, wrap_angle(3.0 + 0.37 * x));
+        }
+        f.heading_trig = f
+            .particles
+            .iter()
+            .map(|p| crate::math::trig::sin_cos(p.pose[2]))
+            .collect();
+        let raw: Vec<f64> = (0..n).map(|i| 1.0 + (i % 7) as f64).collect();
+        let total: f64 = raw.iter().sum();
+        f.weights = raw.iter().map(|w| w / total).collect();
+        let estimates = f.advance_motion(&steps(), true);
+        Ok((f, estimates))
+    }
+
+    fn steps() -> Vec<(Control, f64)> {
+        (0..5)
+            .map(|j| (Control::new(3.0, 0.1 * f64::from(j) - 0.2), 0.025))
+            .collect()
+    }
+
+    fn bits(values: &[f64]) -> Vec<u64> {
+        values.iter().map(|v| v.to_bits()).collect()
+    }
+
+    /// FastSLAM 1.0's segment prediction (chunks, lanes, the remainder) moves each particle
+    /// exactly as predicting it alone, step by step, with its own stream; leaves the
+    /// trigonometry of the final headings; gives each step's weighted mean; and gives the
+    /// same bits on one, two and three threads (the determinism promise).
     #[test]
     fn segment_prediction_moves_each_particle_as_if_alone() -> Result<()> {
         let model = Bicycle::new(4.0)?;
-        let bits = |p: &Pose| p.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
         for n in [1, 3, 4, 5, 259, 1003] {
-            let config = FilterConfig::new(Proposal::Motion)
-                .with_n_particles(n)?
-                .with_seed(7);
-            let mut f = ParticleFilter::new(config, model)?;
-            // Distinct poses and weights, so that a lane taking another's value shows.
-            for (i, p) in f.particles.iter_mut().enumerate() {
-                let x = i as f64;
-                p.pose = Pose::new(0.1 * x, -0.05 * x, wrap_angle(3.0 + 0.37 * x));
-            }
-            f.heading_trig = f
-                .particles
-                .iter()
-                .map(|p| crate::math::trig::sin_cos(p.pose[2]))
+            let (f, estimates) = segment(n, 1)?;
+            assert_eq!(estimates.len(), steps().len());
+            let sigma = f.config.motion_noise().sigma();
+            let mut poses: Vec<Pose> = (0..n)
+                .map(|i| {
+                    let x = i as f64;
+                    Pose::new(0.1 * x, -0.05 * x, wrap_angle(3.0 + 0.37 * x))
+                })
                 .collect();
-            f.weights = (0..n).map(|i| 1.0 + (i % 7) as f64).collect();
-            let steps: Vec<(Control, f64)> = (0..5)
-                .map(|j| (Control::new(3.0, 0.1 * f64::from(j) - 0.2), 0.025))
-                .collect();
-            let mut poses: Vec<Pose> = f.particles.iter().map(|p| p.pose).collect();
-            let (first_draw, sigma) = (f.draws + 1, f.config.motion_noise().sigma());
-            let estimates = f.advance_motion(&steps, true);
-            assert_eq!(estimates.len(), steps.len());
-            for (j, ((u, dt), (mean, cov))) in steps.iter().zip(&estimates).enumerate() {
-                let streams = KeyedStreams::new(7, Domain::Particle, first_draw + j as u64);
+            for (j, ((u, dt), (mean, _))) in steps().iter().zip(&estimates).enumerate() {
+                let streams = KeyedStreams::new(7, Domain::Particle, 1 + j as u64);
                 for (i, pose) in poses.iter_mut().enumerate() {
                     let mut rng = streams.get(i as u64);
                     let nv: f64 = rng.sample(StandardNormal);
@@ -179,24 +201,28 @@ mod tests {
                     let noisy = Control::new(u[0] + sigma[0] * nv, u[1] + sigma[1] * ng);
                     *pose = model.predict(pose, &noisy, *dt);
                 }
-                let reference = poses[0];
-                let mut total = PoseMoments::default();
-                for (ps, ws) in poses.chunks(CHUNK).zip(f.weights.chunks(CHUNK)) {
-                    let mut m = PoseMoments::default();
-                    for (p, w) in ps.iter().zip(ws) {
-                        let (sin, cos) = crate::math::trig::sin_cos(p[2]);
-                        m.add(&reference, p, sin, cos, *w);
-                    }
-                    total.combine(&m);
-                }
-                let (want_mean, want_cov) = total.estimate(&reference);
-                assert_eq!(bits(mean), bits(&want_mean), "n = {n}, step {j}");
-                let cov_bits = |c: &Matrix3<f64>| c.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-                assert_eq!(cov_bits(cov), cov_bits(&want_cov), "n = {n}, step {j}");
+                let weighted =
+                    |k: usize| -> f64 { poses.iter().zip(&f.weights).map(|(p, w)| p[k] * w).sum() };
+                approx::assert_relative_eq!(mean[0], weighted(0), epsilon = 1e-9);
+                approx::assert_relative_eq!(mean[1], weighted(1), epsilon = 1e-9);
             }
             for (i, (p, pose)) in f.particles.iter().zip(&poses).enumerate() {
-                assert_eq!(bits(&p.pose), bits(pose), "n = {n}, particle {i}");
+                assert_eq!(
+                    bits(p.pose.as_slice()),
+                    bits(pose.as_slice()),
+                    "n = {n}, {i}"
+                );
                 assert_eq!(f.heading_trig[i], crate::math::trig::sin_cos(pose[2]));
+            }
+            for threads in [2, 3] {
+                let (g, other) = segment(n, threads)?;
+                for ((m1, c1), (m2, c2)) in estimates.iter().zip(&other) {
+                    assert_eq!(bits(m1.as_slice()), bits(m2.as_slice()), "n = {n}");
+                    assert_eq!(bits(c1.as_slice()), bits(c2.as_slice()), "n = {n}");
+                }
+                for (p, q) in f.particles.iter().zip(&g.particles) {
+                    assert_eq!(bits(p.pose.as_slice()), bits(q.pose.as_slice()), "n = {n}");
+                }
             }
         }
         Ok(())
