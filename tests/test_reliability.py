@@ -165,3 +165,20 @@ def test_run_releases_the_gil(paper_log):
         done.wait(0.001)
     t.join()
     assert len(ticks) > 10
+
+
+def test_a_state_of_another_format_version_fails_naming_both(log):
+    a = lsoslam.FastSlam2(10, seed=1)
+    a.reset(log)
+    step([a], log, range(50))
+    state = a.__getstate__()
+    assert state["_core_state"]["version"] == 2
+    # A pickle from before versioning: no version, the pending prediction as its own keys.
+    old = dict(state, _core_state={k: v for k, v in state["_core_state"].items() if k != "version"})
+    old["_core_state"].update(pending_offset=np.zeros(3), pending_cov=np.zeros((3, 3)), pending_steps=0)
+    b = lsoslam.FastSlam2.__new__(lsoslam.FastSlam2)
+    with pytest.raises(ValueError, match="version 1 found, version 2 expected"):
+        b.__setstate__(old)
+    newer = dict(state, _core_state=dict(state["_core_state"], version=3))
+    with pytest.raises(ValueError, match="version 3 found, version 2 expected"):
+        lsoslam.FastSlam2.__new__(lsoslam.FastSlam2).__setstate__(newer)

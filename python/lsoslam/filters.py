@@ -146,16 +146,28 @@ class _ParticleFilter:
 
     def __getstate__(self) -> dict:
         """Constructor arguments, the models in force and the core's state: an unpickled
-        (or deep-copied) filter continues exactly where this one is."""
+        (or deep-copied) filter continues exactly where this one is.
+
+        The core's state carries its format ``version``. FastSLAM 2.0 applies its pending
+        prediction to the particles first, so this filter and its copies continue alike.
+        """
         state = {k: v for k, v in self.__dict__.items() if k != "_core"}
         state["_core_state"] = self._core.get_state()
         return state
 
     def __setstate__(self, state: dict) -> None:
+        """Restore from :meth:`__getstate__`.
+
+        Raises
+        ------
+        ValueError
+            If the core's state has another format version (a pickle from another version
+            of lsoslam); the message names the version found and the one expected.
+        """
         core_state = state.pop("_core_state")
         self.__dict__.update(state)
         self._core = self._core_from_models(state["_models_in_force"])
-        self._core.set_state(**core_state)
+        self._core.set_state(core_state)
 
     # -- whole runs -------------------------------------------------------------------
 

@@ -2,7 +2,7 @@
 
 use lsoslam_core::fastslam::{
     FeatureManagement, FilterState, FilterStats, Landmark, MaximumLikelihood, OnDegenerate,
-    Particle, SharedPrediction, UpdateReport, Weighting,
+    Particle, UpdateReport, Weighting,
 };
 use lsoslam_core::{
     Control, FilterConfig, ParticleFilter, Pose, Proposal, ResamplingScheme, VehicleModel,
@@ -205,10 +205,13 @@ impl PyParticleFilter {
         Ok(d)
     }
 
-    /// The filter's mutable state as a dict of arrays (for pickling).
-    fn get_state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    /// The filter's mutable state as a dict of arrays (for pickling), with its format
+    /// `version`. FastSLAM 2.0 applies its pending prediction first (see the core's
+    /// `ParticleFilter::state`).
+    fn get_state<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let st = self.inner.state();
         let d = PyDict::new(py);
+        d.set_item("version", st.version)?;
         let poses: Vec<Pose> = st.particles.iter().map(|p| p.pose).collect();
         d.set_item("poses", pose_array(py, &poses)?)?;
         d.set_item(
@@ -243,12 +246,6 @@ impl PyParticleFilter {
             "association_ids",
             PyArray1::from_vec(py, st.association_ids.clone()),
         )?;
-        d.set_item(
-            "pending_offset",
-            array1(py, st.pending.offset.as_slice().to_vec()),
-        )?;
-        d.set_item("pending_cov", matrix(py, &st.pending.cov)?)?;
-        d.set_item("pending_steps", st.pending.steps)?;
         d.set_item("draws", st.draws)?;
         d.set_item("resample_draws", st.resample_draws)?;
         let s = st.stats;
@@ -264,25 +261,31 @@ impl PyParticleFilter {
         Ok(d)
     }
 
-    /// Restores a state from [`get_state`].
-    #[allow(clippy::too_many_arguments)]
-    fn set_state(
-        &mut self,
-        poses: PyReadonlyArray2<'_, f64>,
-        pose_covs: numpy::PyReadonlyArray3<'_, f64>,
-        map_sizes: PyReadonlyArray1<'_, i64>,
-        landmark_means: PyReadonlyArray2<'_, f64>,
-        landmark_covs: numpy::PyReadonlyArray3<'_, f64>,
-        landmark_evidence: PyReadonlyArray1<'_, f64>,
-        log_weights: PyReadonlyArray1<'_, f64>,
-        association_ids: PyReadonlyArray1<'_, u64>,
-        pending_offset: PyReadonlyArray1<'_, f64>,
-        pending_cov: PyReadonlyArray2<'_, f64>,
-        pending_steps: u64,
-        draws: u64,
-        resample_draws: u64,
-        stats: (u64, u64, u64, u64),
-    ) -> PyResult<()> {
+    /// Restores a state dict from [`get_state`]. The format version is checked first (a dict
+    /// without one is version 1, from before versioning), so a state of another version
+    /// fails with both versions named whatever its other keys.
+    fn set_state(&mut self, state: &Bound<'_, PyDict>) -> PyResult<()> {
+        let version: u32 = match state.get_item("version")? {
+            Some(v) => v.extract()?,
+            None => 1,
+        };
+        FilterState::check_version(version).py_err()?;
+        let item = |key: &str| -> PyResult<Bound<'_, PyAny>> {
+            state
+                .get_item(key)?
+                .ok_or_else(|| value_error(format!("state: missing {key:?}")))
+        };
+        let poses: PyReadonlyArray2<'_, f64> = item("poses")?.extract()?;
+        let pose_covs: numpy::PyReadonlyArray3<'_, f64> = item("pose_covs")?.extract()?;
+        let map_sizes: PyReadonlyArray1<'_, i64> = item("map_sizes")?.extract()?;
+        let landmark_means: PyReadonlyArray2<'_, f64> = item("landmark_means")?.extract()?;
+        let landmark_covs: numpy::PyReadonlyArray3<'_, f64> = item("landmark_covs")?.extract()?;
+        let landmark_evidence: PyReadonlyArray1<'_, f64> = item("landmark_evidence")?.extract()?;
+        let log_weights: PyReadonlyArray1<'_, f64> = item("log_weights")?.extract()?;
+        let association_ids: PyReadonlyArray1<'_, u64> = item("association_ids")?.extract()?;
+        let draws: u64 = item("draws")?.extract()?;
+        let resample_draws: u64 = item("resample_draws")?.extract()?;
+        let stats: (u64, u64, u64, u64) = item("stats")?.extract()?;
         let poses = crate::convert::rows::<3>(&poses, "poses")?;
         let covs = pose_covs.as_array();
         let sizes = map_sizes.as_array();
@@ -316,20 +319,8 @@ impl PyParticleFilter {
             p.map = map.into();
             particles.push(p);
         }
-        let offset = pending_offset.as_array();
-        let pcov = pending_cov.as_array();
-        if offset.len() != 3 || pcov.shape() != [3, 3] {
-            return Err(value_error(
-                "state: expected pending_offset of shape (3,) and pending_cov of shape (3, 3)",
-            ));
-        }
-        let pending = SharedPrediction {
-            offset: Pose::new(offset[0], offset[1], offset[2]),
-            cov: nalgebra::Matrix3::from_fn(|r, c| pcov[[r, c]]),
-            steps: pending_steps,
-        };
         let state = FilterState {
-            pending,
+            version,
             particles,
             log_weights: log_weights.as_array().to_vec(),
             association_ids: association_ids.as_array().to_vec(),

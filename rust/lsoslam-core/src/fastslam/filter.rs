@@ -367,7 +367,8 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         }
         // Raising on degenerate weights undoes the update: keep the state to return to
         // (cheap: maps are shared, not copied).
-        let snapshot = (self.config.on_degenerate() == OnDegenerate::Raise).then(|| self.state());
+        let snapshot =
+            (self.config.on_degenerate() == OnDegenerate::Raise).then(|| self.snapshot());
         // With known association, each particle is materialised inside the update's own pass
         // (one fork fewer per update, and the motion prior's density is shared); otherwise
         // first, since maximum-likelihood association needs every pose.

@@ -34,7 +34,6 @@ pub use filter::ParticleFilter;
 pub use landmark_ekf::{Innovation, Landmark};
 pub use map::LandmarkMap;
 pub use particle::Particle;
-pub use prediction::SharedPrediction;
 pub use results::{FilterStats, MapEstimate, RunOutput, UpdateReport};
 pub use state::FilterState;
 pub use swarm_step::{SwarmFitness, SwarmStep};

@@ -1,11 +1,11 @@
 //! Saving and restoring a filter: [`FilterState`] holds everything that changes as a
-//! filter runs; restoring it into a filter built from the same configuration continues the
-//! run bit for bit.
+//! filter runs, in a versioned format; restoring it into a filter built from the same
+//! configuration continues the run bit for bit.
 
 use std::sync::Arc;
 
 use super::association::KnownAssociation;
-use super::config::{DataAssociation, Proposal};
+use super::config::DataAssociation;
 use super::filter::ParticleFilter;
 use super::map::grid;
 use super::particle::Particle;
@@ -16,14 +16,16 @@ use crate::models::MotionModel;
 use crate::rng::{stream, Domain};
 use crate::Measurement;
 
-/// The mutable state of a [`ParticleFilter`] (see [`ParticleFilter::state`]).
+/// The mutable state of a [`ParticleFilter`] (see [`ParticleFilter::state`]): the particles
+/// as they are now (any pending FastSLAM 2.0 prediction applied), so the format holds no
+/// evaluation-order internals of the filter.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FilterState {
-    /// The particles (poses, pose covariances, maps) as the last update left them, before
-    /// `pending`.
+    /// The format version ([`FilterState::VERSION`] when made by this crate);
+    /// [`ParticleFilter::set_state`] refuses any other.
+    pub version: u32,
+    /// The particles: poses, pose covariances, maps.
     pub particles: Vec<Particle>,
-    /// FastSLAM 2.0: the prediction since the last update, not yet applied to `particles`.
-    pub pending: SharedPrediction,
     /// Log weights.
     pub log_weights: Vec<f64>,
     /// Known association: the landmark id of each map slot.
@@ -36,25 +38,82 @@ pub struct FilterState {
     pub stats: FilterStats,
 }
 
+impl FilterState {
+    /// The format this crate writes and reads. Version 1 (unversioned, before this field)
+    /// also held the pending FastSLAM 2.0 prediction; bump this whenever a field changes
+    /// meaning, so an old saved state fails clearly instead of loading wrongly.
+    pub const VERSION: u32 = 2;
+
+    /// `Ok` for a state of format `found` that this crate can restore; otherwise an error
+    /// naming both versions (for callers that check before decoding the rest).
+    pub fn check_version(found: u32) -> Result<()> {
+        if found == Self::VERSION {
+            return Ok(());
+        }
+        Err(Error::input(
+            "state",
+            format!(
+                "format version {found} found, version {} expected: the state was saved by \
+                 another version of lsoslam; rerun the filter to rebuild it",
+                Self::VERSION
+            ),
+        ))
+    }
+}
+
+/// What an update that raises on degenerate weights returns to: the state with the pending
+/// prediction kept apart, so undoing the update leaves the filter exactly as it was.
+pub(super) struct Snapshot {
+    state: FilterState,
+    pending: SharedPrediction,
+}
+
 impl<M: MotionModel + Clone> ParticleFilter<M> {
     /// Everything that changes as the filter runs, for saving and restoring it (pickling):
-    /// restoring a state into a filter built from the same configuration continues the run
-    /// bit for bit.
-    pub fn state(&self) -> FilterState {
-        FilterState {
-            particles: self.particles.clone(),
+    /// restoring it into a filter built from the same configuration continues the run bit
+    /// for bit, exactly as this filter continues.
+    ///
+    /// FastSLAM 2.0 first applies its pending prediction to the particles (as the next
+    /// update would), so the state is the particles as they are. The continuation is then
+    /// the same for this filter and every restored copy; its last bits can differ from a
+    /// run that never took a state (the prediction is then applied in two parts).
+    pub fn state(&mut self) -> FilterState {
+        if !self.pending.is_empty() {
+            self.materialise();
+            self.begin_segment();
+        }
+        self.snapshot().state
+    }
+
+    pub(super) fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            state: FilterState {
+                version: FilterState::VERSION,
+                particles: self.particles.clone(),
+                log_weights: self.log_weights.clone(),
+                association_ids: self.association.ids().to_vec(),
+                draws: self.draws,
+                resample_draws: self.resample_draws,
+                stats: self.stats,
+            },
             pending: self.pending,
-            log_weights: self.log_weights.clone(),
-            association_ids: self.association.ids().to_vec(),
-            draws: self.draws,
-            resample_draws: self.resample_draws,
-            stats: self.stats,
         }
     }
 
-    /// Restores a [`FilterState`]: particle count as configured, finite poses and weights,
-    /// landmark maps of the size the association table implies (known association).
+    /// Back to a [`Snapshot`] of this filter (valid by construction).
+    pub(super) fn restore(&mut self, snapshot: Snapshot) -> Result<()> {
+        self.restore_state(snapshot.state, snapshot.pending)
+    }
+
+    /// Restores a [`FilterState`]: format version [`FilterState::VERSION`], particle count as
+    /// configured, finite poses and weights, landmark maps of the size the association
+    /// table implies (known association).
     pub fn set_state(&mut self, state: FilterState) -> Result<()> {
+        FilterState::check_version(state.version)?;
+        self.restore_state(state, SharedPrediction::default())
+    }
+
+    fn restore_state(&mut self, state: FilterState, pending: SharedPrediction) -> Result<()> {
         let n = self.config.n_particles();
         if state.particles.len() != n || state.log_weights.len() != n {
             return Err(Error::input(
@@ -93,19 +152,6 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     ),
                 ));
             }
-        }
-        let pending_ok = state
-            .pending
-            .offset
-            .iter()
-            .chain(state.pending.cov.iter())
-            .all(|v| v.is_finite())
-            && (self.config.proposal() == Proposal::Optimal || state.pending.is_empty());
-        if !pending_ok {
-            return Err(Error::input(
-                "state",
-                "expected a finite pending prediction (FastSLAM 2.0 only)",
-            ));
         }
         if state
             .log_weights
@@ -147,7 +193,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         self.resample_draws = state.resample_draws;
         self.stats = state.stats;
         self.swarm_history.clear();
-        self.pending = state.pending;
+        self.pending = pending;
         self.heading_trig.clear();
         let degenerate_before = self.stats.degenerate_resets;
         if self.normalise() {
@@ -162,7 +208,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fastslam::FilterConfig;
+    use crate::fastslam::{FilterConfig, Proposal};
     use crate::models::Bicycle;
     use crate::Control;
 
@@ -192,6 +238,40 @@ mod tests {
         steps(&mut b, 100, 200)?;
         assert!(a.stats().resamples > 0);
         assert_eq!(a.state(), b.state());
+        Ok(())
+    }
+
+    /// Between updates a FastSLAM 2.0 state holds the predicted particles (what
+    /// `particles()` shows), and a state of another format version is refused with both
+    /// versions named, leaving the filter as it was.
+    #[test]
+    fn a_state_is_the_predicted_particles_and_names_its_version() -> Result<()> {
+        let config = FilterConfig::new(Proposal::Optimal)
+            .with_n_particles(5)?
+            .with_seed(2);
+        let mut f = ParticleFilter::new(config, Bicycle::new(4.0)?)?;
+        for _ in 0..4 {
+            f.predict(&Control::new(3.0, 0.1), 0.025)?;
+        }
+        let shown = f.particles();
+        let state = f.state();
+        assert_eq!(state.version, FilterState::VERSION);
+        assert_eq!(state.particles, shown);
+        assert!(state.particles.iter().all(|p| p.pose[0] > 0.2));
+        let old = FilterState {
+            version: 1,
+            ..state.clone()
+        };
+        let before = f.state();
+        let message = match f.set_state(old) {
+            Err(e) => e.to_string(),
+            Ok(()) => String::from("accepted"),
+        };
+        assert!(
+            message.contains("version 1 found") && message.contains("version 2 expected"),
+            "{message}"
+        );
+        assert_eq!(f.state(), before);
         Ok(())
     }
 }

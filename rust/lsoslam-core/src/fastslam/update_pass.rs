@@ -7,7 +7,7 @@ use super::filter::ParticleFilter;
 use super::particle::Particle;
 use super::prediction::{SharedPrediction, SharedPrior};
 use super::results::UpdateReport;
-use super::state::FilterState;
+use super::state::Snapshot;
 use super::swarm_step;
 use super::update::ParticleUpdate;
 use crate::error::{Error, Result};
@@ -23,7 +23,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     pub(super) fn update_particles(
         &mut self,
         observations: &[(Measurement, u64)],
-        snapshot: Option<FilterState>,
+        snapshot: Option<Snapshot>,
         pending: Option<SharedPrediction>,
     ) -> Result<UpdateReport> {
         let mut report = UpdateReport {
@@ -203,7 +203,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         report.degenerate = self.normalise();
         if let (true, Some(before)) = (report.degenerate, snapshot) {
             let update = self.stats.weighted_updates;
-            self.set_state(before)?;
+            self.restore(before)?;
             return Err(Error::DegenerateWeights { update });
         }
         let neff = self.neff();

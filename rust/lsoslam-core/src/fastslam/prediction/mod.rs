@@ -8,5 +8,4 @@ mod sampled_motion;
 mod shared_prediction;
 
 pub(crate) use pose_moments::PoseMoments;
-pub use shared_prediction::SharedPrediction;
-pub(crate) use shared_prediction::{SegmentMoments, SharedPrior};
+pub(crate) use shared_prediction::{SegmentMoments, SharedPrediction, SharedPrior};
