@@ -9,6 +9,7 @@ use rand_pcg::Pcg64;
 
 use super::association::KnownAssociation;
 use super::config::{DataAssociation, FilterConfig, OnDegenerate, Proposal};
+use super::heading::Headings;
 use super::particle::Particle;
 use super::prediction::{PoseMoments, SegmentMoments, SharedPrediction};
 use super::results::{FilterStats, MapEstimate, UpdateReport};
@@ -48,12 +49,9 @@ pub struct ParticleFilter<M: MotionModel = Bicycle> {
     /// FastSLAM 2.0: the prediction since the last update (see [`SharedPrediction`]); the
     /// particles are materialised from it at the next update. Always empty in FastSLAM 1.0.
     pub(super) pending: SharedPrediction,
-    /// `(sin, cos)` of each particle's stored heading: a pure function of `particles`, so it
-    /// never needs saving. Current whenever no update is in progress: FastSLAM 2.0's update
-    /// pass computes it for the new poses and resampling reorders it; after a swarm step, a
-    /// reset or a restore it is cleared and `begin_segment` recomputes it; FastSLAM 1.0's
-    /// prediction keeps it in step.
-    pub(super) heading_trig: Vec<(f64, f64)>,
+    /// The sines and cosines of the particles' headings, for the passes that rotate by
+    /// them. Self-checking (see [`Headings`]): the passes keep it current only for speed.
+    pub(super) headings: Headings,
     /// FastSLAM 2.0: moments of the particles and weights as the last update left them.
     pub(super) moments: Option<SegmentMoments>,
 }
@@ -98,7 +96,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             swarm_history: Vec::new(),
             pool,
             pending: SharedPrediction::default(),
-            heading_trig: Vec::new(),
+            headings: Headings::default(),
             moments: None,
             motion,
             sensor: RangeBearing,
@@ -127,7 +125,6 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         self.stats = FilterStats::default();
         self.swarm_history.clear();
         self.pending = SharedPrediction::default();
-        self.heading_trig.clear();
         self.begin_segment();
     }
 
@@ -136,29 +133,12 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     pub(super) fn begin_segment(&mut self) {
         let parallel = self.parallel(PARALLEL_MIN_UPDATE);
         let pool = self.pool.as_deref();
-        debug_assert!(
-            self.heading_trig.len() != self.particles.len()
-                || self.heading_trig.iter().zip(&self.particles).all(|(t, p)| {
-                    let want = crate::math::trig::sin_cos(p.pose[2]);
-                    (t.0.to_bits(), t.1.to_bits()) == (want.0.to_bits(), want.1.to_bits())
-                }),
-            "heading trigonometry of the right length but stale"
-        );
-        if self.heading_trig.len() != self.particles.len() {
-            let particles = &self.particles;
-            self.heading_trig = chunk_results(pool, parallel, particles.len(), |range| {
-                particles[range]
-                    .iter()
-                    .map(|p| crate::math::trig::sin_cos(p.pose[2]))
-                    .collect::<Vec<_>>()
-            })
-            .concat();
-        }
+        self.headings.refresh(&self.particles, pool, parallel);
         self.moments = (self.config.proposal() == Proposal::Optimal).then(|| {
             SegmentMoments::new(
                 &self.particles,
                 &self.weights,
-                &self.heading_trig,
+                &self.headings,
                 pool,
                 parallel,
             )
@@ -171,7 +151,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             return;
         }
         let pending = self.pending;
-        let trig = &self.heading_trig;
+        let headings = &self.headings;
         let parallel = self.parallel(PARALLEL_MIN_PREDICT);
         for_each_particle(
             self.pool.as_deref(),
@@ -179,11 +159,12 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             &mut self.particles,
             &mut self.log_weights,
             |i, p, _| {
-                pending.apply_to(p, trig[i]);
+                let trig = headings.sin_cos(i, &p.pose);
+                pending.apply_to(p, trig);
             },
         );
+        // The headings moved: `headings` finds its entries stale and recomputes them.
         self.pending = SharedPrediction::default();
-        self.heading_trig.clear();
     }
 
     /// Whether a step over the particles should go to the thread pool: only with more than
@@ -211,7 +192,8 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     pub fn particles(&self) -> Vec<Particle> {
         let mut out = self.particles.clone();
         if !self.pending.is_empty() {
-            for (p, &trig) in out.iter_mut().zip(&self.heading_trig) {
+            for (i, p) in out.iter_mut().enumerate() {
+                let trig = self.headings.sin_cos(i, &p.pose);
                 self.pending.apply_to(p, trig);
             }
         }
@@ -265,12 +247,11 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         // FastSLAM 1.0: moments about particle 0's pose by chunks (as the segment
         // prediction accumulates them, so stepping and run() agree bit for bit).
         let reference = self.particles[0].pose;
-        let (particles, weights, trig) = (&self.particles, &self.weights, &self.heading_trig);
-        debug_assert_eq!(trig.len(), particles.len());
+        let (particles, weights, headings) = (&self.particles, &self.weights, &self.headings);
         let parts = chunk_results(self.pool.as_deref(), false, particles.len(), |range| {
             let mut m = PoseMoments::default();
             for i in range {
-                let (s, c) = trig[i];
+                let (s, c) = headings.sin_cos(i, &particles[i].pose);
                 m.add(&reference, &particles[i].pose, s, c, weights[i]);
             }
             m
@@ -379,8 +360,9 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             self.materialise();
             None
         };
-        // The update leaves `heading_trig` either current (FastSLAM 1.0 keeps the poses;
-        // FastSLAM 2.0 computes it for its new ones) or empty, for `begin_segment` to fill.
+        // The update leaves `headings` current (FastSLAM 1.0 keeps the poses; FastSLAM 2.0
+        // computes them for its new ones) or, after a swarm step, stale for `begin_segment`
+        // to refresh.
         let outcome = self.update_particles(observations, snapshot, pending);
         self.begin_segment();
         outcome
@@ -467,9 +449,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         } else {
             self.particles = indices.iter().map(|&i| self.particles[i].clone()).collect();
         }
-        if self.heading_trig.len() == indices.len() {
-            self.heading_trig = indices.iter().map(|&i| self.heading_trig[i]).collect();
-        }
+        self.headings.reorder(&indices);
         let n = self.particles.len() as f64;
         self.log_weights.iter_mut().for_each(|w| *w = 0.0);
         self.weights.iter_mut().for_each(|w| *w = 1.0 / n);

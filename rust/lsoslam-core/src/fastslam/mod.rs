@@ -17,6 +17,7 @@
 mod association;
 mod config;
 mod filter;
+mod heading;
 pub mod landmark_ekf;
 pub mod map;
 mod particle;

@@ -194,7 +194,6 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         self.stats = state.stats;
         self.swarm_history.clear();
         self.pending = pending;
-        self.heading_trig.clear();
         let degenerate_before = self.stats.degenerate_resets;
         if self.normalise() {
             // All -inf: restore the counters as saved.

@@ -4,6 +4,7 @@
 use super::association::Associated;
 use super::config::{DataAssociation, Proposal};
 use super::filter::ParticleFilter;
+use super::heading::{Heading, Headings};
 use super::particle::Particle;
 use super::prediction::{SharedPrediction, SharedPrior};
 use super::results::UpdateReport;
@@ -91,7 +92,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             .filter(|s| s.iterations() > 0 && step.proposal == Proposal::Optimal && any_known);
         match swarm {
             None => {
-                let trig = &self.heading_trig;
+                let headings = &self.headings;
                 // Prefetching pays once the maps outgrow the caches; below, it is overhead.
                 // The slot of particle 0's first known observation is every particle's with
                 // known association; under maximum likelihood another particle's may differ,
@@ -108,7 +109,8 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     }
                 };
                 let update = |i: usize, p: &mut Particle, log_w: &mut f64| {
-                    let frame = pending.as_ref().and_then(|pd| pd.apply_to(p, trig[i]));
+                    let trig = headings.sin_cos(i, &p.pose);
+                    let frame = pending.as_ref().and_then(|pd| pd.apply_to(p, trig));
                     let mut rng = streams.get(i as u64);
                     count(step.apply(p, log_w, &mut rng, associations[i], frame));
                 };
@@ -119,7 +121,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     // next segment's shared prediction, are taken here while each pose is in
                     // this core's cache, rather than in a pass of their own. Resampling
                     // reorders them with the particles.
-                    self.heading_trig = map_particles_ahead(
+                    let fresh = map_particles_ahead(
                         pool,
                         parallel,
                         particles,
@@ -127,9 +129,10 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                         prefetch,
                         |i, p, w| {
                             update(i, p, w);
-                            crate::math::trig::sin_cos(p.pose[2])
+                            Heading::new(p.pose[2])
                         },
                     );
+                    self.headings = Headings::from(fresh);
                 } else {
                     // FastSLAM 1.0's update leaves the poses, and their sines and cosines, as
                     // they were.
@@ -147,13 +150,14 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                 // LSO / GFA-FastSLAM 2.0: sample every particle, move the samples as a swarm,
                 // then weight and update the maps at the final poses. A particle with nothing
                 // associated keeps its sample (its fitness is flat).
-                let trig = &self.heading_trig;
+                let headings = &self.headings;
                 let proposals = map_particles_mut(
                     self.pool.as_deref(),
                     parallel,
                     &mut self.particles,
                     |i, p| {
-                        let frame = pending.as_ref().and_then(|pd| pd.apply_to(p, trig[i]));
+                        let trig = headings.sin_cos(i, &p.pose);
+                        let frame = pending.as_ref().and_then(|pd| pd.apply_to(p, trig));
                         let mut rng = streams.get(i as u64);
                         step.propose(p, &mut rng, associations[i], frame)
                     },
@@ -191,8 +195,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                         count(proposed.failures + step.finish(p, log_w, pose, increment, assoc));
                     },
                 );
-                // The poses moved.
-                self.heading_trig.clear();
+                // The poses moved: `begin_segment` finds their headings stale.
             }
         }
         self.stats.skipped_ekf_steps += skipped.into_inner();
@@ -281,16 +284,8 @@ mod tests {
                 resampled += usize::from(f.update(&z)?.resampled);
                 // From the second update on, both landmarks are mapped and the swarm moves.
                 assert_eq!(!f.swarm_history().is_empty(), swarm && k > 0, "update {k}");
-                // begin_segment has run: the trigonometry is present either way.
-                assert_eq!(f.heading_trig.len(), n);
-                for (i, (p, trig)) in f.particles.iter().zip(&f.heading_trig).enumerate() {
-                    let want = crate::math::trig::sin_cos(p.pose[2]);
-                    assert_eq!(
-                        (trig.0.to_bits(), trig.1.to_bits()),
-                        (want.0.to_bits(), want.1.to_bits()),
-                        "n = {n}, update {k}, particle {i}, swarm {swarm}"
-                    );
-                }
+                // begin_segment has run: every heading has its current sine and cosine.
+                assert!(f.headings.is_current(&f.particles), "n = {n}, update {k}");
             }
             assert_eq!(resampled > 0, neff_threshold > 0.0, "n = {n}");
         }

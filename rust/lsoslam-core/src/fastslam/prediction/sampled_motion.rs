@@ -14,6 +14,7 @@ use rand_distr::StandardNormal;
 
 use super::pose_moments::PoseMoments;
 use crate::fastslam::filter::ParticleFilter;
+use crate::fastslam::heading::Heading;
 use crate::fastslam::particle::Particle;
 use crate::models::MotionModel;
 use crate::parallel::{map_chunk_pairs, CHUNK, LANES, PARALLEL_MIN_PREDICT};
@@ -32,7 +33,10 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     ) -> Vec<(Pose, Matrix3<f64>)> {
         let first_draw = self.draws + 1;
         self.draws += steps.len() as u64;
-        debug_assert_eq!(self.heading_trig.len(), self.particles.len());
+        // One entry per particle, so the chunks of both line up.
+        let parallel = self.parallel(PARALLEL_MIN_PREDICT);
+        self.headings
+            .refresh(&self.particles, self.pool.as_deref(), parallel);
         let sigma = self.config.motion_noise().sigma();
         let seed = self.config.seed();
         let motion = &self.motion;
@@ -47,18 +51,20 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             let ng: f64 = rng.sample(StandardNormal);
             Control::new(control[0] + sigma[0] * nv, control[1] + sigma[1] * ng)
         };
-        let advance = |i: usize, pose: &mut Pose, trig: &mut (f64, f64), j: usize| {
+        let advance = |i: usize, pose: &mut Pose, heading: &mut Heading, j: usize| {
+            let (s, c) = heading.sin_cos();
             *pose = motion
                 .body_motion(&noisy_control(j, i), steps[j].1)
-                .apply(pose, trig.0, trig.1);
-            *trig = crate::math::trig::sin_cos(pose[2]);
+                .apply(pose, s, c);
+            *heading = Heading::new(pose[2]);
         };
         // The reference of each step's moments: particle 0's pose then.
         let references: Vec<Pose> = if estimates {
-            let (mut pose, mut trig) = (self.particles[0].pose, self.heading_trig[0]);
+            let mut pose = self.particles[0].pose;
+            let mut heading = self.headings.get(0, &pose);
             (0..steps.len())
                 .map(|j| {
-                    advance(0, &mut pose, &mut trig, j);
+                    advance(0, &mut pose, &mut heading, j);
                     pose
                 })
                 .collect()
@@ -72,7 +78,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         // side. Every particle goes through `advance`'s operations (its noisy control, the
         // motion, then `sin_cos`, which `sin_cos_lanes` equals bit for bit), and the
         // particles are summed in index order.
-        let chunk = |c: usize, ps: &mut [Particle], ts: &mut [(f64, f64)]| {
+        let chunk = |c: usize, ps: &mut [Particle], ts: &mut [Heading]| {
             let first = c * CHUNK;
             let ws = &weights[first..first + ps.len()];
             let lanes_end = ps.len() - ps.len() % LANES;
@@ -86,21 +92,23 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                         std::array::from_fn(|l| noisy_control(j, first + k + l));
                     let mut headings = [0.0; LANES];
                     for (l, (p, t)) in lane_ps.iter_mut().zip(lane_ts).enumerate() {
-                        p.pose = motion.body_motion(&noisy[l], *dt).apply(&p.pose, t.0, t.1);
+                        let (s, c) = t.sin_cos();
+                        p.pose = motion.body_motion(&noisy[l], *dt).apply(&p.pose, s, c);
                         headings[l] = p.pose[2];
                     }
-                    let (sin, cos) = crate::math::trig::sin_cos_lanes(headings);
-                    for l in 0..LANES {
-                        ts[k + l] = (sin[l], cos[l]);
+                    for (l, heading) in Heading::lanes(headings).into_iter().enumerate() {
+                        ts[k + l] = heading;
                         if let Some(r) = reference {
-                            m.add(r, &ps[k + l].pose, sin[l], cos[l], ws[k + l]);
+                            let (s, c) = heading.sin_cos();
+                            m.add(r, &ps[k + l].pose, s, c, ws[k + l]);
                         }
                     }
                 }
                 for k in lanes_end..ps.len() {
                     advance(first + k, &mut ps[k].pose, &mut ts[k], j);
                     if let Some(r) = reference {
-                        m.add(r, &ps[k].pose, ts[k].0, ts[k].1, ws[k]);
+                        let (s, c) = ts[k].sin_cos();
+                        m.add(r, &ps[k].pose, s, c, ws[k]);
                     }
                 }
                 if reference.is_some() {
@@ -109,12 +117,11 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             }
             moments
         };
-        let parallel = self.parallel(PARALLEL_MIN_PREDICT);
         let parts = map_chunk_pairs(
             self.pool.as_deref(),
             parallel,
             &mut self.particles,
-            &mut self.heading_trig,
+            self.headings.as_mut_slice(),
             chunk,
         );
         references
@@ -153,11 +160,6 @@ mod tests {
             let x = i as f64;
             p.pose = Pose::new(0.1 * x, -0.05 * x, wrap_angle(3.0 + 0.37 * x));
         }
-        f.heading_trig = f
-            .particles
-            .iter()
-            .map(|p| crate::math::trig::sin_cos(p.pose[2]))
-            .collect();
         let raw: Vec<f64> = (0..n).map(|i| 1.0 + (i % 7) as f64).collect();
         let total: f64 = raw.iter().sum();
         f.weights = raw.iter().map(|w| w / total).collect();
@@ -212,8 +214,8 @@ mod tests {
                     bits(pose.as_slice()),
                     "n = {n}, {i}"
                 );
-                assert_eq!(f.heading_trig[i], crate::math::trig::sin_cos(pose[2]));
             }
+            assert!(f.headings.is_current(&f.particles), "n = {n}");
             for threads in [2, 3] {
                 let (g, other) = segment(n, threads)?;
                 for ((m1, c1), (m2, c2)) in estimates.iter().zip(&other) {

@@ -22,6 +22,7 @@
 
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
+use crate::fastslam::heading::Headings;
 use crate::fastslam::particle::Particle;
 use crate::math::angle::wrap_angle;
 use crate::math::gaussian::{cholesky3, symmetrised};
@@ -197,13 +198,13 @@ pub struct SegmentMoments {
 }
 
 impl SegmentMoments {
-    /// The moments of `particles` under normalised `weights`; `trig[i]` is
-    /// `(sin, cos)` of particle `i`'s heading. Sums run over fixed chunks of particles,
+    /// The moments of `particles` under normalised `weights`, with the particles' heading
+    /// trigonometry from `headings`. Sums run over fixed chunks of particles,
     /// combined in order, on the pool when `parallel`: the same bits on any thread count.
     pub fn new(
         particles: &[Particle],
         weights: &[f64],
-        trig: &[(f64, f64)],
+        headings: &Headings,
         pool: Option<&rayon::ThreadPool>,
         parallel: bool,
     ) -> Self {
@@ -211,7 +212,7 @@ impl SegmentMoments {
         let firsts = chunk_results(pool, parallel, n, |range| {
             let (mut xy, mut c_sum, mut s_sum) = (Vector2::zeros(), 0.0, 0.0);
             for i in range {
-                let (w, (s, c)) = (weights[i], trig[i]);
+                let (w, (s, c)) = (weights[i], headings.sin_cos(i, &particles[i].pose));
                 xy += Vector2::new(particles[i].pose[0], particles[i].pose[1]) * w;
                 c_sum += w * c;
                 s_sum += w * s;
@@ -253,7 +254,8 @@ impl SegmentMoments {
         let parts = chunk_results(pool, parallel, n, |range| {
             let mut m = empty;
             for i in range {
-                let (p, w, (s, c)) = (&particles[i], weights[i], trig[i]);
+                let p = &particles[i];
+                let (w, (s, c)) = (weights[i], headings.sin_cos(i, &p.pose));
                 m.accumulate(p, w, s, c);
             }
             m
@@ -478,8 +480,7 @@ mod tests {
         let raw = [3.0, 1.0, 0.5, 2.0, 0.1, 1.5, 0.9];
         let total: f64 = raw.iter().sum();
         let weights: Vec<f64> = raw.iter().map(|w| w / total).collect();
-        let trig: Vec<(f64, f64)> = start.iter().map(|p| p.pose[2].sin_cos()).collect();
-        let moments = SegmentMoments::new(&start, &weights, &trig, None, false);
+        let moments = SegmentMoments::new(&start, &weights, &Headings::default(), None, false);
         let mut shared = SharedPrediction::default();
         let mut direct = start.clone();
         for k in 0..=steps.len() {
