@@ -48,7 +48,7 @@ pub struct Innovation {
 
 impl Innovation {
     /// `log N(residual; 0, cov)`, or `-inf` when `cov` is not positive definite. Computed as
-    /// the swarm's fitness computes it ([`Gaussian2`]), so the two agree bit for bit.
+    /// the swarm's fitness computes it (`Gaussian2`), so the two agree bit for bit.
     pub fn log_likelihood(&self) -> f64 {
         Gaussian2::new(&self.cov).map_or(f64::NEG_INFINITY, |g| g.log_density(&self.residual))
     }

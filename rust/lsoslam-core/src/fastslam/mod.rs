@@ -11,7 +11,7 @@
 //!
 //! Determinism: every random draw of particle `i` comes from a stream keyed by
 //! `(seed, draw number, i)`, resampling uses one filter-wide stream, and every sum over the
-//! particles runs over fixed chunks (see [`crate::parallel`]), so results are bit-identical
+//! particles runs over fixed chunks (see the `parallel` module), so results are bit-identical
 //! whatever the number of threads.
 
 mod association;
