@@ -47,7 +47,8 @@ pub struct ParticleFilter<M: MotionModel = Bicycle> {
     pub(super) swarm_history: Vec<IterationState>,
     pub(super) pool: Option<Arc<rayon::ThreadPool>>,
     /// FastSLAM 2.0: the prediction since the last update (see [`SharedPrediction`]); the
-    /// particles are materialised from it at the next update. Always empty in FastSLAM 1.0.
+    /// particles are materialised from it at the next update, or when a state is taken, so
+    /// it is never part of a saved state. Always empty in FastSLAM 1.0.
     pub(super) pending: SharedPrediction,
     /// The sines and cosines of the particles' headings, for the passes that rotate by
     /// them. Self-checking (see [`Headings`]): the passes keep it current only for speed.

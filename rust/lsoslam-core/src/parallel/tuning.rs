@@ -30,8 +30,8 @@ pub(crate) const MIN_TASK: usize = 128;
 pub(crate) const CHUNK: usize = 256;
 
 /// Particles advanced side by side in FastSLAM 1.0's prediction: independent chains of
-/// arithmetic the CPU overlaps. More lanes hold more registers; four fill them without
-/// spilling on x86-64.
+/// arithmetic the CPU overlaps. More lanes overlap more but need more registers live at
+/// once.
 pub(crate) const LANES: usize = 4;
 
 /// Most control steps FastSLAM 1.0 predicts in one pass between updates. Longer segments
