@@ -3,7 +3,7 @@
 //! name from a dict of parameters. Each optimiser is described once, in [`build`]: the
 //! same description reads the parameters and reports the core's defaults.
 
-use lsoslam_core::filter::SwarmStep;
+use lsoslam_core::fastslam::SwarmStep;
 use lsoslam_core::swarm::gfa::{GfaConfig, GfaOptimizer};
 use lsoslam_core::swarm::lso::{LsoConfig, LsoOptimizer};
 use lsoslam_core::swarm::pso::{PsoConfig, PsoOptimizer};

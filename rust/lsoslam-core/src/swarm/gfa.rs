@@ -114,7 +114,7 @@ impl GfaOptimizer {
         // The offset from the member to the centre, over the real dimensions.
         let mut offset: Vec<f64> = real.iter().map(|&d| centre[d] - row[d]).collect();
         if offset.len() >= 2 {
-            let (s, c) = crate::trig::sin_cos(phi);
+            let (s, c) = crate::math::trig::sin_cos(phi);
             let (dx, dy) = (offset[0], offset[1]);
             offset[0] = c * dx - s * dy;
             offset[1] = s * dx + c * dy;

@@ -22,8 +22,8 @@ use std::fmt::Debug;
 
 use rand::Rng;
 
-use crate::angle::wrap_angle;
 use crate::error::{Error, Result};
+use crate::math::angle::wrap_angle;
 
 /// The largest population [`PopulationOptimizer::minimize`] builds, as the largest particle
 /// set a filter takes: beyond it the population's arrays alone would exhaust memory.

@@ -22,10 +22,12 @@
 
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
-use super::gaussian::{cholesky3, symmetrised};
-use super::particle::Particle;
-use crate::angle::wrap_angle;
+use crate::fastslam::heading::Headings;
+use crate::fastslam::particle::Particle;
+use crate::math::angle::wrap_angle;
+use crate::math::gaussian::{cholesky3, symmetrised};
 use crate::models::BodyMotion;
+use crate::parallel::chunk_results;
 use crate::Pose;
 use std::f64::consts::PI;
 
@@ -60,7 +62,7 @@ impl SharedPrediction {
     /// `P = Gv P Gv' + Gu Q Gu'` with the Jacobians at the prior pose, applied at the origin.
     #[inline]
     pub fn advance(&mut self, step: &BodyMotion, q: &Matrix2<f64>) {
-        let (s, c) = crate::trig::sin_cos(self.offset[2]);
+        let (s, c) = crate::math::trig::sin_cos(self.offset[2]);
         let jac = step.jacobians(s, c);
         self.cov = symmetrised(
             &(jac.pose * self.cov * jac.pose.transpose()
@@ -196,21 +198,21 @@ pub struct SegmentMoments {
 }
 
 impl SegmentMoments {
-    /// The moments of `particles` under normalised `weights`; `trig[i]` is
-    /// `(sin, cos)` of particle `i`'s heading. Sums run over fixed chunks of particles,
+    /// The moments of `particles` under normalised `weights`, with the particles' heading
+    /// trigonometry from `headings`. Sums run over fixed chunks of particles,
     /// combined in order, on the pool when `parallel`: the same bits on any thread count.
     pub fn new(
         particles: &[Particle],
         weights: &[f64],
-        trig: &[(f64, f64)],
+        headings: &Headings,
         pool: Option<&rayon::ThreadPool>,
         parallel: bool,
     ) -> Self {
         let n = particles.len();
-        let firsts = super::chunk_results(pool, parallel, n, |range| {
+        let firsts = chunk_results(pool, parallel, n, |range| {
             let (mut xy, mut c_sum, mut s_sum) = (Vector2::zeros(), 0.0, 0.0);
             for i in range {
-                let (w, (s, c)) = (weights[i], trig[i]);
+                let (w, (s, c)) = (weights[i], headings.sin_cos(i, &particles[i].pose));
                 xy += Vector2::new(particles[i].pose[0], particles[i].pose[1]) * w;
                 c_sum += w * c;
                 s_sum += w * s;
@@ -223,7 +225,7 @@ impl SegmentMoments {
             mean_cos += c;
             mean_sin += s;
         }
-        let mean_heading = crate::trig::atan2(mean_sin, mean_cos);
+        let mean_heading = crate::math::trig::atan2(mean_sin, mean_cos);
         let empty = Self {
             mean_xy,
             mean_cos,
@@ -249,10 +251,11 @@ impl SegmentMoments {
             p33_cos_sin: 0.0,
             p33_sin2: 0.0,
         };
-        let parts = super::chunk_results(pool, parallel, n, |range| {
+        let parts = chunk_results(pool, parallel, n, |range| {
             let mut m = empty;
             for i in range {
-                let (p, w, (s, c)) = (&particles[i], weights[i], trig[i]);
+                let p = &particles[i];
+                let (w, (s, c)) = (weights[i], headings.sin_cos(i, &p.pose));
                 m.accumulate(p, w, s, c);
             }
             m
@@ -452,13 +455,13 @@ mod tests {
         let prior = SharedPrior::new(&shared).ok_or(crate::Error::param("cov", "pd", 0))?;
         for mut p in particles() {
             p.pose_cov = Matrix3::zeros();
-            let trig = crate::trig::sin_cos(p.pose[2]);
+            let trig = crate::math::trig::sin_cos(p.pose[2]);
             let frame = shared.apply_to(&mut p, trig);
             assert_eq!(frame, Some(trig));
             let d = Vector3::new(0.03, -0.02, 0.004);
             assert_relative_eq!(
                 prior.log_density(&d, trig),
-                crate::filter::log_density3(&d, &p.pose_cov),
+                crate::math::gaussian::log_density3(&d, &p.pose_cov),
                 max_relative = 1e-11
             );
             // A particle with its own covariance is not the shared case.
@@ -477,8 +480,7 @@ mod tests {
         let raw = [3.0, 1.0, 0.5, 2.0, 0.1, 1.5, 0.9];
         let total: f64 = raw.iter().sum();
         let weights: Vec<f64> = raw.iter().map(|w| w / total).collect();
-        let trig: Vec<(f64, f64)> = start.iter().map(|p| p.pose[2].sin_cos()).collect();
-        let moments = SegmentMoments::new(&start, &weights, &trig, None, false);
+        let moments = SegmentMoments::new(&start, &weights, &Headings::default(), None, false);
         let mut shared = SharedPrediction::default();
         let mut direct = start.clone();
         for k in 0..=steps.len() {
