@@ -3,8 +3,6 @@
 //! uniforms exactly as `filterpy.monte_carlo` does, so both give the same indices for the
 //! same draws.
 
-use crate::error::{Error, Result};
-
 /// A resampling scheme.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ResamplingScheme {
@@ -18,34 +16,7 @@ pub enum ResamplingScheme {
     Residual,
 }
 
-impl std::str::FromStr for ResamplingScheme {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "systematic" => Ok(Self::Systematic),
-            "stratified" => Ok(Self::Stratified),
-            "multinomial" => Ok(Self::Multinomial),
-            "residual" => Ok(Self::Residual),
-            other => Err(Error::param(
-                "resampling",
-                "one of \"systematic\", \"stratified\", \"multinomial\", \"residual\"",
-                format!("{other:?}"),
-            )),
-        }
-    }
-}
-
 impl ResamplingScheme {
-    /// The scheme's name as accepted by `FromStr`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Systematic => "systematic",
-            Self::Stratified => "stratified",
-            Self::Multinomial => "multinomial",
-            Self::Residual => "residual",
-        }
-    }
-
     /// Resampled indices for normalised `weights` (non-negative, summing to one), drawing
     /// uniforms from `uniform` in the order filterpy does.
     pub fn resample(self, weights: &[f64], mut uniform: impl FnMut() -> f64) -> Vec<usize> {
@@ -133,6 +104,13 @@ fn ordered_positions(weights: &[f64], positions: impl Iterator<Item = f64>) -> V
         })
         .collect()
 }
+
+crate::names::named_enum!(ResamplingScheme, "resampling", {
+    Systematic => "systematic",
+    Stratified => "stratified",
+    Multinomial => "multinomial",
+    Residual => "residual",
+});
 
 #[cfg(test)]
 mod tests {

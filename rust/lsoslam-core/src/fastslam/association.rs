@@ -177,6 +177,19 @@ pub struct FeatureManagement {
 }
 
 impl FeatureManagement {
+    /// Evidence counting for a sensor of `max_range` and `field_of_view`, with the default
+    /// evidence values above.
+    pub fn new(max_range: f64, field_of_view: f64) -> Self {
+        Self {
+            max_range,
+            field_of_view,
+            initial: 1.0,
+            seen: 1.0,
+            missed: 1.0,
+            delete_below: 0.0,
+        }
+    }
+
     /// Updates the evidence of every landmark of `map` from what was associated (`seen`
     /// slots) at `pose`, and deletes those below the threshold. New landmarks appended
     /// after `first_new` start at `initial`.

@@ -7,6 +7,10 @@ use crate::models::Noise2;
 use crate::resampling::ResamplingScheme;
 use crate::Pose;
 
+/// The largest particle set a filter takes: each particle holds a pose, a map and its
+/// streams, so far beyond this the allocation alone would exhaust the memory of a machine.
+pub const MAX_PARTICLES: usize = 10_000_000;
+
 /// How a particle's pose is drawn at each step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Proposal {
@@ -29,21 +33,6 @@ pub enum Weighting {
     Marginal,
 }
 
-impl std::str::FromStr for Weighting {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "sample" => Ok(Self::Sample),
-            "marginal" => Ok(Self::Marginal),
-            other => Err(Error::param(
-                "weighting",
-                "\"sample\" or \"marginal\"",
-                format!("{other:?}"),
-            )),
-        }
-    }
-}
-
 /// What an update does when every weight underflows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum OnDegenerate {
@@ -52,6 +41,16 @@ pub enum OnDegenerate {
     /// Undo the update and return [`crate::Error::DegenerateWeights`].
     Raise,
 }
+
+crate::names::named_enum!(Weighting, "weighting", {
+    Sample => "sample",
+    Marginal => "marginal",
+});
+
+crate::names::named_enum!(OnDegenerate, "on_degenerate", {
+    Reset => "reset",
+    Raise => "raise",
+});
 
 /// How observations are matched to mapped landmarks.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -201,10 +200,14 @@ impl FilterConfig {
         self
     }
 
-    /// Sets the particle count (>= 1).
+    /// Sets the particle count (`1..=MAX_PARTICLES`).
     pub fn with_n_particles(mut self, n: usize) -> Result<Self> {
-        if n == 0 {
-            return Err(Error::param("n_particles", "an integer >= 1", n));
+        if !(1..=MAX_PARTICLES).contains(&n) {
+            return Err(Error::param(
+                "n_particles",
+                format!("an integer in [1, {MAX_PARTICLES}]"),
+                n,
+            ));
         }
         self.n_particles = n;
         Ok(self)

@@ -30,7 +30,7 @@ mod update;
 mod update_pass;
 
 pub use association::{Associated, FeatureManagement, KnownAssociation, MaximumLikelihood};
-pub use config::{DataAssociation, FilterConfig, OnDegenerate, Proposal, Weighting};
+pub use config::{DataAssociation, FilterConfig, OnDegenerate, Proposal, Weighting, MAX_PARTICLES};
 pub use filter::ParticleFilter;
 pub use landmark_ekf::{Innovation, Landmark};
 pub use map::LandmarkMap;

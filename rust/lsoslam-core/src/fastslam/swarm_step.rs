@@ -10,7 +10,6 @@ use nalgebra::Vector3;
 
 use super::update::{ParticleUpdate, PositionTerm, Proposed};
 use super::{Associated, Particle};
-use crate::error::{Error, Result};
 use crate::parallel::{fork, in_pool};
 use crate::rng::{keyed, mix64, Domain};
 use crate::swarm::{History, IterationState, Objective, Population, PopulationOptimizer, Space};
@@ -64,20 +63,10 @@ pub enum SwarmFitness {
     Posterior,
 }
 
-impl std::str::FromStr for SwarmFitness {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "likelihood" => Ok(Self::Likelihood),
-            "posterior" => Ok(Self::Posterior),
-            other => Err(Error::param(
-                "swarm_fitness",
-                "\"likelihood\" or \"posterior\"",
-                format!("{other:?}"),
-            )),
-        }
-    }
-}
+crate::names::named_enum!(SwarmFitness, "swarm_fitness", {
+    Likelihood => "likelihood",
+    Posterior => "posterior",
+});
 
 struct SlamObjective<'a, 'b> {
     step: &'a ParticleUpdate<'b>,

@@ -45,55 +45,15 @@ pub enum LsoVariant {
     Invariant,
 }
 
-impl LsoMode {
-    /// The name [`std::str::FromStr`] reads.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Paper => "paper",
-            Self::Original => "original",
-        }
-    }
-}
+crate::names::named_enum!(LsoMode, "mode", {
+    Paper => "paper",
+    Original => "original",
+});
 
-impl LsoVariant {
-    /// The name [`std::str::FromStr`] reads.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Faithful => "faithful",
-            Self::Invariant => "invariant",
-        }
-    }
-}
-
-impl std::str::FromStr for LsoMode {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "paper" => Ok(Self::Paper),
-            "original" => Ok(Self::Original),
-            other => Err(Error::param(
-                "mode",
-                "\"paper\" or \"original\"",
-                format!("{other:?}"),
-            )),
-        }
-    }
-}
-
-impl std::str::FromStr for LsoVariant {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "faithful" => Ok(Self::Faithful),
-            "invariant" => Ok(Self::Invariant),
-            other => Err(Error::param(
-                "variant",
-                "\"faithful\" or \"invariant\"",
-                format!("{other:?}"),
-            )),
-        }
-    }
-}
+crate::names::named_enum!(LsoVariant, "variant", {
+    Faithful => "faithful",
+    Invariant => "invariant",
+});
 
 /// Parameters of the lion swarm, validated by [`LsoOptimizer::new`].
 #[derive(Debug, Clone, PartialEq)]
