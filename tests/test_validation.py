@@ -112,20 +112,20 @@ def test_waypoint_unreachable_names_the_waypoint():
 # -- filter constructors -------------------------------------------------------------------------
 
 CONSTRUCTOR_CASES = [
-    ("n_particles=0", dict(n_particles=0), ("n_particles", ">= 1")),
-    ("n_particles=-1", dict(n_particles=-1), ("n_particles", ">= 1")),
+    ("n_particles=0", dict(n_particles=0), ("n_particles", "[1, 10000000]")),
+    ("n_particles=-1", dict(n_particles=-1), ("n_particles", "integer")),
     ("n_particles=2.5", dict(n_particles=2.5), ("n_particles", "integer")),
     ("n_particles=True", dict(n_particles=True), ("n_particles", "integer")),
     ("n_particles='10'", dict(n_particles="10"), ("n_particles", "integer")),
-    ("neff_threshold=1.5", dict(neff_threshold=1.5), ("neff_threshold", "<= 1")),
-    ("neff_threshold=-0.1", dict(neff_threshold=-0.1), ("neff_threshold", ">= 0")),
-    ("neff_threshold=NaN", dict(neff_threshold=np.nan), ("neff_threshold", "finite")),
-    ("bad resampling", dict(resampling="roulette"), ("resampling", "'systematic'", "'roulette'")),
-    ("resampling=None", dict(resampling=None), ("resampling", "'stratified'")),
+    ("neff_threshold=1.5", dict(neff_threshold=1.5), ("neff_threshold", "[0, 1]")),
+    ("neff_threshold=-0.1", dict(neff_threshold=-0.1), ("neff_threshold", "[0, 1]")),
+    ("neff_threshold=NaN", dict(neff_threshold=np.nan), ("neff_threshold", "[0, 1]", "NaN")),
+    ("bad resampling", dict(resampling="roulette"), ("resampling", '"systematic"', '"roulette"')),
+    ("resampling=None", dict(resampling=None), ("resampling", '"stratified"')),
     ("negative observation noise", dict(observation_noise=[-0.1, 0.01]), ("observation_noise", "> 0")),
     ("zero observation noise", dict(observation_noise=[0.1, 0.0]), ("observation_noise", "> 0")),
     ("negative motion noise", dict(motion_noise=[0.3, -0.01]), ("motion_noise", ">= 0")),
-    ("seed -1", dict(seed=-1), ("seed", ">= 0")),
+    ("seed -1", dict(seed=-1), ("seed", "[0, 2**64)")),
     ("seed 0.5", dict(seed=0.5), ("seed", "integer")),
     ("wheelbase 0", dict(wheelbase=0.0), ("wheelbase", "> 0")),
     ("start pose shape", dict(start_pose=[0.0, 0.0]), ("start_pose", "(3,)")),
@@ -140,7 +140,7 @@ def test_constructor_rejects(cls, kwargs, fragments):
 
 
 def test_fastslam2_rejects_bad_weighting_and_fastslam1_any_weighting():
-    expect_value_error(lambda: lsoslam.FastSlam2(weighting="optimal"), "weighting", "'sample'", "'marginal'")
+    expect_value_error(lambda: lsoslam.FastSlam2(weighting="optimal"), "weighting", '"sample"', '"marginal"')
     expect_value_error(lambda: lsoslam.FastSlam1(weighting="sample"), "weighting", "FastSlam2")
 
 

@@ -9,9 +9,11 @@ import numpy as np
 
 from . import _core
 from ._validate import as_array, as_choice, as_float, as_noise, as_observations
-from .filters import _DEFAULT_MOTION_NOISE, _DEFAULT_OBSERVATION_NOISE, _DEFAULT_WHEELBASE
 from .log import Log
 from .result import RunResult
+
+# Models assumed when the filter is stepped without a log: the paper preset's.
+_PAPER = _core.sim_config("paper", None)
 
 __all__ = ["EkfSlam"]
 
@@ -78,9 +80,9 @@ class EkfSlam:
             return from_log if log is not None else default
 
         return _core.EkfSlam(
-            [float(v) for v in pick(self.motion_noise, log and log.motion_noise, _DEFAULT_MOTION_NOISE)],
-            [float(v) for v in pick(self.observation_noise, log and log.observation_noise, _DEFAULT_OBSERVATION_NOISE)],
-            float(pick(self.wheelbase, log and log.wheelbase, _DEFAULT_WHEELBASE)),
+            [float(v) for v in pick(self.motion_noise, log and log.motion_noise, _PAPER["motion_noise"])],
+            [float(v) for v in pick(self.observation_noise, log and log.observation_noise, _PAPER["observation_noise"])],
+            float(pick(self.wheelbase, log and log.wheelbase, _PAPER["wheelbase"])),
             [float(v) for v in pick(self.start_pose, log and log.start_pose, np.zeros(3))],
             log.motion_model if log is not None else "bicycle",
             dict(log.motion_params) if log is not None else {},

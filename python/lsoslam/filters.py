@@ -8,86 +8,82 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from ._validate import as_array, as_choice, as_float, as_int, as_noise, as_observations, as_seed
+from ._validate import as_array, as_float, as_observations
 from .log import Log
 from .optimizer import SwarmOptimizer
 from .result import RunResult
 
-RESAMPLING_SCHEMES = ("systematic", "stratified", "multinomial", "residual")
-
+#: The core's defaults of the filters' parameters (the sensor-dependent ones aside).
+_DEFAULTS = _core.filter_defaults("fastslam2")
 # Models assumed when a filter is stepped without a log: the paper preset's.
-_DEFAULT_WHEELBASE = 4.0
-_DEFAULT_MOTION_NOISE = (0.3, np.deg2rad(1.5))
-_DEFAULT_OBSERVATION_NOISE = (0.1, np.deg2rad(1.0))
-_DEFAULT_MAX_RANGE = 30.0
+_PAPER = _core.sim_config("paper", None)
 
-# Feature management parameters in the core's order, with their defaults (max_range and
-# field_of_view default to the log's sensor).
-_FEATURE_MANAGEMENT = {"max_range": _DEFAULT_MAX_RANGE, "field_of_view": np.pi / 2, "initial": 1.0, "seen": 1.0, "missed": 1.0, "delete_below": 0.0}
+#: Accepted resampling schemes, as the core names them.
+RESAMPLING_SCHEMES = ("systematic", "stratified", "multinomial", "residual")
 
 
 class _ParticleFilter:
-    """Shared front of the FastSLAM filters (see :class:`FastSlam2`)."""
+    """Shared front of the FastSLAM filters (see :class:`FastSlam2`).
+
+    The core validates every parameter and owns every default (read into the signature
+    below); this class converts arrays and picks the models in force (explicit, else the
+    log's, else the paper preset's).
+    """
 
     _algorithm = ""
 
     def __init__(
         self,
-        n_particles: int = 100,
+        n_particles: int = _DEFAULTS["n_particles"],
         *,
-        seed: int = 0,
-        resampling: str = "stratified",
-        neff_threshold: float = 0.75,
+        seed: int = _DEFAULTS["seed"],
+        resampling: str = _DEFAULTS["resampling"],
+        neff_threshold: float = _DEFAULTS["neff_threshold"],
         motion_noise: Any = None,
         observation_noise: Any = None,
         wheelbase: float | None = None,
         start_pose: Any = None,
-        n_threads: int | None = None,
-        weighting: str = "sample",
+        n_threads: int | None = _DEFAULTS["n_threads"],
+        weighting: str = _DEFAULTS["weighting"],
         optimizer: Any = None,
-        swarm_fitness: str = "likelihood",
-        data_association: str = "known",
-        gate_reject: float = 4.0,
-        gate_augment: float = 25.0,
-        new_landmark_log_likelihood: float | None = None,
+        swarm_fitness: str = _DEFAULTS["swarm_fitness"],
+        data_association: str = _DEFAULTS["data_association"],
+        gate_reject: float = _DEFAULTS["gate_reject"],
+        gate_augment: float = _DEFAULTS["gate_augment"],
+        new_landmark_log_likelihood: float | None = _DEFAULTS["new_landmark_log_likelihood"],
         feature_management: bool | dict = False,
-        search_radius: float = 10.0,
-        on_degenerate: str = "reset",
+        search_radius: float = _DEFAULTS["search_radius"],
+        on_degenerate: str = _DEFAULTS["on_degenerate"],
     ) -> None:
-        self.n_particles = as_int(n_particles, "n_particles", minimum=1, maximum=10_000_000)
-        self.seed = as_seed(seed)
-        self.resampling = as_choice(resampling, "resampling", RESAMPLING_SCHEMES)
-        self.neff_threshold = as_float(neff_threshold, "neff_threshold", low=0.0, high=1.0)
-        self.motion_noise = None if motion_noise is None else as_noise(motion_noise, "motion_noise", positive=False)
-        self.observation_noise = None if observation_noise is None else as_noise(observation_noise, "observation_noise", positive=True)
-        self.wheelbase = None if wheelbase is None else as_float(wheelbase, "wheelbase", low=0.0, low_open=True)
-        self.start_pose = None if start_pose is None else as_array(start_pose, "start_pose", (3,))
-        self.n_threads = None if n_threads is None else as_int(n_threads, "n_threads", minimum=1, maximum=1024)
-        self.weighting = as_choice(weighting, "weighting", ("sample", "marginal"))
         if optimizer is not None and not isinstance(optimizer, SwarmOptimizer):
             raise ValueError(f"optimizer: expected an lsoslam swarm optimizer (LsoOptimizer, GfaOptimizer, PsoOptimizer) or None, got {type(optimizer).__name__}")
+        # The models: None means "the log's" (the paper preset's without a log).
+        self.motion_noise = None if motion_noise is None else as_array(motion_noise, "motion_noise", (2,))
+        self.observation_noise = None if observation_noise is None else as_array(observation_noise, "observation_noise", (2,))
+        self.wheelbase = None if wheelbase is None else as_float(wheelbase, "wheelbase")
+        self.start_pose = None if start_pose is None else as_array(start_pose, "start_pose", (3,))
         self.optimizer = optimizer
-        self.swarm_fitness = as_choice(swarm_fitness, "swarm_fitness", ("likelihood", "posterior"))
-        self.data_association = as_choice(data_association, "data_association", ("known", "ml"))
-        self.gate_reject = as_float(gate_reject, "gate_reject", low=0.0, low_open=True)
-        self.gate_augment = as_float(gate_augment, "gate_augment", low=self.gate_reject)
-        self.new_landmark_log_likelihood = (
-            None if new_landmark_log_likelihood is None else as_float(new_landmark_log_likelihood, "new_landmark_log_likelihood")
-        )
-        self.feature_management = self._check_feature_management(feature_management)
-        self.search_radius = as_float(search_radius, "search_radius", low=0.0, low_open=True)
-        self.on_degenerate = as_choice(on_degenerate, "on_degenerate", ("reset", "raise"))
+        self._params = {
+            "n_particles": n_particles,
+            "seed": seed,
+            "resampling": resampling,
+            "neff_threshold": neff_threshold,
+            "n_threads": n_threads,
+            "weighting": weighting,
+            "swarm_fitness": swarm_fitness,
+            "data_association": data_association,
+            "gate_reject": gate_reject,
+            "gate_augment": gate_augment,
+            "new_landmark_log_likelihood": new_landmark_log_likelihood,
+            "feature_management": feature_management,
+            "search_radius": search_radius,
+            "on_degenerate": on_degenerate,
+        }
         self._core = self._build(None)
-
-    @staticmethod
-    def _check_feature_management(value: Any) -> dict | None:
-        if value is False or value is None:
-            return None
-        if value is True:
-            return {}
-        if not isinstance(value, dict) or set(value) - set(_FEATURE_MANAGEMENT):
-            raise ValueError(f"feature_management: expected True, False or a dict with keys among {tuple(_FEATURE_MANAGEMENT)}, got {value!r}")
-        return {k: as_float(v, f"feature_management[{k!r}]") for k, v in value.items()}
+        # The parameters as the core read them (plain Python types, defaults filled in).
+        for key, value in self._core.parameters.items():
+            if key in self._params:
+                setattr(self, key, value)
 
     def _models(self, log: Log | None) -> dict:
         """The models in force: explicit arguments, else the log's, else the paper preset's."""
@@ -98,14 +94,14 @@ class _ParticleFilter:
             return from_log if log is not None else default
 
         return {
-            "motion_noise": [float(v) for v in pick(self.motion_noise, log and log.motion_noise, _DEFAULT_MOTION_NOISE)],
-            "observation_noise": [float(v) for v in pick(self.observation_noise, log and log.observation_noise, _DEFAULT_OBSERVATION_NOISE)],
-            "wheelbase": float(pick(self.wheelbase, log and log.wheelbase, _DEFAULT_WHEELBASE)),
-            "start_pose": [float(v) for v in pick(self.start_pose, log and log.start_pose, np.zeros(3))],
+            "motion_noise": [float(v) for v in pick(self.motion_noise, log and log.motion_noise, _PAPER["motion_noise"])],
+            "observation_noise": [float(v) for v in pick(self.observation_noise, log and log.observation_noise, _PAPER["observation_noise"])],
+            "wheelbase": float(pick(self.wheelbase, log and log.wheelbase, _PAPER["wheelbase"])),
+            "start_pose": [float(v) for v in pick(self.start_pose, log and log.start_pose, _DEFAULTS["start_pose"])],
             "motion_model": log.motion_model if log is not None else "bicycle",
             "motion_params": dict(log.motion_params) if log is not None else {},
-            "max_range": log.max_range if log is not None else _DEFAULT_MAX_RANGE,
-            "field_of_view": log.field_of_view if log is not None else np.pi / 2,
+            "max_range": log.max_range if log is not None else _PAPER["max_range"],
+            "field_of_view": log.field_of_view if log is not None else Log.field_of_view,
         }
 
     def _build(self, log: Log | None) -> Any:
@@ -113,33 +109,21 @@ class _ParticleFilter:
 
     def _core_from_models(self, m: dict) -> Any:
         self._models_in_force = m
-        management = None
-        if self.feature_management is not None:
-            fm = {**_FEATURE_MANAGEMENT, "max_range": m["max_range"], "field_of_view": m["field_of_view"], **self.feature_management}
-            management = [float(fm[k]) for k in _FEATURE_MANAGEMENT]
+        params = {
+            **self._params,
+            "motion_noise": m["motion_noise"],
+            "observation_noise": m["observation_noise"],
+            "start_pose": m["start_pose"],
+            "optimizer": None if self.optimizer is None else self.optimizer._core,
+        }
         return _core.ParticleFilter(
             self._algorithm,
-            self.n_particles,
-            self.seed,
-            self.resampling,
-            self.neff_threshold,
-            m["motion_noise"],
-            m["observation_noise"],
-            m["wheelbase"],
-            m["start_pose"],
-            self.weighting,
-            self.n_threads,
-            None if self.optimizer is None else self.optimizer._core,
-            self.swarm_fitness,
+            params,
             m["motion_model"],
+            m["wheelbase"],
             m["motion_params"],
-            self.data_association,
-            self.gate_reject,
-            self.gate_augment,
-            self.new_landmark_log_likelihood,
-            management,
-            self.search_radius,
-            self.on_degenerate,
+            m["max_range"],
+            m["field_of_view"],
         )
 
     # -- pickling and copying ------------------------------------------------------------

@@ -38,7 +38,7 @@ pub mod fastslam;
 pub mod log;
 pub mod math;
 pub mod models;
-mod names;
+pub mod names;
 pub mod nees;
 mod parallel;
 pub mod resampling;

@@ -16,6 +16,7 @@ use crate::convert::{
     point_array, pose_array, vector,
 };
 use crate::errors::{value_error, IntoPyResult};
+use crate::params::Params;
 
 fn proposal(name: &str) -> PyResult<Proposal> {
     match name {
@@ -31,6 +32,127 @@ fn proposal(name: &str) -> PyResult<Proposal> {
 #[pyclass(name = "ParticleFilter", module = "lsoslam._core")]
 pub struct PyParticleFilter {
     inner: ParticleFilter<VehicleModel>,
+    parameters: Py<PyDict>,
+}
+
+/// The filter's configuration, every parameter read through `p` with the core's default.
+fn filter_config(
+    proposal: Proposal,
+    p: &mut Params<'_>,
+    max_range: f64,
+    field_of_view: f64,
+) -> PyResult<FilterConfig> {
+    let d = FilterConfig::new(proposal);
+    let ml = MaximumLikelihood::default();
+    let sigma = |n: &lsoslam_core::Noise2| [n.sigma()[0], n.sigma()[1]];
+    let start = d.start_pose();
+    let n_particles = p.int("n_particles", d.n_particles())?;
+    let seed = p.seed(d.seed())?;
+    let resampling: ResamplingScheme = p.choice("resampling", d.resampling())?;
+    let neff_threshold = p.number("neff_threshold", d.neff_threshold())?;
+    let motion_noise = p.numbers("motion_noise", sigma(&d.motion_noise()))?;
+    let observation_noise = p.numbers("observation_noise", sigma(&d.observation_noise()))?;
+    let start_pose = p.numbers("start_pose", [start[0], start[1], start[2]])?;
+    let threads: Option<usize> = p.get("n_threads", d.threads(), "an integer >= 1 or None")?;
+    let weighting: Weighting = p.choice("weighting", d.weighting())?;
+    let optimizer = p
+        .object("optimizer")?
+        .map(|o| crate::optimizer::swarm_step(&o))
+        .transpose()?;
+    let swarm_fitness = p.choice("swarm_fitness", d.swarm_fitness())?;
+    let association: String = p.get("data_association", "known".to_owned(), "a string")?;
+    let gate_reject = p.number("gate_reject", ml.gate_reject)?;
+    let gate_augment = p.number("gate_augment", ml.gate_augment)?;
+    let new_landmark_log_likelihood: Option<f64> = p.get(
+        "new_landmark_log_likelihood",
+        ml.new_landmark_log_likelihood,
+        "a real number or None",
+    )?;
+    let search_radius = p.number("search_radius", ml.search_radius)?;
+    let management = feature_management(p, max_range, field_of_view)?;
+    let on_degenerate: OnDegenerate = p.choice("on_degenerate", d.on_degenerate())?;
+    let config = d
+        .with_n_particles(n_particles)
+        .and_then(|c| c.with_neff_threshold(neff_threshold))
+        .and_then(|c| c.with_motion_noise(motion_noise[0], motion_noise[1]))
+        .and_then(|c| c.with_observation_noise(observation_noise[0], observation_noise[1]))
+        .and_then(|c| c.with_start_pose(Pose::new(start_pose[0], start_pose[1], start_pose[2])))
+        .and_then(|c| c.with_threads(threads))
+        .py_err()?
+        .with_seed(seed)
+        .with_resampling(resampling)
+        .with_weighting(weighting)
+        .with_optimizer(optimizer)
+        .with_swarm_fitness(swarm_fitness)
+        .with_on_degenerate(on_degenerate);
+    // The association's parameters are checked whichever association is chosen, so a wrong
+    // value is never silently ignored.
+    let ml = MaximumLikelihood {
+        new_landmark_log_likelihood,
+        search_radius,
+        ..MaximumLikelihood::new(gate_reject, gate_augment)
+    };
+    ml.validate().py_err()?;
+    let config = match association.as_str() {
+        "known" => config,
+        "ml" => config.with_ml_association(ml).py_err()?,
+        other => {
+            return Err(value_error(format!(
+                "data_association: expected \"known\" or \"ml\", got {other:?}"
+            )))
+        }
+    };
+    config.with_feature_management(management).py_err()
+}
+
+/// `feature_management`: False or None (off), True (the defaults for this sensor) or a dict
+/// overriding some of `max_range`, `field_of_view`, `initial`, `seen`, `missed`,
+/// `delete_below`.
+fn feature_management(
+    p: &mut Params<'_>,
+    max_range: f64,
+    field_of_view: f64,
+) -> PyResult<Option<FeatureManagement>> {
+    let expected = "feature_management: expected True, False or a dict with keys among \
+                    max_range, field_of_view, initial, seen, missed, delete_below";
+    let Some(value) = p.object("feature_management")? else {
+        return Ok(None);
+    };
+    let mut fm = FeatureManagement::new(max_range, field_of_view);
+    if let Ok(flag) = value.cast::<pyo3::types::PyBool>() {
+        let on = flag.is_true();
+        p.record("feature_management", on)?;
+        return Ok(on.then_some(fm));
+    }
+    let dict = value.cast::<PyDict>().map_err(|_| {
+        value_error(format!(
+            "{expected}, got {}",
+            value.repr().map(|r| r.to_string()).unwrap_or_default()
+        ))
+    })?;
+    let mut q = Params::reading(dict.clone());
+    fm.max_range = q.number("max_range", fm.max_range)?;
+    fm.field_of_view = q.number("field_of_view", fm.field_of_view)?;
+    fm.initial = q.number("initial", fm.initial)?;
+    fm.seen = q.number("seen", fm.seen)?;
+    fm.missed = q.number("missed", fm.missed)?;
+    fm.delete_below = q.number("delete_below", fm.delete_below)?;
+    q.finish("feature_management")?;
+    p.record("feature_management", q.values())?;
+    Ok(Some(fm))
+}
+
+/// The core's default parameters of the particle filter `algorithm`, by name.
+#[pyfunction]
+pub fn filter_defaults<'py>(py: Python<'py>, algorithm: &str) -> PyResult<Bound<'py, PyDict>> {
+    let mut p = Params::defaults(py);
+    filter_config(
+        proposal(algorithm)?,
+        &mut p,
+        f64::INFINITY,
+        std::f64::consts::TAU,
+    )?;
+    Ok(p.values())
 }
 
 fn report_dict<'py>(py: Python<'py>, report: &UpdateReport) -> PyResult<Bound<'py, PyDict>> {
@@ -45,91 +167,38 @@ fn report_dict<'py>(py: Python<'py>, report: &UpdateReport) -> PyResult<Bound<'p
 
 #[pymethods]
 impl PyParticleFilter {
+    /// A filter of `algorithm` (`"fastslam1"` or `"fastslam2"`) with `params` (missing ones
+    /// take the core's defaults), over the named vehicle model; `max_range` and
+    /// `field_of_view` are the sensor's, the defaults of feature management.
     #[new]
-    #[pyo3(signature = (algorithm, n_particles, seed, resampling, neff_threshold, motion_noise, observation_noise, wheelbase, start_pose, weighting, threads=None, optimizer=None, swarm_fitness="likelihood", motion_model="bicycle", motion_params=None, data_association="known", gate_reject=4.0, gate_augment=25.0, new_landmark_log_likelihood=None, feature_management=None, search_radius=10.0, on_degenerate="reset"))]
-    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (algorithm, params, motion_model, wheelbase, motion_params=None, max_range=f64::INFINITY, field_of_view=std::f64::consts::TAU))]
     fn new(
         algorithm: &str,
-        n_particles: usize,
-        seed: u64,
-        resampling: &str,
-        neff_threshold: f64,
-        motion_noise: [f64; 2],
-        observation_noise: [f64; 2],
-        wheelbase: f64,
-        start_pose: [f64; 3],
-        weighting: &str,
-        threads: Option<usize>,
-        optimizer: Option<&Bound<'_, PyAny>>,
-        swarm_fitness: &str,
+        params: Bound<'_, PyDict>,
         motion_model: &str,
+        wheelbase: f64,
         motion_params: Option<&Bound<'_, PyDict>>,
-        data_association: &str,
-        gate_reject: f64,
-        gate_augment: f64,
-        new_landmark_log_likelihood: Option<f64>,
-        feature_management: Option<[f64; 6]>,
-        search_radius: f64,
-        on_degenerate: &str,
+        max_range: f64,
+        field_of_view: f64,
     ) -> PyResult<Self> {
-        let optimizer = match optimizer {
-            Some(o) if !o.is_none() => Some(crate::optimizer::swarm_step(o)?),
-            _ => None,
-        };
-        let config = FilterConfig::new(proposal(algorithm)?)
-            .with_n_particles(n_particles)
-            .and_then(|c| c.with_neff_threshold(neff_threshold))
-            .and_then(|c| c.with_motion_noise(motion_noise[0], motion_noise[1]))
-            .and_then(|c| c.with_observation_noise(observation_noise[0], observation_noise[1]))
-            .and_then(|c| c.with_start_pose(Pose::new(start_pose[0], start_pose[1], start_pose[2])))
-            .and_then(|c| c.with_threads(threads))
-            .py_err()?
-            .with_seed(seed)
-            .with_resampling(resampling.parse::<ResamplingScheme>().py_err()?)
-            .with_weighting(weighting.parse::<Weighting>().py_err()?)
-            .with_optimizer(optimizer)
-            .with_swarm_fitness(swarm_fitness.parse().py_err()?);
-        let config = match data_association {
-            "known" => config,
-            "ml" => config
-                .with_ml_association(MaximumLikelihood {
-                    new_landmark_log_likelihood,
-                    search_radius,
-                    ..MaximumLikelihood::new(gate_reject, gate_augment)
-                })
-                .py_err()?,
-            other => {
-                return Err(value_error(format!(
-                    "data_association: expected \"known\" or \"ml\", got {other:?}"
-                )))
-            }
-        };
-        let management = feature_management.map(
-            |[max_range, field_of_view, initial, seen, missed, delete_below]| FeatureManagement {
-                max_range,
-                field_of_view,
-                initial,
-                seen,
-                missed,
-                delete_below,
-            },
-        );
-        let on_degenerate = match on_degenerate {
-            "reset" => OnDegenerate::Reset,
-            "raise" => OnDegenerate::Raise,
-            other => {
-                return Err(value_error(format!(
-                    "on_degenerate: expected \"reset\" or \"raise\", got {other:?}"
-                )))
-            }
-        };
-        let config = config
-            .with_feature_management(management)
-            .py_err()?
-            .with_on_degenerate(on_degenerate);
+        let mut p = Params::reading(params);
+        let config = filter_config(proposal(algorithm)?, &mut p, max_range, field_of_view)?;
+        p.finish("the particle filters")?;
         let model = crate::models::vehicle_model(motion_model, wheelbase, motion_params)?;
         let inner = ParticleFilter::new(config, model).py_err()?;
-        Ok(Self { inner })
+        Ok(Self {
+            inner,
+            parameters: p.values().unbind(),
+        })
+    }
+
+    /// Every parameter as the core read it (defaults filled in).
+    #[getter]
+    fn parameters<'py>(&self, py: Python<'py>) -> Bound<'py, PyDict> {
+        self.parameters
+            .bind(py)
+            .copy()
+            .unwrap_or_else(|_| PyDict::new(py))
     }
 
     /// Predicts through one control step `[speed, steer]` of `dt` seconds.

@@ -2,6 +2,7 @@
 //! assemble their own filters. Each mirrors one core function.
 
 use lsoslam_core::fastslam::{landmark_ekf, Landmark};
+use lsoslam_core::names::Named;
 use lsoslam_core::{
     wrap_angle, Control, Measurement, MotionModel, ObservationModel, Point, Pose, RangeBearing,
     ResamplingScheme, VehicleModel,

@@ -8,6 +8,7 @@ mod filter;
 mod kernels;
 mod models;
 mod optimizer;
+mod params;
 mod simulator;
 
 use pyo3::prelude::*;
@@ -24,6 +25,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m.py().get_type::<errors::DegenerateWeightsError>(),
     )?;
     m.add_class::<filter::PyParticleFilter>()?;
+    m.add_function(wrap_pyfunction!(filter::filter_defaults, m)?)?;
     m.add_class::<ekf_slam::PyEkfSlam>()?;
     m.add_function(wrap_pyfunction!(ekf_slam::pcrb, m)?)?;
     m.add_class::<optimizer::PySwarmOptimizer>()?;

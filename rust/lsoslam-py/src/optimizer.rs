@@ -11,10 +11,11 @@ use lsoslam_core::swarm::{objectives, IterationState, Minimum, Observer};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyReadonlyArray1, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict};
+use pyo3::types::PyDict;
 
 use crate::convert::array1;
 use crate::errors::{value_error, IntoPyResult};
+use crate::params::Params;
 
 /// The optimisers by name: the core's, in the order the docs list them.
 const OPTIMIZERS: [&str; 3] = ["lso", "gfa", "pso"];
@@ -23,6 +24,7 @@ const OPTIMIZERS: [&str; 3] = ["lso", "gfa", "pso"];
 #[pyclass(name = "SwarmOptimizer", module = "lsoslam._core", frozen)]
 pub struct PySwarmOptimizer {
     pub step: SwarmStep,
+    parameters: Py<PyDict>,
 }
 
 /// The swarm step a Python optimiser object stands for.
@@ -35,75 +37,6 @@ pub fn swarm_step(obj: &Bound<'_, PyAny>) -> PyResult<SwarmStep> {
     }
 }
 
-/// Reads an optimiser's parameters from a dict, or (with `dict = None`) records the
-/// defaults it is asked for, so that one description serves both.
-struct Params<'py> {
-    dict: Option<Bound<'py, PyDict>>,
-    defaults: Bound<'py, PyDict>,
-    used: Vec<String>,
-}
-
-impl<'py> Params<'py> {
-    fn get<T>(&mut self, name: &str, default: T, expected: &str) -> PyResult<T>
-    where
-        T: for<'a> FromPyObject<'a, 'py> + IntoPyObject<'py> + Clone,
-    {
-        self.used.push(name.to_owned());
-        let Some(dict) = &self.dict else {
-            self.defaults.set_item(name, default.clone())?;
-            return Ok(default);
-        };
-        match dict.get_item(name)? {
-            None => Ok(default),
-            Some(v) if v.is_instance_of::<PyBool>() => Err(value_error(format!(
-                "{name}: expected {expected}, got {}",
-                v.repr()?
-            ))),
-            Some(v) => v.extract::<T>().map_err(|_| {
-                let shown = v.repr().map(|r| r.to_string()).unwrap_or_default();
-                value_error(format!("{name}: expected {expected}, got {shown}"))
-            }),
-        }
-    }
-
-    fn int(&mut self, name: &str, default: usize) -> PyResult<usize> {
-        self.get(name, default, "an integer >= 0")
-    }
-
-    fn seed(&mut self, default: u64) -> PyResult<u64> {
-        self.get("seed", default, "an integer in [0, 2**64)")
-    }
-
-    fn number(&mut self, name: &str, default: f64) -> PyResult<f64> {
-        self.get(name, default, "a real number")
-    }
-
-    fn choice<T: std::str::FromStr<Err = lsoslam_core::Error>>(
-        &mut self,
-        name: &str,
-        default: &str,
-    ) -> PyResult<T> {
-        let text: String = self.get(name, default.to_owned(), "a string")?;
-        text.parse::<T>().py_err()
-    }
-
-    /// Rejects keys that no parameter read.
-    fn finish(&self, optimizer: &str) -> PyResult<()> {
-        if let Some(dict) = &self.dict {
-            for key in dict.keys() {
-                let key: String = key.extract()?;
-                if !self.used.contains(&key) {
-                    return Err(value_error(format!(
-                        "{key}: not a parameter of the {optimizer} optimizer (expected one of {:?})",
-                        self.used
-                    )));
-                }
-            }
-        }
-        Ok(())
-    }
-}
-
 /// Every optimiser's parameters, read through `p` with the core's defaults.
 fn build(name: &str, p: &mut Params<'_>) -> PyResult<SwarmStep> {
     let step = match name {
@@ -112,8 +45,8 @@ fn build(name: &str, p: &mut Params<'_>) -> PyResult<SwarmStep> {
             let config = LsoConfig {
                 n_lions: p.int("n_lions", d.n_lions)?,
                 iterations: p.int("iterations", d.iterations)?,
-                mode: p.choice("mode", d.mode.name())?,
-                variant: p.choice("variant", d.variant.name())?,
+                mode: p.choice("mode", d.mode)?,
+                variant: p.choice("variant", d.variant)?,
                 adult_fraction: p.number("adult_fraction", d.adult_fraction)?,
                 step_fraction: p.number("step_fraction", d.step_fraction)?,
                 crossover: p.number("crossover", d.crossover)?,
@@ -154,20 +87,16 @@ fn build(name: &str, p: &mut Params<'_>) -> PyResult<SwarmStep> {
             )))
         }
     };
-    p.finish(name)?;
+    p.finish(&format!("the {name} optimizer"))?;
     Ok(step)
 }
 
 /// The core's default parameters of optimiser `name`, in the order they are read.
 #[pyfunction]
 pub fn optimizer_defaults<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
-    let mut params = Params {
-        dict: None,
-        defaults: PyDict::new(py),
-        used: Vec::new(),
-    };
+    let mut params = Params::defaults(py);
     build(name, &mut params)?;
-    Ok(params.defaults)
+    Ok(params.values())
 }
 
 /// The names of the core's optimisers.
@@ -227,15 +156,22 @@ fn minimum_dict<'py>(py: Python<'py>, m: Minimum) -> PyResult<Bound<'py, PyDict>
 impl PySwarmOptimizer {
     /// Optimiser `name` with `params` (missing ones take the core's defaults).
     #[new]
-    fn new(py: Python<'_>, name: &str, params: Bound<'_, PyDict>) -> PyResult<Self> {
-        let mut p = Params {
-            dict: Some(params),
-            defaults: PyDict::new(py),
-            used: Vec::new(),
-        };
+    fn new(name: &str, params: Bound<'_, PyDict>) -> PyResult<Self> {
+        let mut p = Params::reading(params);
+        let step = build(name, &mut p)?;
         Ok(Self {
-            step: build(name, &mut p)?,
+            step,
+            parameters: p.values().unbind(),
         })
+    }
+
+    /// Every parameter as the core read it (defaults filled in).
+    #[getter]
+    fn parameters<'py>(&self, py: Python<'py>) -> Bound<'py, PyDict> {
+        self.parameters
+            .bind(py)
+            .copy()
+            .unwrap_or_else(|_| PyDict::new(py))
     }
 
     /// The optimiser's short name.

@@ -12,6 +12,7 @@ use nalgebra::Matrix2;
 use super::map::grid::GridIndex;
 use super::map::LandmarkMap;
 use super::particle::Particle;
+use crate::error::{Error, Result};
 use crate::models::ObservationModel;
 use crate::{Measurement, Pose};
 
@@ -85,8 +86,46 @@ pub struct MaximumLikelihood {
 /// Default candidate radius of maximum-likelihood association (m).
 pub const DEFAULT_SEARCH_RADIUS: f64 = 10.0;
 
-impl MaximumLikelihood {
+impl Default for MaximumLikelihood {
     /// Bailey's gates (4 and 25), the default new-landmark likelihood and search radius.
+    fn default() -> Self {
+        Self::new(4.0, 25.0)
+    }
+}
+
+impl MaximumLikelihood {
+    /// Checks the parameters: finite `0 < gate_reject <= gate_augment`, a finite
+    /// new-landmark log-likelihood if given, a finite `search_radius > 0`.
+    pub fn validate(&self) -> Result<()> {
+        let (r, a) = (self.gate_reject, self.gate_augment);
+        if !(r.is_finite() && a.is_finite() && 0.0 < r && r <= a) {
+            return Err(Error::param(
+                "gates",
+                "finite 0 < gate_reject <= gate_augment",
+                format!("{r}, {a}"),
+            ));
+        }
+        if self
+            .new_landmark_log_likelihood
+            .is_some_and(|v| !v.is_finite())
+        {
+            return Err(Error::param(
+                "new_landmark_log_likelihood",
+                "a finite number",
+                format!("{:?}", self.new_landmark_log_likelihood),
+            ));
+        }
+        if !(self.search_radius.is_finite() && self.search_radius > 0.0) {
+            return Err(Error::param(
+                "search_radius",
+                "a finite distance > 0 (m)",
+                self.search_radius,
+            ));
+        }
+        Ok(())
+    }
+
+    /// The gates given, the default new-landmark likelihood and search radius.
     pub fn new(gate_reject: f64, gate_augment: f64) -> Self {
         Self {
             gate_reject,

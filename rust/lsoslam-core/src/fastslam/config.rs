@@ -131,27 +131,9 @@ impl FilterConfig {
         self
     }
 
-    /// Maximum-likelihood association (`0 < gate_reject <= gate_augment`, finite; a
-    /// new-landmark log-likelihood, if given, finite).
+    /// Maximum-likelihood association (see [`MaximumLikelihood::validate`]).
     pub fn with_ml_association(mut self, ml: MaximumLikelihood) -> Result<Self> {
-        let (r, a) = (ml.gate_reject, ml.gate_augment);
-        if !(r.is_finite() && a.is_finite() && 0.0 < r && r <= a) {
-            return Err(Error::param(
-                "gates",
-                "finite 0 < gate_reject <= gate_augment",
-                format!("{r}, {a}"),
-            ));
-        }
-        if ml
-            .new_landmark_log_likelihood
-            .is_some_and(|v| !v.is_finite())
-        {
-            return Err(Error::param(
-                "new_landmark_log_likelihood",
-                "a finite number",
-                format!("{:?}", ml.new_landmark_log_likelihood),
-            ));
-        }
+        ml.validate()?;
         self.data_association = DataAssociation::MaximumLikelihood(ml);
         Ok(self)
     }
@@ -240,6 +222,13 @@ impl FilterConfig {
 
     /// Sets the assumed sensor noise std. devs (each finite, > 0).
     pub fn with_observation_noise(mut self, range: f64, bearing: f64) -> Result<Self> {
+        if !(range > 0.0 && bearing > 0.0) {
+            return Err(Error::param(
+                "observation_noise",
+                "two finite standard deviations > 0",
+                format!("[{range}, {bearing}]"),
+            ));
+        }
         let noise = Noise2::new("observation_noise", range, bearing)?;
         if !noise.is_positive() {
             return Err(Error::param(
@@ -274,7 +263,7 @@ impl FilterConfig {
     /// Sets the number of worker threads (>= 1), or `None` for rayon's global pool.
     pub fn with_threads(mut self, threads: Option<usize>) -> Result<Self> {
         if threads == Some(0) {
-            return Err(Error::param("threads", "an integer >= 1 or None", 0));
+            return Err(Error::param("n_threads", "an integer >= 1 or None", 0));
         }
         self.threads = threads;
         Ok(self)
