@@ -56,7 +56,7 @@ class _ParticleFilter:
         on_degenerate: str = _DEFAULTS["on_degenerate"],
     ) -> None:
         if optimizer is not None and not isinstance(optimizer, SwarmOptimizer):
-            raise ValueError(f"optimizer: expected an lsoslam swarm optimizer (LsoOptimizer, GfaOptimizer, PsoOptimizer) or None, got {type(optimizer).__name__}")
+            raise ValueError(f"optimizer: expected an lsoslam.SwarmOptimizer (LsoOptimizer, PsoOptimizer, ...) or None, got {type(optimizer).__name__}")
         # The models: None means "the log's" (the paper preset's without a log).
         self.motion_noise = None if motion_noise is None else as_array(motion_noise, "motion_noise", (2,))
         self.observation_noise = None if observation_noise is None else as_array(observation_noise, "observation_noise", (2,))

@@ -55,8 +55,10 @@ class SwarmOptimizer:
     name: ClassVar[str] = ""
 
     def __init__(self, **params: Any) -> None:
-        self._params = dict(params)
-        self._core = _core.SwarmOptimizer(self.name, self._params)
+        core = _core.SwarmOptimizer(self.name, params)
+        object.__setattr__(self, "_core", core)
+        # The values as the core read them: plain Python numbers, defaults filled in.
+        object.__setattr__(self, "_params", core.parameters)
 
     @classmethod
     def defaults(cls) -> dict:
@@ -65,14 +67,17 @@ class SwarmOptimizer:
 
     @property
     def parameters(self) -> dict:
-        """The parameters this optimiser was built with (unset ones at their defaults)."""
-        return {**self.defaults(), **self._params}
+        """Every parameter of this optimiser as the core read it."""
+        return dict(self._params)
 
     def __getattr__(self, key: str) -> Any:
         params = self.__dict__.get("_params")
-        if params is not None and key in self.defaults():
-            return params.get(key, self.defaults()[key])
+        if params is not None and key in params:
+            return params[key]
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {key!r}")
+
+    def __setattr__(self, key: str, value: Any) -> None:
+        raise AttributeError(f"{type(self).__name__} is immutable: build a new one with {key}={value!r}")
 
     def minimize(
         self,
@@ -119,6 +124,12 @@ class SwarmOptimizer:
 
     def __setstate__(self, state: dict) -> None:
         SwarmOptimizer.__init__(self, **state)
+
+    def __copy__(self) -> SwarmOptimizer:
+        return self
+
+    def __deepcopy__(self, memo: dict) -> SwarmOptimizer:
+        return self
 
     def __eq__(self, other: object) -> bool:
         return type(other) is type(self) and other.parameters == self.parameters  # type: ignore[attr-defined]

@@ -32,7 +32,7 @@ pub fn swarm_step(obj: &Bound<'_, PyAny>) -> PyResult<SwarmStep> {
     match obj.cast::<PySwarmOptimizer>() {
         Ok(o) => Ok(o.get().step.clone()),
         Err(_) => Err(value_error(
-            "optimizer: expected an lsoslam swarm optimizer (LsoOptimizer, GfaOptimizer, PsoOptimizer) or None",
+            "optimizer: expected an lsoslam.SwarmOptimizer (LsoOptimizer, PsoOptimizer, ...) or None",
         )),
     }
 }

@@ -235,11 +235,13 @@ fn masses_from_fitness(fitness: &[f64]) -> Vec<f64> {
     if best.partial_cmp(&worst) != Some(std::cmp::Ordering::Greater) {
         return vec![1.0; fitness.len()];
     }
+    // Halves keep the range finite when best - worst would overflow.
+    let range = best / 2.0 - worst / 2.0;
     fitness
         .iter()
         .map(|&f| {
             if f.is_finite() {
-                (f - worst) / (best - worst)
+                ((f / 2.0 - worst / 2.0) / range).clamp(0.0, 1.0)
             } else {
                 0.0
             }
@@ -351,5 +353,9 @@ mod tests {
             [0.0, 1.0, 0.0, 0.5]
         );
         assert_eq!(masses_from_fitness(&[2.0, 2.0]), [1.0, 1.0]);
+        assert_eq!(
+            masses_from_fitness(&[-f64::MAX, f64::MAX, 0.0]),
+            [0.0, 1.0, 0.5]
+        );
     }
 }

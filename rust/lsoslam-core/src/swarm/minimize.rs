@@ -7,6 +7,10 @@ use super::{argmax, IterationState, Objective, Observer, Population, PopulationO
 use crate::error::{Error, Result};
 use crate::rng::{stream, Domain};
 
+/// The most coordinates a population of [`minimize`] may hold (800 MB of positions): beyond
+/// it the allocation alone would exhaust a machine's memory.
+pub const MAX_VALUES: usize = 100_000_000;
+
 /// The result of [`minimize`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Minimum {
@@ -55,6 +59,12 @@ pub fn minimize<O: PopulationOptimizer + ?Sized>(
         ));
     }
     let n = optimizer.population_size();
+    if n.checked_mul(dims).is_none_or(|values| values > MAX_VALUES) {
+        return Err(Error::input(
+            "bounds",
+            format!("expected population size x dimensions <= {MAX_VALUES}, got {n} x {dims}"),
+        ));
+    }
     let mut rng = stream(optimizer.seed(), Domain::Optimizer);
     let mut positions: Vec<f64> = (0..n * dims)
         .map(|k| lower[k % dims] + rng.random::<f64>() * (upper[k % dims] - lower[k % dims]))

@@ -7,8 +7,9 @@
 //! variants, where member `i` is particle `i` and its fitness is the likelihood under its
 //! own map.
 //!
-//! Adding an optimiser: one file here implementing [`PopulationOptimizer`], one binding
-//! constructor, one Python registry entry.
+//! Adding an optimiser: one file here implementing [`PopulationOptimizer`], one arm in the
+//! binding's optimiser description, one Python class and one registry entry
+//! (`docs/architecture.md`).
 
 pub mod gfa;
 pub mod lso;

@@ -134,8 +134,16 @@ impl PopulationOptimizer for PsoOptimizer {
             Some((l, h)) => (l.to_vec(), h.to_vec()),
             None => bounding_box(space, best_positions, n, argmax(best_fitness)),
         };
+        // A dimension whose box is not a finite width (non-finite members) does not move.
         let v_max: Vec<f64> = (0..dims)
-            .map(|d| cfg.velocity_fraction * (high[d] - low[d]))
+            .map(|d| {
+                let width = high[d] - low[d];
+                if width.is_finite() && width >= 0.0 {
+                    cfg.velocity_fraction * width
+                } else {
+                    0.0
+                }
+            })
             .collect();
         let mut current = best_positions[..n * dims].to_vec();
         let mut velocity = vec![0.0; n * dims];
@@ -153,7 +161,11 @@ impl PopulationOptimizer for PsoOptimizer {
                     let v = cfg.inertia * velocity[k]
                         + cfg.cognitive * r1 * space.diff(d, best_positions[k], x)
                         + cfg.social * r2 * space.diff(d, global[d], x);
-                    let v = v.clamp(-v_max[d], v_max[d]);
+                    let v = if v.is_finite() {
+                        v.max(-v_max[d]).min(v_max[d])
+                    } else {
+                        0.0
+                    };
                     velocity[k] = v;
                     current[k] = match bounds {
                         Some((l, h)) if !space.circular[d] => (x + v).clamp(l[d], h[d]),
@@ -288,6 +300,54 @@ mod tests {
         let best = argmax(&fitness);
         assert!(fitness[best] > -1e-3, "{}", fitness[best]);
         assert!(positions[3 * best + 2].abs() > 3.0);
+        Ok(())
+    }
+
+    /// Members with non-finite coordinates give a box of no finite width: that dimension
+    /// does not move, nothing panics, and the finite dimensions still improve.
+    #[test]
+    fn non_finite_members_do_not_panic() -> Result<()> {
+        struct Plane;
+        impl Objective for Plane {
+            fn evaluate(&mut self, c: &[f64], owners: &[usize], out: &mut [f64]) {
+                for k in 0..owners.len() {
+                    out[k] = -(c[3 * k] - 1.0).powi(2);
+                }
+            }
+        }
+        let pso = PsoOptimizer::new(PsoConfig::default())?;
+        let mut positions = vec![0.0, f64::NAN, 0.1, 2.0, f64::NAN, 0.2, 3.0, f64::NAN, 0.3];
+        let mut fitness = vec![0.0; 3];
+        Plane.evaluate(&positions, &[0, 1, 2], &mut fitness);
+        let before = fitness.clone();
+        let population = Population {
+            space: &Space::pose(),
+            positions: &mut positions,
+            fitness: &mut fitness,
+            bounds: None,
+            weights: None,
+        };
+        pso.optimize(
+            population,
+            &mut Plane,
+            &mut stream(1, Domain::Optimizer),
+            None,
+        );
+        assert!(fitness.iter().zip(&before).all(|(a, b)| a >= b));
+        assert!(positions.iter().skip(1).step_by(3).all(|v| v.is_nan()));
+        assert!(positions.iter().step_by(3).all(|v| v.is_finite()));
+        Ok(())
+    }
+
+    #[test]
+    fn a_population_too_large_for_memory_is_an_error() -> Result<()> {
+        let pso = PsoOptimizer::new(PsoConfig {
+            swarm_size: 10_000_000,
+            ..PsoConfig::default()
+        })?;
+        let dims = 20_000;
+        let err = pso.minimize(&mut |_, _| {}, &vec![-1.0; dims], &vec![1.0; dims], None);
+        assert!(matches!(err, Err(crate::Error::InvalidInput { .. })));
         Ok(())
     }
 
