@@ -8,12 +8,13 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from ._validate import as_array, as_choice, as_float, as_noise, as_observations
+from ._validate import as_array, as_float, as_observations
 from .log import Log
 from .result import RunResult
 
 # Models assumed when the filter is stepped without a log: the paper preset's.
 _PAPER = _core.sim_config("paper", None)
+_DEFAULTS = _core.ekf_slam_defaults()
 
 __all__ = ["EkfSlam"]
 
@@ -60,17 +61,19 @@ class EkfSlam:
         observation_noise: Any = None,
         wheelbase: float | None = None,
         start_pose: Any = None,
-        data_association: str = "known",
-        gate_reject: float = 4.0,
-        gate_augment: float = 25.0,
+        data_association: str = _DEFAULTS["data_association"],
+        gate_reject: float = _DEFAULTS["gate_reject"],
+        gate_augment: float = _DEFAULTS["gate_augment"],
     ) -> None:
-        self.motion_noise = None if motion_noise is None else as_noise(motion_noise, "motion_noise", positive=False)
-        self.observation_noise = None if observation_noise is None else as_noise(observation_noise, "observation_noise", positive=True)
-        self.wheelbase = None if wheelbase is None else as_float(wheelbase, "wheelbase", low=0.0, low_open=True)
+        # The models: None means "the log's" (the paper preset's without a log); the core
+        # checks every value.
+        self.motion_noise = None if motion_noise is None else as_array(motion_noise, "motion_noise", (2,))
+        self.observation_noise = None if observation_noise is None else as_array(observation_noise, "observation_noise", (2,))
+        self.wheelbase = None if wheelbase is None else as_float(wheelbase, "wheelbase")
         self.start_pose = None if start_pose is None else as_array(start_pose, "start_pose", (3,))
-        self.data_association = as_choice(data_association, "data_association", ("known", "ml"))
-        self.gate_reject = as_float(gate_reject, "gate_reject", low=0.0, low_open=True)
-        self.gate_augment = as_float(gate_augment, "gate_augment", low=self.gate_reject)
+        self.data_association = data_association
+        self.gate_reject = gate_reject
+        self.gate_augment = gate_augment
         self._core = self._build(None)
 
     def _build(self, log: Log | None) -> Any:
@@ -86,9 +89,7 @@ class EkfSlam:
             [float(v) for v in pick(self.start_pose, log and log.start_pose, np.zeros(3))],
             log.motion_model if log is not None else "bicycle",
             dict(log.motion_params) if log is not None else {},
-            self.data_association,
-            self.gate_reject,
-            self.gate_augment,
+            {"data_association": self.data_association, "gate_reject": self.gate_reject, "gate_augment": self.gate_augment},
         )
 
     def run(self, log: Log) -> RunResult:

@@ -2,6 +2,7 @@
 
 use lsoslam_core::bounds::{pcrb as core_pcrb, TrueRun};
 use lsoslam_core::ekf_slam::{EkfAssociation, EkfSlam, EkfUpdateReport};
+use lsoslam_core::fastslam::MaximumLikelihood;
 use lsoslam_core::{Control, Noise2, Pose, VehicleModel};
 use nalgebra::{DMatrix, DVector};
 use numpy::ndarray::Array2;
@@ -14,9 +15,23 @@ use crate::convert::{
     point_array, points, pose_array, rows, vector,
 };
 use crate::errors::{value_error, IntoPyResult};
+use crate::params::Params;
 
-fn association(name: &str, gate_reject: f64, gate_augment: f64) -> PyResult<EkfAssociation> {
-    match name {
+/// The association, its parameters read through `p` with the core's defaults (Bailey's
+/// gates); the gates are checked whichever association is chosen.
+fn association(p: &mut Params<'_>) -> PyResult<EkfAssociation> {
+    let d = MaximumLikelihood::default();
+    let name: String = p.get(
+        "data_association",
+        "known".to_owned(),
+        "\"known\" or \"ml\"",
+    )?;
+    let gate_reject = p.number("gate_reject", d.gate_reject)?;
+    let gate_augment = p.number("gate_augment", d.gate_augment)?;
+    MaximumLikelihood::new(gate_reject, gate_augment)
+        .validate()
+        .py_err()?;
+    match name.as_str() {
         "known" => Ok(EkfAssociation::Known),
         "ml" => Ok(EkfAssociation::MaximumLikelihood {
             gate_reject,
@@ -26,6 +41,14 @@ fn association(name: &str, gate_reject: f64, gate_augment: f64) -> PyResult<EkfA
             "data_association: expected \"known\" or \"ml\", got {other:?}"
         ))),
     }
+}
+
+/// The core's default parameters of EKF-SLAM (its association's), by name.
+#[pyfunction]
+pub fn ekf_slam_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let mut p = Params::defaults(py);
+    association(&mut p)?;
+    Ok(p.values())
 }
 
 fn noise(name: &'static str, s: [f64; 2]) -> PyResult<Noise2> {
@@ -68,8 +91,10 @@ pub struct PyEkfSlam {
 
 #[pymethods]
 impl PyEkfSlam {
+    /// EKF-SLAM over the named vehicle model with the models in force and `params`
+    /// (`data_association`, `gate_reject`, `gate_augment`; missing ones take the defaults).
     #[new]
-    #[pyo3(signature = (motion_noise, observation_noise, wheelbase, start_pose, motion_model="bicycle", motion_params=None, data_association="known", gate_reject=4.0, gate_augment=25.0))]
+    #[pyo3(signature = (motion_noise, observation_noise, wheelbase, start_pose, motion_model, motion_params, params))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         motion_noise: [f64; 2],
@@ -78,17 +103,18 @@ impl PyEkfSlam {
         start_pose: [f64; 3],
         motion_model: &str,
         motion_params: Option<&Bound<'_, PyDict>>,
-        data_association: &str,
-        gate_reject: f64,
-        gate_augment: f64,
+        params: Bound<'_, PyDict>,
     ) -> PyResult<Self> {
+        let mut p = Params::reading(params);
+        let association = association(&mut p)?;
+        p.finish("EkfSlam")?;
         let model = crate::models::vehicle_model(motion_model, wheelbase, motion_params)?;
         let inner = EkfSlam::new(
             model,
             noise("motion_noise", motion_noise)?,
             noise("observation_noise", observation_noise)?,
             Pose::new(start_pose[0], start_pose[1], start_pose[2]),
-            association(data_association, gate_reject, gate_augment)?,
+            association,
         )
         .py_err()?;
         Ok(Self { inner })

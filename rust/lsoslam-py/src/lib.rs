@@ -27,6 +27,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<filter::PyParticleFilter>()?;
     m.add_function(wrap_pyfunction!(filter::filter_defaults, m)?)?;
     m.add_class::<ekf_slam::PyEkfSlam>()?;
+    m.add_function(wrap_pyfunction!(ekf_slam::ekf_slam_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(ekf_slam::pcrb, m)?)?;
     m.add_class::<optimizer::PySwarmOptimizer>()?;
     m.add_function(wrap_pyfunction!(optimizer::optimizer_defaults, m)?)?;
