@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .log import Log
+from ..log import Log
 
 # Half-angle of the MRCLAM cameras' field of view (rad): bearings reach +-0.575 rad.
 MRCLAM_FIELD_OF_VIEW = 0.6
