@@ -1,0 +1,269 @@
+"""The UTIAS MRCLAM reader (Leung et al., IJRR 2011): one robot of one data set as a unicycle
+:class:`~lsoslam.Log` with known data association and landmark and pose ground truth.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..log import Log
+from ._common import attach, check_increasing, check_integral, noise, read_table, window, wrap
+
+# Half-angle of the MRCLAM cameras' field of view (rad): bearings reach +-0.575 rad.
+MRCLAM_FIELD_OF_VIEW = 0.6
+
+# Noise defaults (standard deviations). See the report in each constant's comment.
+
+# MRCLAM, per control step (odometry row, median dt 0.010 s), [v (m/s), omega (rad/s)].
+# Measured once on Dataset 7, Robot 1: the odometry commands were integrated over 1 s windows
+# and compared with the Vicon ground truth over the same windows (true forward speed = the
+# displacement projected on the mid-window heading / 1 s, true turn rate = unwrapped heading
+# change / 1 s), 893 windows. Residual std: 0.011 m/s and 0.043 rad/s (robust std from the
+# MAD: 0.010 and 0.020; mean offsets +0.005 m/s and +0.004 rad/s). The filters add the noise
+# independently at each step, so a per-second error sigma_1s corresponds to a per-step sigma of
+# sigma_1s * sqrt(1 s / 0.01 s) = 10 sigma_1s: 0.11 m/s and 0.43 rad/s. (Windows of 0.1 s give
+# 0.019 m/s and 0.156 rad/s, i.e. 0.06 and 0.49 per step: the speed error is correlated in
+# time, the turn-rate error is close to white.) Rounded: 0.1 m/s and 0.4 rad/s, near the
+# sigma_v 0.1-0.2 m/s used by public course EKF/FastSLAM code on MRCLAM and somewhat above
+# their sigma_omega 0.2-0.3 rad/s.
+MRCLAM_MOTION_NOISE = (0.1, 0.4)
+
+# MRCLAM, [range (m), bearing (rad)]. Measured once on Dataset 7, Robot 1: the 2,578 landmark
+# measurements against the ground-truth pose (linearly interpolated at the measurement time)
+# and Landmark_Groundtruth.dat. Range residual: median +0.044 m, std 0.125 m, robust std
+# (1.4826 MAD) 0.067 m; bearing residual: median -0.001 rad, std 0.027 rad, robust std
+# 0.018 rad. The robust std, rounded up: (0.07 m, 0.02 rad).
+MRCLAM_OBSERVATION_NOISE = (0.07, 0.02)
+
+_MRCLAM_ROBOT_SUBJECTS = range(1, 6)  # subjects 1..5 are the robots in every MRCLAM data set
+
+
+def load_mrclam(
+    folder: str | os.PathLike,
+    robot: int = 1,
+    *,
+    max_range: float | None = None,
+    start_time: float | None = None,
+    duration: float | None = None,
+    motion_noise=None,
+    observation_noise=None,
+) -> Log:
+    """One robot of a UTIAS MRCLAM data set as a unicycle :class:`~lsoslam.Log`.
+
+    Parameters
+    ----------
+    folder : path
+        A ``MRCLAM_DatasetN`` folder with ``Barcodes.dat``, ``Landmark_Groundtruth.dat``,
+        ``Robot{robot}_Odometry.dat``, ``Robot{robot}_Measurement.dat`` and optionally
+        ``Robot{robot}_Groundtruth.dat``.
+    robot : int
+        Robot number (1..5).
+    max_range : float, optional
+        Drop landmark measurements farther than this (m). Default: keep all, and report the
+        largest measured range rounded up to a whole metre as ``Log.max_range``.
+    start_time, duration : float, optional
+        Keep only the odometry rows in ``[start_time, start_time + duration)`` seconds after
+        the first odometry row (and the measurements inside that window).
+    motion_noise, observation_noise : array_like (2,), optional
+        Override :data:`MRCLAM_MOTION_NOISE` / :data:`MRCLAM_OBSERVATION_NOISE`.
+
+    Returns
+    -------
+    Log
+        ``motion_model="unicycle"``, controls ``[v, omega]``. Odometry row ``k`` is applied over
+        ``dts[k] = t[k+1] - t[k]``; the last row of the file gets the median dt (it is kept, so
+        there is one step per odometry row). ``times`` are the step end times relative to the
+        first kept odometry time (its epoch time is ``metadata["start_time_abs"]``).
+        Observations ``[step, range, bearing, subject]``: measurements of landmark subjects
+        (6..20) only, at most one per landmark per step (the latest), ordered by step then
+        subject. ``landmarks``/``landmark_ids`` from ``Landmark_Groundtruth.dat``.
+        ``true_poses``: the Vicon ground truth linearly interpolated at ``times`` (heading
+        unwrapped, interpolated, rewrapped to [-pi, pi)), held constant outside its time span,
+        or None without a ground-truth file. ``start_pose``: the ground truth at the first
+        kept odometry time, else zeros (``metadata["start_pose_source"]``).
+
+    Measurements before the window start or after its end are dropped only when
+    ``start_time``/``duration`` are given; without them, measurements before the end of the
+    first step go to step 0 and those after the last step to the last step.
+    """
+    if isinstance(robot, bool) or not isinstance(robot, (int, np.integer)) or robot < 1:
+        raise ValueError(f"robot: expected a positive integer, got {robot!r}")
+    folder = Path(folder)
+    p_bar = folder / "Barcodes.dat"
+    p_lm = folder / "Landmark_Groundtruth.dat"
+    p_odo = folder / f"Robot{robot}_Odometry.dat"
+    p_meas = folder / f"Robot{robot}_Measurement.dat"
+    p_gt = folder / f"Robot{robot}_Groundtruth.dat"
+
+    # Barcodes: subject -> barcode.
+    bar, bar_lines = read_table(p_bar, ("subject", "barcode"))
+    subjects = check_integral(p_bar, bar, bar_lines, 0, "subject")
+    barcodes = check_integral(p_bar, bar, bar_lines, 1, "barcode")
+    barcode_to_subject: dict[int, int] = {}
+    seen_subjects: set[int] = set()
+    for s, b, n in zip(subjects.tolist(), barcodes.tolist(), bar_lines.tolist()):
+        if b in barcode_to_subject:
+            raise ValueError(f"{p_bar}:{n}: expected each barcode once, got barcode {b} again")
+        if s in seen_subjects:
+            raise ValueError(f"{p_bar}:{n}: expected each subject once, got subject {s} again")
+        barcode_to_subject[b] = s
+        seen_subjects.add(s)
+
+    # Landmarks: subject x y x_std y_std.
+    lm, lm_lines = read_table(p_lm, ("subject", "x", "y", "x_std", "y_std"))
+    if len(lm) == 0:
+        raise ValueError(f"{p_lm}: expected at least one landmark row, found none")
+    lm_ids = check_integral(p_lm, lm, lm_lines, 0, "subject")
+    for i, (s, n) in enumerate(zip(lm_ids.tolist(), lm_lines.tolist())):
+        if s not in seen_subjects or s in _MRCLAM_ROBOT_SUBJECTS:
+            raise ValueError(
+                f"{p_lm}:{n}: expected a landmark subject listed in {p_bar.name} "
+                f"(not a robot, 1..5), got subject {s}"
+            )
+        if s in lm_ids[:i]:
+            raise ValueError(f"{p_lm}:{n}: expected each landmark subject once, got subject {s} again")
+    landmark_set = set(lm_ids.tolist())
+
+    # Odometry: time v omega, strictly increasing time.
+    odo, odo_lines = read_table(p_odo, ("time", "v", "omega"))
+    if len(odo) == 0:
+        raise ValueError(f"{p_odo}: expected odometry rows, got none")
+    t_all = odo[:, 0]
+    check_increasing(p_odo, t_all, odo_lines)
+    dt_all = np.empty(len(t_all))
+    dt_all[:-1] = np.diff(t_all)
+    median_dt = float(np.median(dt_all[:-1])) if len(t_all) > 1 else 0.01
+    dt_all[-1] = median_dt
+
+    windowed = start_time is not None or duration is not None
+    lo = 0.0 if start_time is None else float(start_time)
+    hi = None if duration is None else lo + float(duration)
+    if duration is not None and not float(duration) > 0:
+        raise ValueError(f"duration: expected a positive number of seconds, got {duration!r}")
+    keep = window(t_all - t_all[0], lo if start_time is not None else None, hi, p_odo)
+    t_start = t_all[keep]
+    dts = dt_all[keep]
+    controls = odo[keep, 1:3]
+    t0 = float(t_start[0])
+    ends_abs = t_start + dts
+    times = ends_abs - t0
+
+    # Measurements: time barcode range bearing.
+    meas, meas_lines = read_table(p_meas, ("time", "barcode", "range", "bearing"))
+    meas_barcodes = check_integral(p_meas, meas, meas_lines, 1, "barcode")
+    order = np.argsort(meas[:, 0], kind="stable")  # the files are sorted; be lenient if not
+    meas, meas_barcodes = meas[order], meas_barcodes[order]
+    subj = np.array([barcode_to_subject.get(b, -1) for b in meas_barcodes.tolist()], dtype=np.int64)
+    is_robot = np.isin(subj, list(_MRCLAM_ROBOT_SUBJECTS))
+    is_landmark = np.isin(subj, list(landmark_set))
+    n_unknown = int((~is_robot & ~is_landmark).sum())
+    m_t, m_r, m_b, m_s = meas[is_landmark, 0], meas[is_landmark, 2], meas[is_landmark, 3], subj[is_landmark]
+    n_landmark_measurements = int(len(m_t))
+
+    inside = np.ones(len(m_t), dtype=bool)
+    if windowed:
+        inside = (m_t >= t0) & (m_t <= ends_abs[-1])
+    n_outside = int((~inside).sum())
+    m_t, m_r, m_b, m_s = m_t[inside], m_r[inside], m_b[inside], m_s[inside]
+
+    n_out_of_range = 0
+    if max_range is not None:
+        max_range = float(max_range)
+        if not max_range > 0:
+            raise ValueError(f"max_range: expected a positive number, got {max_range!r}")
+        near = m_r <= max_range
+        n_out_of_range = int((~near).sum())
+        m_t, m_r, m_b, m_s = m_t[near], m_r[near], m_b[near], m_s[near]
+
+    steps = attach(ends_abs, m_t)
+    # At most one measurement per (step, landmark): the latest. Rows are in time order, so the
+    # last row of each (step, subject) pair wins.
+    key = steps * (int(max(landmark_set)) + 1) + m_s
+    _, last_rev = np.unique(key[::-1], return_index=True)
+    last = len(key) - 1 - last_rev
+    n_duplicates = int(len(key) - len(last))
+    sel = last[np.lexsort((m_s[last], steps[last]))]
+    observations = np.column_stack([steps[sel], m_r[sel], m_b[sel], m_s[sel]]).astype(float)
+    if observations.size == 0:
+        observations = np.zeros((0, 4))
+
+    if max_range is None:
+        max_range = float(math.ceil(observations[:, 1].max())) if len(observations) else 1.0
+
+    # Ground truth.
+    true_poses = None
+    start_pose = np.zeros(3)
+    start_pose_source = "zeros"
+    n_extrapolated = 0
+    has_gt = p_gt.exists()
+    if has_gt:
+        gt, gt_lines = read_table(p_gt, ("time", "x", "y", "theta"))
+        if len(gt) < 2:
+            raise ValueError(f"{p_gt}: expected at least 2 ground-truth rows, got {len(gt)}")
+        check_increasing(p_gt, gt[:, 0], gt_lines)
+        heading = np.unwrap(gt[:, 3])
+
+        def at(t: np.ndarray) -> np.ndarray:
+            return np.column_stack(
+                [
+                    np.interp(t, gt[:, 0], gt[:, 1]),
+                    np.interp(t, gt[:, 0], gt[:, 2]),
+                    wrap(np.interp(t, gt[:, 0], heading)),
+                ]
+            )
+
+        true_poses = at(ends_abs)
+        start_pose = at(np.array([t0]))[0]
+        start_pose_source = "ground_truth"
+        n_extrapolated = int(((ends_abs < gt[0, 0]) | (ends_abs > gt[-1, 0])).sum())
+
+    metadata = {
+        "source": "mrclam",
+        "path": str(folder),
+        "dataset": folder.name,
+        "robot": int(robot),
+        "start_time_abs": t0,
+        "window": (None if start_time is None else float(start_time), None if duration is None else float(duration)),
+        "n_odometry_rows": int(len(odo)),
+        "n_steps": int(len(dts)),
+        "last_step_dt": "median",
+        "median_dt": median_dt,
+        "n_measurement_rows": int(len(meas)),
+        "n_landmark_measurements": n_landmark_measurements,
+        "n_robot_measurements_dropped": int(is_robot.sum()),
+        "n_unknown_barcodes_dropped": n_unknown,
+        "n_outside_window_dropped": n_outside,
+        "n_out_of_range_dropped": n_out_of_range,
+        "n_duplicates_dropped": n_duplicates,
+        "n_observations": int(len(observations)),
+        "has_ground_truth": has_gt,
+        "n_true_poses_extrapolated": n_extrapolated,
+        "start_pose_source": start_pose_source,
+        "noise_source": "measured on MRCLAM Dataset 7 Robot 1 against Vicon ground truth (see lsoslam.datasets)",
+    }
+    return Log(
+        times=times,
+        dts=dts,
+        true_poses=true_poses,
+        controls=controls,
+        true_controls=None,
+        observations=observations,
+        landmarks=lm[:, 1:3],
+        waypoints=np.zeros((0, 2)),
+        start_pose=start_pose,
+        wheelbase=float("nan"),
+        motion_noise=noise(motion_noise, MRCLAM_MOTION_NOISE),
+        observation_noise=noise(observation_noise, MRCLAM_OBSERVATION_NOISE),
+        max_range=max_range,
+        landmark_ids=lm_ids,
+        metadata=metadata,
+        motion_model="unicycle",
+        motion_params={},
+        reference=None,
+        # The camera sees about +-0.58 rad (README of the data); a little margin.
+        field_of_view=MRCLAM_FIELD_OF_VIEW,
+    )
