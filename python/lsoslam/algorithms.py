@@ -157,7 +157,7 @@ _ENTRIES: tuple[Algorithm, ...] = (
     Algorithm("gfa-fastslam2", "GFA-FastSLAM 2.0", "gfa", aliases=("gfa-fs2",), optimizer_name="GfaOptimizer",
               minimize_only=("population",), cost=3.0),
     Algorithm("pso-fastslam2", "PSO-FastSLAM 2.0", "pso", aliases=("pso-fs2",), optimizer_name="PsoOptimizer",
-              minimize_only=("swarm_size",), cost=3.0),
+              minimize_only=("swarm_size",), cost=4.0),
 )
 
 

@@ -106,13 +106,15 @@ impl GfaOptimizer {
         centre: &[f64],
         lambda: f64,
         phi: f64,
+        offset: &mut Vec<f64>,
         out: &mut Vec<f64>,
     ) {
         let start = out.len();
         out.extend_from_slice(row);
         let cand = &mut out[start..];
         // The offset from the member to the centre, over the real dimensions.
-        let mut offset: Vec<f64> = real.iter().map(|&d| centre[d] - row[d]).collect();
+        offset.clear();
+        offset.extend(real.iter().map(|&d| centre[d] - row[d]));
         if offset.len() >= 2 {
             let (s, c) = crate::math::trig::sin_cos(phi);
             let (dx, dy) = (offset[0], offset[1]);
@@ -145,7 +147,7 @@ impl GfaOptimizer {
                 }
             }
         }
-        for (&d, o) in real.iter().zip(&offset) {
+        for (&d, o) in real.iter().zip(offset.iter()) {
             cand[d] = centre[d] - o;
         }
         for d in (0..space.dims()).filter(|&d| space.circular[d]) {
@@ -176,6 +178,9 @@ impl GfaOptimizer {
             return 0;
         }
         let real: Vec<usize> = (0..dims).filter(|&d| !space.circular[d]).collect();
+        let mut offset = Vec::with_capacity(real.len());
+        let mut centre_row = vec![0.0; dims];
+        let mut masses = weights.map(<[f64]>::to_vec).unwrap_or_default();
         let mut evaluations = 0;
         let mut candidates = Vec::with_capacity(dims * n);
         let mut owners = Vec::with_capacity(n);
@@ -183,13 +188,13 @@ impl GfaOptimizer {
         for t in 0..cfg.iterations {
             // A particle set's masses are its weights, fixed during the step; otherwise the
             // masses follow the fitness, so the centre is the best member of the moment.
-            let masses = match weights {
-                Some(w) => w.to_vec(),
-                None => masses_from_fitness(fitness),
-            };
+            if weights.is_none() {
+                masses = masses_from_fitness(fitness);
+            }
             let centre = argmax(&masses);
             let mc = masses[centre].max(f64::MIN_POSITIVE);
-            let c = positions[dims * centre..dims * (centre + 1)].to_vec();
+            centre_row.copy_from_slice(&positions[dims * centre..dims * (centre + 1)]);
+            let c = &centre_row;
             let phi_max = cfg.rotation * (cfg.iterations - t) as f64 / cfg.iterations as f64;
             candidates.clear();
             owners.clear();
@@ -198,7 +203,16 @@ impl GfaOptimizer {
                     cfg.attraction * (1.0 - masses[i] / mc).clamp(0.0, 1.0) * rng.random::<f64>();
                 let phi = phi_max * (2.0 * rng.random::<f64>() - 1.0);
                 let row = &positions[dims * i..dims * (i + 1)];
-                self.candidate(space, &real, row, &c, lambda, phi, &mut candidates);
+                self.candidate(
+                    space,
+                    &real,
+                    row,
+                    c,
+                    lambda,
+                    phi,
+                    &mut offset,
+                    &mut candidates,
+                );
                 if let Some((lo, hi)) = bounds {
                     let cand = &mut candidates[dims * owners.len()..];
                     for &d in &real {
