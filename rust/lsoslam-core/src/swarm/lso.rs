@@ -23,7 +23,8 @@ use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
 
 use super::{
-    argmax, bounding_box, offsets, summarise, Objective, Observer, Population, PopulationOptimizer,
+    argmax, bounding_box, offsets, summarise, Minimum, Objective, Observer, Population,
+    PopulationOptimizer,
 };
 use crate::error::{Error, Result};
 
@@ -100,6 +101,17 @@ impl Default for LsoConfig {
         }
     }
 }
+
+/// The most coordinates one evaluation batch of the king's line search holds (80 MB): the
+/// search has `2 max(n / 2, 1)` candidates of `dims` values per dimension, so it is evaluated
+/// in chunks of at most this many values (at least one candidate each).
+const KING_BATCH_VALUES: usize = 10_000_000;
+
+/// The most candidate coordinates the king's line search of [`LsoMode::Paper`] may build per
+/// iteration in [`PopulationOptimizer::minimize`] (`2 max(n / 2, 1) dims^2`, about a second of
+/// work per iteration): past it `minimize` refuses the problem instead of running for hours.
+/// The filter's swarm step (3 dimensions) is not subject to it.
+pub const MAX_KING_VALUES: usize = 1_000_000_000;
 
 /// The lion swarm optimiser.
 #[derive(Debug, Clone, PartialEq)]
@@ -214,15 +226,30 @@ impl LsoOptimizer {
         &self.config
     }
 
+    /// Candidate coordinates of the king's line search per iteration for a pride of `n` in
+    /// `dims` dimensions (`None` on overflow).
+    fn king_values(n: usize, dims: usize) -> Option<usize> {
+        (n / 2)
+            .max(1)
+            .checked_mul(2)?
+            .checked_mul(dims)?
+            .checked_mul(dims)
+    }
+
     /// Runs the configured iterations (see [`PopulationOptimizer::optimize`]). With
     /// `bounds`, real dimensions are clipped to them and they are the search box; otherwise
-    /// the box is the population's bounding box at each iteration.
+    /// the box is the population's bounding box at each iteration. The king's line search is
+    /// evaluated in batches of at most `king_batch_values` coordinates (at least one
+    /// candidate): every candidate derives from the king's position at the start of the
+    /// phase, and acceptance walks the candidates in order with a strict `>`, so the result
+    /// does not depend on the batch size.
     fn run(
         &self,
         population: Population<'_>,
         objective: &mut dyn Objective,
         rng: &mut dyn Rng,
         mut observer: Option<&mut dyn Observer>,
+        king_batch_values: usize,
     ) -> usize {
         let Population {
             space,
@@ -240,9 +267,13 @@ impl LsoOptimizer {
         }
         let mut evaluations = 0;
         let mut batch = Batch::new(dims);
-        // The king's line search has 2 max(n / 2, 1) points per dimension; every other batch
-        // (either mode) has at most n.
-        let largest = (dims * 2 * (n / 2).max(1)).max(n);
+        // The king's line search has 2 max(n / 2, 1) points per dimension, evaluated
+        // `king_batch` at a time; every other batch (either mode) has at most n.
+        let king_batch = (king_batch_values / dims).max(1);
+        let largest = dims
+            .saturating_mul(2 * (n / 2).max(1))
+            .min(king_batch)
+            .max(n);
         batch.positions.reserve(dims * largest);
         batch.owners.reserve(largest);
         let mut previous_king = positions[argmax(fitness) * dims..][..dims].to_vec();
@@ -307,6 +338,9 @@ impl LsoOptimizer {
                                     d,
                                     clip(d, g[d] + sign * j as f64 * delta),
                                 );
+                                if batch.owners.len() >= king_batch {
+                                    evaluations += batch.accept(objective, positions, fitness);
+                                }
                             }
                         }
                     }
@@ -456,7 +490,35 @@ impl PopulationOptimizer for LsoOptimizer {
         rng: &mut dyn Rng,
         observer: Option<&mut dyn Observer>,
     ) -> usize {
-        self.run(population, objective, rng, observer)
+        self.run(population, objective, rng, observer, KING_BATCH_VALUES)
+    }
+
+    /// [`minimize`](fn@super::minimize), refusing first a problem whose king line
+    /// search (paper mode) would exceed [`MAX_KING_VALUES`] coordinates per iteration.
+    fn minimize(
+        &self,
+        f: &mut dyn FnMut(&[f64], &mut [f64]),
+        lower: &[f64],
+        upper: &[f64],
+        observer: Option<&mut dyn Observer>,
+    ) -> Result<Minimum> {
+        let (n, dims) = (self.config.n_lions, lower.len());
+        if self.config.mode == LsoMode::Paper && self.config.iterations > 0 {
+            let cost = Self::king_values(n, dims);
+            if cost.is_none_or(|c| c > MAX_KING_VALUES) {
+                let cost = cost.map_or_else(|| "more than usize".to_string(), |c| c.to_string());
+                return Err(Error::input(
+                    "n_lions",
+                    format!(
+                        "the paper mode's king line search costs 2 max(n_lions / 2, 1) D^2 \
+                         candidate coordinates per iteration, {cost} for n_lions = {n} and \
+                         bounds of dimension D = {dims}; at most {MAX_KING_VALUES} are allowed \
+                         (use fewer dimensions or lions, or mode=\"original\")"
+                    ),
+                ));
+            }
+        }
+        super::minimize(self, f, lower, upper, observer)
     }
 }
 
@@ -611,6 +673,128 @@ mod tests {
         assert_eq!(fitness, [0.0, -1.0, -2.0]);
         assert!(history.0.is_empty());
         assert_eq!(Space::euclidean(0).diversity(&[], 3), 0.0);
+        Ok(())
+    }
+
+    /// Positions, fitness bits, evaluations and history of one paper-mode run of `run` with
+    /// the king's search evaluated `king_batch_values` coordinates at a time.
+    fn run_batched(
+        space: &Space,
+        bounded: bool,
+        king_batch_values: usize,
+    ) -> (Vec<u64>, Vec<u64>, usize, crate::swarm::History) {
+        let (n, dims) = (11, space.dims());
+        let opt = LsoOptimizer::new(LsoConfig {
+            n_lions: n,
+            iterations: 6,
+            seed: 5,
+            ..LsoConfig::default()
+        })
+        .expect("valid configuration");
+        let mut rng = stream(9, Domain::Optimizer);
+        let mut positions: Vec<f64> = (0..n * dims)
+            .map(|_| rng.random::<f64>() * 4.0 - 2.0)
+            .collect();
+        // A bowl off the origin, so that the king's moves are accepted and rejected alike.
+        let mut objective = |c: &[f64], out: &mut [f64]| {
+            for (k, v) in out.iter_mut().enumerate() {
+                *v = -c[k * dims..(k + 1) * dims]
+                    .iter()
+                    .enumerate()
+                    .map(|(d, x)| (x - 0.3 * d as f64).powi(2))
+                    .sum::<f64>();
+            }
+        };
+        let mut fitness = vec![0.0; n];
+        let owners: Vec<usize> = (0..n).collect();
+        struct Plain<'a>(&'a mut dyn FnMut(&[f64], &mut [f64]));
+        impl Objective for Plain<'_> {
+            fn evaluate(&mut self, c: &[f64], _: &[usize], out: &mut [f64]) {
+                (self.0)(c, out);
+            }
+        }
+        let mut objective = Plain(&mut objective);
+        objective.evaluate(&positions, &owners, &mut fitness);
+        let (lower, upper) = (vec![-2.0; dims], vec![2.0; dims]);
+        let mut history = crate::swarm::History::default();
+        let population = Population {
+            space,
+            positions: &mut positions,
+            fitness: &mut fitness,
+            bounds: bounded.then_some((&lower[..], &upper[..])),
+            weights: None,
+        };
+        let evaluations = opt.run(
+            population,
+            &mut objective,
+            &mut stream(1, Domain::Optimizer),
+            Some(&mut history),
+            king_batch_values,
+        );
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        (bits(&positions), bits(&fitness), evaluations, history)
+    }
+
+    #[test]
+    fn king_search_in_batches_is_bit_identical_to_one_batch() {
+        for (space, bounded) in [
+            (Space::euclidean(5), true),
+            (Space::euclidean(5), false),
+            (Space::pose(), false),
+        ] {
+            let dims = space.dims();
+            let whole = run_batched(&space, bounded, usize::MAX);
+            // One candidate per batch, a batch size that does not divide the search, and the
+            // production limit.
+            for limit in [1, 7 * dims, KING_BATCH_VALUES] {
+                let batched = run_batched(&space, bounded, limit);
+                assert_eq!(batched.0, whole.0, "positions, limit {limit}");
+                assert_eq!(batched.1, whole.1, "fitness, limit {limit}");
+                assert_eq!(batched.2, whole.2, "evaluations, limit {limit}");
+                assert_eq!(batched.3 .0, whole.3 .0, "history, limit {limit}");
+            }
+            // The run moved the pride: the comparison is not between two no-ops.
+            let best: Vec<f64> = whole.3 .0.iter().map(|s| s.best_fitness).collect();
+            assert!(best[best.len() - 1] > best[0], "{best:?}");
+        }
+    }
+
+    #[test]
+    fn minimize_refuses_a_king_search_past_its_budget_before_any_work() -> Result<()> {
+        let opt = LsoOptimizer::new(LsoConfig {
+            n_lions: 10,
+            iterations: 5,
+            ..LsoConfig::default()
+        })?;
+        let dims = 100_000;
+        let mut calls = 0;
+        let mut f = |_: &[f64], out: &mut [f64]| {
+            calls += 1;
+            out.fill(0.0);
+        };
+        let err = opt
+            .minimize(&mut f, &vec![-1.0; dims], &vec![1.0; dims], None)
+            .expect_err("10 lions in 1e5 dimensions exceed the king's budget");
+        let text = err.to_string();
+        assert!(
+            text.contains("n_lions") && text.contains("D = 100000"),
+            "{text}"
+        );
+        assert!(text.contains(&(10 * dims * dims).to_string()), "{text}");
+        assert_eq!(calls, 0);
+        // At the budget exactly, and in the original mode (n D per iteration), it runs.
+        assert_eq!(LsoOptimizer::king_values(10, 10_000), Some(MAX_KING_VALUES));
+        assert_eq!(LsoOptimizer::king_values(usize::MAX, usize::MAX), None);
+        let original = LsoOptimizer::new(LsoConfig {
+            n_lions: 2,
+            iterations: 1,
+            mode: LsoMode::Original,
+            ..LsoConfig::default()
+        })?;
+        let mut g = |_: &[f64], out: &mut [f64]| out.fill(0.0);
+        assert!(original
+            .minimize(&mut g, &vec![-1.0; 50_000], &vec![1.0; 50_000], None)
+            .is_ok());
         Ok(())
     }
 
