@@ -17,6 +17,16 @@ use crate::rng::{stream, Domain};
 use crate::scenario::Scenario;
 use crate::{Control, Measurement};
 
+/// The most control steps a simulated [`Log`] may hold (about 0.7 GB of steps, 72 bytes
+/// each; the webmap's loop is 8,779 steps at the default `dt`, so this is over a thousand
+/// loops). A run that would need more fails with [`Error::InvalidInput`] naming `loops` and
+/// `max_steps_per_waypoint`: before simulating when even the straight-line distance through
+/// the waypoints needs more, otherwise as soon as the log reaches the limit.
+pub const MAX_STEPS: usize = 10_000_000;
+
+/// The most observations a simulated [`Log`] may hold (32 bytes each, about 0.8 GB).
+pub const MAX_OBSERVATIONS: usize = 25_000_000;
+
 /// When observations are made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ObservationTiming {
@@ -179,15 +189,16 @@ impl SimConfig {
         self
     }
 
-    /// Sets the number of loops (>= 1).
+    /// Sets the number of loops, in `[1, MAX_STEPS]` (every loop takes at least one step).
     pub fn with_loops(mut self, loops: usize) -> Result<Self> {
-        self.loops = at_least_one("loops", loops)?;
+        self.loops = at_most_max_steps("loops", loops)?;
         Ok(self)
     }
 
-    /// Sets the step budget per waypoint (>= 1).
+    /// Sets the step budget per waypoint, in `[1, MAX_STEPS]` (a larger budget could never be
+    /// used: the log holds at most [`MAX_STEPS`] steps).
     pub fn with_max_steps_per_waypoint(mut self, steps: usize) -> Result<Self> {
-        self.max_steps_per_waypoint = at_least_one("max_steps_per_waypoint", steps)?;
+        self.max_steps_per_waypoint = at_most_max_steps("max_steps_per_waypoint", steps)?;
         Ok(self)
     }
 
@@ -226,13 +237,9 @@ impl SimConfig {
         ] {
             positive(name, v)?;
         }
-        for (name, n) in [
-            ("observe_every", self.observe_every),
-            ("loops", self.loops),
-            ("max_steps_per_waypoint", self.max_steps_per_waypoint),
-        ] {
-            at_least_one(name, n)?;
-        }
+        at_least_one("observe_every", self.observe_every)?;
+        at_most_max_steps("loops", self.loops)?;
+        at_most_max_steps("max_steps_per_waypoint", self.max_steps_per_waypoint)?;
         let m = self.motion_noise.sigma();
         let o = self.observation_noise.sigma();
         Noise2::new("motion_noise", m[0], m[1])?;
@@ -250,6 +257,46 @@ fn at_least_one(name: &'static str, n: usize) -> Result<usize> {
     } else {
         Err(Error::param(name, "an integer >= 1", n))
     }
+}
+
+fn at_most_max_steps(name: &'static str, n: usize) -> Result<usize> {
+    if (1..=MAX_STEPS).contains(&n) {
+        Ok(n)
+    } else {
+        Err(Error::param(
+            name,
+            format!("an integer in [1, {MAX_STEPS}]"),
+            n,
+        ))
+    }
+}
+
+/// The error of a run whose log would pass [`MAX_STEPS`] or [`MAX_OBSERVATIONS`].
+fn too_long(what: String, max_steps: usize, max_observations: usize) -> Error {
+    Error::input(
+        "loops",
+        format!(
+            "{what}; the simulated log holds at most {max_steps} steps and {max_observations} \
+             observations: lower loops or max_steps_per_waypoint, or raise dt"
+        ),
+    )
+}
+
+/// A lower bound on the steps of a run: the vehicle moves `speed dt` per step and must come
+/// within the tolerance of every waypoint of every loop in turn, advancing at most one
+/// waypoint per step. In floating point, so that no product overflows.
+fn fewest_steps(cfg: &SimConfig, scenario: &Scenario) -> f64 {
+    let waypoints = scenario.waypoints();
+    let slack = 2.0 * cfg.waypoint_tolerance;
+    let leg = |a: crate::Point, b: crate::Point| ((b - a).norm() - slack).max(0.0);
+    let first = (waypoints[0] - scenario.start_pose().xy()).norm() - cfg.waypoint_tolerance;
+    let through: f64 = waypoints.windows(2).map(|w| leg(w[0], w[1])).sum();
+    let back = leg(waypoints[waypoints.len() - 1], waypoints[0]);
+    let loops = cfg.loops as f64;
+    let distance = first.max(0.0) + loops * through + (loops - 1.0) * back;
+    let by_distance = (distance / (cfg.speed * cfg.dt)).floor();
+    let by_waypoints = loops * waypoints.len() as f64 - 1.0;
+    by_distance.max(by_waypoints)
 }
 
 /// A Poisson draw by inversion (rates here are a few per instant).
@@ -296,7 +343,23 @@ impl Simulator {
     /// Fails with [`Error::WaypointUnreachable`] when a waypoint is not reached within
     /// `max_steps_per_waypoint` steps.
     pub fn run(&self) -> Result<Log> {
+        self.run_within(MAX_STEPS, MAX_OBSERVATIONS)
+    }
+
+    /// [`Simulator::run`] with a log of at most `max_steps` steps and about
+    /// `max_observations` observations (checked after every observation instant).
+    fn run_within(&self, max_steps: usize, max_observations: usize) -> Result<Log> {
         let cfg = &self.config;
+        let too_long = |what: String| too_long(what, max_steps, max_observations);
+        let fewest = fewest_steps(cfg, &self.scenario);
+        if fewest > max_steps as f64 {
+            return Err(too_long(format!(
+                "loops = {} through {} waypoints need at least {fewest:.0} steps of {} m",
+                cfg.loops,
+                self.scenario.waypoints().len(),
+                cfg.speed * cfg.dt
+            )));
+        }
         let vehicle = Bicycle::new(cfg.wheelbase)?;
         let sensor = RangeBearing;
         let waypoints = self.scenario.waypoints();
@@ -337,6 +400,13 @@ impl Simulator {
         let mut steps_on_leg = 0usize;
         let mut step = 0usize;
         loop {
+            if step == max_steps {
+                return Err(too_long(format!(
+                    "the run reached {max_steps} steps at waypoint {target} with {loops_left} \
+                     loop(s) left (max_steps_per_waypoint = {})",
+                    cfg.max_steps_per_waypoint
+                )));
+            }
             // Steering (Bailey's compute_steering): advance the waypoint when within
             // tolerance, then turn toward it by at most the rate limit, clamped to max steer.
             let mut finished = false;
@@ -428,6 +498,12 @@ impl Simulator {
                 }
             }
 
+            if log.observations.len() > max_observations {
+                return Err(too_long(format!(
+                    "the run reached {} observations at step {step}",
+                    log.observations.len()
+                )));
+            }
             step += 1;
             if finished {
                 return Ok(log);
@@ -544,6 +620,76 @@ mod tests {
             .copied()
             .collect();
         assert_eq!(real, base.observations);
+        Ok(())
+    }
+
+    #[test]
+    fn loop_and_budget_counts_are_bounded_at_validation() {
+        for (name, outcome) in [
+            ("loops", SimConfig::paper().with_loops(MAX_STEPS + 1)),
+            (
+                "max_steps_per_waypoint",
+                SimConfig::paper().with_max_steps_per_waypoint(1_000_000_000),
+            ),
+            (
+                "max_steps_per_waypoint",
+                SimConfig {
+                    max_steps_per_waypoint: usize::MAX,
+                    ..SimConfig::paper()
+                }
+                .validate()
+                .map(|()| SimConfig::paper()),
+            ),
+        ] {
+            let err = outcome.expect_err(name).to_string();
+            assert!(err.contains(name) && err.contains("10000000"), "{err}");
+        }
+        assert!(SimConfig::paper().with_loops(MAX_STEPS).is_ok());
+    }
+
+    #[test]
+    fn a_run_longer_than_the_log_limit_is_refused_before_simulating() -> Result<()> {
+        // A million webmap loops need billions of steps: refused from the geometry alone.
+        let sim = Simulator::new(
+            SimConfig::paper().with_loops(1_000_000)?,
+            Scenario::webmap(),
+            1,
+        )?;
+        let started = std::time::Instant::now();
+        let err = sim.run().expect_err("1e6 loops exceed the log's limit");
+        assert!(started.elapsed().as_secs_f64() < 1.0);
+        let text = err.to_string();
+        assert!(
+            text.contains("loops") && text.contains("max_steps_per_waypoint"),
+            "{text}"
+        );
+        // The bound is a lower bound: one loop takes 8,779 steps, the bound says fewer.
+        let fewest = fewest_steps(&SimConfig::paper(), &Scenario::webmap());
+        assert!(fewest > 1000.0 && fewest <= 8779.0, "{fewest}");
+        Ok(())
+    }
+
+    #[test]
+    fn a_run_reaching_the_log_limit_stops_there() -> Result<()> {
+        // dt = 1000 s overshoots every waypoint by kilometres: the run would go on for the whole
+        // step budget, and stops at the log's limit instead.
+        let cfg = SimConfig::paper()
+            .with_dt(1e3)?
+            .with_max_steps_per_waypoint(MAX_STEPS)?;
+        let sim = Simulator::new(cfg, Scenario::webmap(), 1)?;
+        let err = sim.run_within(5_000, MAX_OBSERVATIONS).expect_err("limit");
+        let text = err.to_string();
+        assert!(
+            text.contains("reached 5000 steps") && text.contains("max_steps_per_waypoint"),
+            "{text}"
+        );
+        // The default run is within both limits, and an observation limit below its count
+        // stops it.
+        let sim = Simulator::new(SimConfig::paper(), Scenario::webmap(), 1)?;
+        assert_eq!(sim.run_within(8779, MAX_OBSERVATIONS)?.len(), 8779);
+        assert!(sim.run_within(8778, MAX_OBSERVATIONS).is_err());
+        let err = sim.run_within(MAX_STEPS, 100).expect_err("observations");
+        assert!(err.to_string().contains("observations at step"), "{err}");
         Ok(())
     }
 
