@@ -355,18 +355,37 @@ impl PyParticleFilter {
         let draws: u64 = item("draws")?.extract()?;
         let resample_draws: u64 = item("resample_draws")?.extract()?;
         let stats: (u64, u64, u64, u64) = item("stats")?.extract()?;
+        // Sizes first, from the arrays' shapes and before any allocation: a tampered state
+        // (a broadcast array of 1e9 rows, map sizes summing past 2**63) must fail here, not
+        // abort the process in an allocation.
+        let configured = self.inner.config().n_particles();
+        let n = poses.as_array().nrows();
+        if n != configured || n > lsoslam_core::fastslam::MAX_PARTICLES {
+            return Err(value_error(format!(
+                "state: expected {configured} particles (the filter's n_particles), got {n}"
+            )));
+        }
+        let rows = landmark_means.as_array().nrows();
+        let total = map_sizes.as_array().iter().try_fold(0usize, |sum, &s| {
+            usize::try_from(s)
+                .ok()
+                .and_then(|s| sum.checked_add(s))
+                .filter(|&t| t <= rows)
+        });
+        if total != Some(rows) {
+            return Err(value_error(format!(
+                "state: expected non-negative map_sizes summing to the {rows} rows of \
+                 landmark_means"
+            )));
+        }
         let poses = crate::convert::rows::<3>(&poses, "poses")?;
         let covs = pose_covs.as_array();
         let sizes = map_sizes.as_array();
         let means = crate::convert::rows::<2>(&landmark_means, "landmark_means")?;
         let lcovs = landmark_covs.as_array();
         let evidence = landmark_evidence.as_array();
-        let n = poses.len();
-        let total: i64 = sizes.iter().sum();
         if covs.shape() != [n, 3, 3]
             || sizes.len() != n
-            || sizes.iter().any(|&s| s < 0)
-            || total as usize != means.len()
             || lcovs.shape() != [means.len(), 2, 2]
             || evidence.len() != means.len()
         {
