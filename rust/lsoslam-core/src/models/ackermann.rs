@@ -1,7 +1,7 @@
 use nalgebra::{Matrix3x2, Vector3};
 
 use super::motion::{BodyMotion, MotionModel};
-use crate::error::{finite, positive, Error, Result};
+use crate::error::{Error, Result};
 use crate::Control;
 
 /// A car with Ackermann steering whose pose is that of a sensor mounted off the rear axle:
@@ -22,22 +22,19 @@ pub struct Ackermann {
 }
 
 impl Ackermann {
-    /// The model; `wheelbase` > 0, the offsets finite (m).
+    /// The model; `wheelbase` within `[1e-6, 1e6]` m as for [`super::Bicycle`], the offsets
+    /// finite and within +-1e6 m ([`super::MAX_SCALE`]).
     pub fn new(
         wheelbase: f64,
         encoder_offset: f64,
         sensor_ahead: f64,
         sensor_left: f64,
     ) -> Result<Self> {
-        finite(
-            "ackermann offsets",
-            &[encoder_offset, sensor_ahead, sensor_left],
-        )?;
         Ok(Self {
-            wheelbase: positive("wheelbase", wheelbase)?,
-            encoder_offset,
-            sensor_ahead,
-            sensor_left,
+            wheelbase: super::wheelbase(wheelbase)?,
+            encoder_offset: super::offset("encoder_offset", encoder_offset)?,
+            sensor_ahead: super::offset("sensor_offset", sensor_ahead)?,
+            sensor_left: super::offset("sensor_offset", sensor_left)?,
         })
     }
 

@@ -1,6 +1,6 @@
 use nalgebra::{Matrix3, Matrix3x2, Vector3};
 
-use crate::error::{positive, Result};
+use crate::error::Result;
 use crate::math::angle::wrap_angle;
 use crate::{Control, Pose};
 
@@ -117,10 +117,12 @@ pub struct Bicycle {
 }
 
 impl Bicycle {
-    /// A bicycle with the given wheelbase in metres (finite, > 0).
+    /// A bicycle with the given wheelbase in metres, within `[1e-6, 1e6]`
+    /// ([`super::MIN_SCALE`], [`super::MAX_SCALE`]): a shorter one turns the heading by
+    /// `distance sin(steer) / wheelbase` into inf.
     pub fn new(wheelbase: f64) -> Result<Self> {
         Ok(Self {
-            wheelbase: positive("wheelbase", wheelbase)?,
+            wheelbase: super::wheelbase(wheelbase)?,
         })
     }
 
@@ -213,7 +215,10 @@ mod tests {
 
     #[test]
     fn rejects_bad_wheelbase() {
-        assert!(Bicycle::new(0.0).is_err());
-        assert!(Bicycle::new(f64::NAN).is_err());
+        for bad in [0.0, f64::NAN, 1e-300, 9e-7, 1.1e6, f64::INFINITY] {
+            let message = Bicycle::new(bad).map_or_else(|e| e.to_string(), |_| "accepted".into());
+            assert!(message.contains("`wheelbase`"), "{bad}: {message}");
+        }
+        assert!(Bicycle::new(1e-6).is_ok() && Bicycle::new(1e6).is_ok());
     }
 }

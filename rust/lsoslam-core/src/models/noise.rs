@@ -1,5 +1,6 @@
 use nalgebra::{Matrix2, Vector2};
 
+use super::{MAX_SCALE, MIN_SCALE};
 use crate::error::{Error, Result};
 
 /// Independent zero-mean Gaussian noise on a two-component quantity, given by its standard
@@ -11,16 +12,22 @@ pub struct Noise2 {
 }
 
 impl Noise2 {
-    /// Noise with standard deviations `sigma0` and `sigma1`; both must be finite and >= 0.
-    /// Zero is allowed for simulation (noise switched off); filters require > 0 where they
-    /// invert the covariance and say so.
+    /// Noise with standard deviations `sigma0` and `sigma1`; each must be finite, >= 0 and
+    /// at most [`MAX_SCALE`] (1e6, the filters' input limit), and a non-zero one at least
+    /// [`MIN_SCALE`] (1e-6). Beyond these bounds a variance overflows or underflows and a
+    /// filter's state turns into NaN (or every update is skipped as degenerate). Zero is
+    /// allowed for simulation (noise switched off); filters require > 0 where they invert
+    /// the covariance and say so.
     pub fn new(name: &'static str, sigma0: f64, sigma1: f64) -> Result<Self> {
         for s in [sigma0, sigma1] {
-            if !(s.is_finite() && s >= 0.0) {
+            if !(s.is_finite() && (s == 0.0 || (MIN_SCALE..=MAX_SCALE).contains(&s))) {
                 return Err(Error::param(
                     name,
-                    "two finite standard deviations >= 0",
-                    format!("[{sigma0}, {sigma1}]"),
+                    format!(
+                        "two finite standard deviations >= 0 and <= {MAX_SCALE:e} \
+                         (a non-zero one >= {MIN_SCALE:e})"
+                    ),
+                    format!("[{sigma0:?}, {sigma1:?}]"),
                 ));
             }
         }
@@ -49,5 +56,33 @@ impl Noise2 {
     /// True when both deviations are > 0 (the covariance is invertible).
     pub fn is_positive(&self) -> bool {
         self.sigma.iter().all(|&s| s > 0.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bounds_the_deviations_and_names_the_parameter() {
+        assert!(Noise2::new("motion_noise", 0.0, MAX_SCALE).is_ok());
+        assert!(Noise2::new("motion_noise", MIN_SCALE, 0.3).is_ok());
+        for (a, b) in [
+            (1e200, 0.1),
+            (0.1, 1.1e6),
+            (1e-7, 0.1),
+            (0.1, 1e-300),
+            (-0.1, 0.1),
+        ] {
+            let message = match Noise2::new("observation_noise", a, b) {
+                Err(e) => e.to_string(),
+                Ok(_) => String::from("accepted"),
+            };
+            assert!(
+                message.contains("`observation_noise`"),
+                "{a} {b}: {message}"
+            );
+            assert!(message.len() < 200, "{message}");
+        }
     }
 }
