@@ -94,3 +94,69 @@ def test_ackermann_offsets_and_wheelbase_are_bounded():
     expect_value_error(lambda: K.motion_predict("ackermann", [0, 0, 0], [1, 0.1], 0.1, 2.0, {"encoder_offset": 1e200}), "encoder_offset")
     expect_value_error(lambda: K.motion_predict("ackermann", [0, 0, 0], [1, 0.1], 0.1, 1e-300), "wheelbase")
     assert np.isfinite(K.motion_predict("ackermann", [0, 0, 0], [1, 0.1], 0.1, 2.0, {"encoder_offset": 0.5})).all()
+
+
+# -- 10: tampered filter states ---------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def saved(log):
+    f = lsoslam.FastSlam2(6, seed=2, feature_management=True)
+    step(f, log, range(400))
+    return f, pickle.dumps(f)
+
+
+def tampered(saved, key, index, value):
+    state = pickle.loads(saved[1]).__getstate__()
+    core = dict(state["_core_state"])
+    arr = np.array(core[key], copy=True)
+    arr[index] = value
+    core[key] = arr
+    return dict(state, _core_state=core)
+
+
+def restore(state):
+    f = lsoslam.FastSlam2.__new__(lsoslam.FastSlam2)
+    f.__setstate__(state)
+    return f
+
+
+@pytest.mark.parametrize(
+    "key, index, value, fragment",
+    [
+        ("pose_covs", 3, -np.eye(3), "particle 3"),
+        ("pose_covs", 1, np.diag([1.0, 1.0, -1e-3]), "particle 1"),
+        ("pose_covs", 0, np.array([[1.0, 2.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]), "symmetric"),
+        ("landmark_covs", 0, -np.eye(2), "particle 0"),
+        ("landmark_covs", 0, np.array([[1.0, 3.0], [3.0, 1.0]]), "semi-definite"),
+        ("landmark_evidence", 0, math.nan, "particle 0"),
+        ("landmark_evidence", 0, math.inf, "landmark_evidence"),
+        ("poses", (2, 0), math.nan, "particle 2"),
+        ("log_weights", 1, math.nan, "log weights"),
+    ],
+)
+def test_a_tampered_state_is_refused_naming_field_and_particle(saved, key, index, value, fragment):
+    state = tampered(saved, key, index, value)
+    field = key if key not in ("log_weights",) else "state"
+    expect_value_error(lambda: restore(state), field, fragment)
+
+
+def test_a_state_for_another_particle_count_is_refused_before_allocation(saved):
+    state = pickle.loads(saved[1]).__getstate__()
+    core = dict(state["_core_state"])
+    core["poses"] = np.zeros((7, 3))
+    expect_value_error(lambda: restore(dict(state, _core_state=core)), "poses", "expected 6 particles")
+    core = dict(state["_core_state"])
+    sizes = np.array(core["map_sizes"], copy=True)
+    sizes[0], sizes[1] = 2**62, 2**62
+    core["map_sizes"] = sizes
+    expect_value_error(lambda: restore(dict(state, _core_state=core)), "inconsistent")
+
+
+def test_an_untampered_state_still_continues_bit_for_bit(saved, log):
+    a, blob = saved
+    b = pickle.loads(blob)
+    c = pickle.loads(blob)
+    step(b, log, range(400, 600))
+    step(c, log, range(400, 600))
+    assert np.array_equal(b.particles, c.particles)

@@ -332,7 +332,10 @@ impl PyParticleFilter {
 
     /// Restores a state dict from [`get_state`]. The format version is checked first (a dict
     /// without one is version 1, from before versioning), so a state of another version
-    /// fails with both versions named whatever its other keys.
+    /// fails with both versions named whatever its other keys. Then the particle count
+    /// (the configuration's) and the shapes, before any allocation; the core checks the
+    /// values (finite, covariances symmetric positive semi-definite, finite evidence) and
+    /// names the field and particle of the first bad one.
     fn set_state(&mut self, state: &Bound<'_, PyDict>) -> PyResult<()> {
         let version: u32 = match state.get_item("version")? {
             Some(v) => v.extract()?,
@@ -355,6 +358,15 @@ impl PyParticleFilter {
         let draws: u64 = item("draws")?.extract()?;
         let resample_draws: u64 = item("resample_draws")?.extract()?;
         let stats: (u64, u64, u64, u64) = item("stats")?.extract()?;
+        // The particle count is the configuration's (the constructor bounds it); checked
+        // before anything is allocated for the particles.
+        let configured = self.inner.config().n_particles();
+        let rows = poses.as_array().nrows();
+        if rows != configured {
+            return Err(value_error(format!(
+                "state.poses: expected {configured} particles (the filter's n_particles), got {rows}"
+            )));
+        }
         let poses = crate::convert::rows::<3>(&poses, "poses")?;
         let covs = pose_covs.as_array();
         let sizes = map_sizes.as_array();
@@ -362,11 +374,13 @@ impl PyParticleFilter {
         let lcovs = landmark_covs.as_array();
         let evidence = landmark_evidence.as_array();
         let n = poses.len();
-        let total: i64 = sizes.iter().sum();
+        // The map sizes must add up to the landmark rows without overflowing.
+        let total = sizes
+            .iter()
+            .try_fold(0usize, |acc, &s| usize::try_from(s).ok()?.checked_add(acc));
         if covs.shape() != [n, 3, 3]
             || sizes.len() != n
-            || sizes.iter().any(|&s| s < 0)
-            || total as usize != means.len()
+            || total != Some(means.len())
             || lcovs.shape() != [means.len(), 2, 2]
             || evidence.len() != means.len()
         {

@@ -15,6 +15,99 @@ use crate::error::{Error, Result};
 use crate::models::MotionModel;
 use crate::rng::{stream, Domain};
 use crate::Measurement;
+use nalgebra::{Matrix2, Matrix3, SymmetricEigen};
+
+/// Relative round-off allowed in a saved covariance: its asymmetry, and how far below zero
+/// its smallest eigenvalue may be, as fractions of its largest entry. The filters keep their
+/// covariances exactly symmetric and positive semi-definite up to round-off far below this.
+const COV_TOLERANCE: f64 = 1e-9;
+
+/// `Err(reason)` unless a matrix with largest entry `scale`, asymmetry `asymmetry` (largest
+/// entry of `m - m'`) and smallest eigenvalue `low` of `(m + m') / 2` is symmetric and
+/// positive semi-definite up to [`COV_TOLERANCE`].
+fn psd_reason(scale: f64, asymmetry: f64, low: f64) -> std::result::Result<(), String> {
+    let scale = scale.max(f64::MIN_POSITIVE);
+    if asymmetry > COV_TOLERANCE * scale {
+        return Err(String::from("expected a symmetric matrix"));
+    }
+    if low < -COV_TOLERANCE * scale {
+        return Err(format!(
+            "expected a positive semi-definite matrix, got smallest eigenvalue {low:e}"
+        ));
+    }
+    Ok(())
+}
+
+/// The eigen check of [`psd_reason`] on a 2x2 matrix.
+fn check_psd2(m: &Matrix2<f64>) -> std::result::Result<(), String> {
+    let low = SymmetricEigen::new((m + m.transpose()) * 0.5)
+        .eigenvalues
+        .min();
+    psd_reason(m.amax(), (m - m.transpose()).amax(), low)
+}
+
+/// The eigen check of [`psd_reason`] on a 3x3 matrix.
+fn check_psd3(m: &Matrix3<f64>) -> std::result::Result<(), String> {
+    let low = SymmetricEigen::new((m + m.transpose()) * 0.5)
+        .eigenvalues
+        .min();
+    psd_reason(m.amax(), (m - m.transpose()).amax(), low)
+}
+
+/// What [`ParticleFilter::set_state`] requires of each particle beyond finiteness (checked
+/// by the restore itself): covariances symmetric positive semi-definite, finite evidence.
+/// Errors name the state field (as the Python binding spells it) and the particle index.
+fn validate_particles(particles: &[Particle]) -> Result<()> {
+    let field = |name: &str, i: usize, what: String| {
+        Error::input(format!("state.{name}"), format!("particle {i}: {what}"))
+    };
+    for (i, p) in particles.iter().enumerate() {
+        if let Some(k) = p.pose.iter().position(|v| !v.is_finite()) {
+            return Err(field(
+                "poses",
+                i,
+                format!("expected finite values, got {:?} at {k}", p.pose[k]),
+            ));
+        }
+        if p.pose_cov.iter().any(|v| !v.is_finite()) {
+            return Err(field(
+                "pose_covs",
+                i,
+                String::from("expected finite values"),
+            ));
+        }
+        check_psd3(&p.pose_cov).map_err(|why| field("pose_covs", i, why))?;
+        for (j, lm) in p.map.iter().enumerate() {
+            if lm.mean.iter().any(|v| !v.is_finite()) {
+                return Err(field(
+                    "landmark_means",
+                    i,
+                    format!("landmark {j}: expected finite values"),
+                ));
+            }
+            if lm.cov.iter().any(|v| !v.is_finite()) {
+                return Err(field(
+                    "landmark_covs",
+                    i,
+                    format!("landmark {j}: expected finite values"),
+                ));
+            }
+            check_psd2(&lm.cov)
+                .map_err(|why| field("landmark_covs", i, format!("landmark {j}: {why}")))?;
+            if !lm.evidence.is_finite() {
+                return Err(field(
+                    "landmark_evidence",
+                    i,
+                    format!(
+                        "landmark {j}: expected a finite value, got {:?}",
+                        lm.evidence
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
 
 /// The mutable state of a [`ParticleFilter`] (see [`ParticleFilter::state`]): the particles
 /// as they are now (any pending FastSLAM 2.0 prediction applied), so the format holds no
@@ -106,10 +199,16 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
     }
 
     /// Restores a [`FilterState`]: format version [`FilterState::VERSION`], particle count as
-    /// configured, finite poses and weights, landmark maps of the size the association
-    /// table implies (known association).
+    /// configured, finite poses and weights (a log weight may be -inf), pose and landmark
+    /// covariances symmetric positive semi-definite (up to a relative round-off of 1e-9),
+    /// finite feature-management evidence, landmark maps of the size the association table
+    /// implies (known association). On error the filter is unchanged.
     pub fn set_state(&mut self, state: FilterState) -> Result<()> {
         FilterState::check_version(state.version)?;
+        let n = self.config.n_particles();
+        if state.particles.len() == n {
+            validate_particles(&state.particles)?;
+        }
         self.restore_state(state, SharedPrediction::default())
     }
 
@@ -271,6 +370,49 @@ mod tests {
             "{message}"
         );
         assert_eq!(f.state(), before);
+        Ok(())
+    }
+
+    /// A tampered state (negative-definite covariance, NaN evidence) is refused with the
+    /// field and particle named, and the filter is left as it was.
+    #[test]
+    fn a_tampered_state_names_the_field_and_particle() -> Result<()> {
+        let config = FilterConfig::new(Proposal::Optimal)
+            .with_n_particles(4)?
+            .with_seed(3);
+        let mut f = ParticleFilter::new(config, Bicycle::new(4.0)?)?;
+        for k in 0..20 {
+            f.predict(&Control::new(3.0, 0.1), 0.025)?;
+            if k % 5 == 4 {
+                f.update(&[(Measurement::new(10.0, 0.2), 0)])?;
+            }
+        }
+        let good = f.state();
+        let refused = |f: &mut ParticleFilter, s: FilterState| {
+            f.set_state(s)
+                .map_or_else(|e| e.to_string(), |()| "accepted".into())
+        };
+        let mut s = good.clone();
+        s.particles[2].pose_cov = -nalgebra::Matrix3::identity();
+        let m = refused(&mut f, s);
+        assert!(m.contains("pose_covs") && m.contains("particle 2"), "{m}");
+        let mut s = good.clone();
+        s.particles[1].map.get_mut(0).cov = -nalgebra::Matrix2::identity();
+        let m = refused(&mut f, s);
+        assert!(
+            m.contains("landmark_covs") && m.contains("particle 1"),
+            "{m}"
+        );
+        let mut s = good.clone();
+        s.particles[3].map.get_mut(0).evidence = f64::NAN;
+        let m = refused(&mut f, s);
+        assert!(
+            m.contains("landmark_evidence") && m.contains("particle 3"),
+            "{m}"
+        );
+        assert_eq!(f.state(), good);
+        f.set_state(good.clone())?;
+        assert_eq!(f.state(), good);
         Ok(())
     }
 }
