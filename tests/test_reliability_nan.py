@@ -160,3 +160,63 @@ def test_an_untampered_state_still_continues_bit_for_bit(saved, log):
     step(b, log, range(400, 600))
     step(c, log, range(400, 600))
     assert np.array_equal(b.particles, c.particles)
+
+
+# -- 11: EKF-SLAM pickling and set_state ------------------------------------------------
+
+
+@pytest.mark.parametrize("how", ["pickle", "deepcopy"])
+def test_ekf_slam_pickles_and_continues_bit_for_bit(log, how):
+    a = lsoslam.EkfSlam(wheelbase=log.wheelbase, motion_noise=log.motion_noise, observation_noise=log.observation_noise)
+    step(a, log, range(700))
+    b = pickle.loads(pickle.dumps(a)) if how == "pickle" else copy.deepcopy(a)
+    assert b.landmark_ids.size > 0
+    step(a, log, range(700, 1500))
+    step(b, log, range(700, 1500))
+    assert np.array_equal(a.state, b.state)
+    assert np.array_equal(a.state_covariance, b.state_covariance)
+    assert np.array_equal(a.landmark_ids, b.landmark_ids)
+
+
+def test_ekf_slam_pickle_after_run_keeps_the_logs_models(log):
+    a = lsoslam.EkfSlam()
+    a.run(log)
+    b = pickle.loads(pickle.dumps(a))
+    assert b._models_in_force == a._models_in_force
+    for f in (a, b):
+        f.predict([3.0, 0.1], 0.025)
+    assert np.array_equal(a.state, b.state) and np.array_equal(a.state_covariance, b.state_covariance)
+
+
+def test_a_full_ekf_run_restores(paper_log):
+    # The covariance of a whole run passes the semi-definiteness check (round-off included).
+    a = lsoslam.EkfSlam()
+    a.run(paper_log)
+    b = pickle.loads(pickle.dumps(a))
+    assert np.array_equal(a.state_covariance, b.state_covariance)
+
+
+@pytest.mark.parametrize(
+    "state, cov, ids, fragment",
+    [
+        (np.zeros(5), -np.eye(5), [1], "semi-definite"),
+        (np.zeros(5), np.diag([1.0, 1.0, 1.0, 1.0, -1e-3]), [1], "semi-definite"),
+        (np.zeros(5), np.eye(5) + np.triu(np.ones((5, 5)), 1), [1], "symmetric"),
+        (np.zeros(7), np.eye(7), [1], "state"),
+    ],
+)
+def test_ekf_set_state_refuses_a_bad_belief(state, cov, ids, fragment):
+    f = lsoslam.EkfSlam()
+    before = f.state.copy()
+    expect_value_error(lambda: f.set_state(state, cov, ids), fragment)
+    assert np.array_equal(f.state, before)
+    # The binding checks it too, without the Python wrapper's shape check.
+    expect_value_error(lambda: f._core.set_state(np.asarray(state, float), np.asarray(cov, float), np.asarray(ids)), fragment)
+
+
+def test_ekf_set_state_accepts_a_semi_definite_belief():
+    f = lsoslam.EkfSlam()
+    cov = np.zeros((5, 5))
+    cov[3:, 3:] = np.eye(2)
+    f.set_state(np.array([0, 0, 0, 5.0, 1.0]), cov, [1])
+    assert f.landmark_ids.tolist() == [1]

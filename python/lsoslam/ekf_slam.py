@@ -82,15 +82,22 @@ class EkfSlam:
                 return explicit
             return from_log if log is not None else default
 
-        return _core.EkfSlam(
+        models = (
             [float(v) for v in pick(self.motion_noise, log and log.motion_noise, _PAPER["motion_noise"])],
             [float(v) for v in pick(self.observation_noise, log and log.observation_noise, _PAPER["observation_noise"])],
             float(pick(self.wheelbase, log and log.wheelbase, _PAPER["wheelbase"])),
             [float(v) for v in pick(self.start_pose, log and log.start_pose, np.zeros(3))],
             log.motion_model if log is not None else "bicycle",
             dict(log.motion_params) if log is not None else {},
-            {"data_association": self.data_association, "gate_reject": self.gate_reject, "gate_augment": self.gate_augment},
         )
+        core = self._core_from_models(models)
+        # Kept with the core it built, so a pickle rebuilds the same models without the log.
+        self._models_in_force = models
+        return core
+
+    def _core_from_models(self, models: tuple) -> Any:
+        params = {"data_association": self.data_association, "gate_reject": self.gate_reject, "gate_augment": self.gate_augment}
+        return _core.EkfSlam(*models, params)
 
     def run(self, log: Log) -> RunResult:
         """Run over a whole log from its start pose; returns a :class:`RunResult`.
@@ -101,9 +108,14 @@ class EkfSlam:
         """
         if not isinstance(log, Log):
             raise ValueError(f"log: expected an lsoslam.Log, got {type(log).__name__}")
+        previous = self._models_in_force
         core = self._build(log)
         start = time.perf_counter()
-        out = core.run(log.controls, log.dts, log.observations)
+        try:
+            out = core.run(log.controls, log.dts, log.observations)
+        except BaseException:
+            self._models_in_force = previous
+            raise
         elapsed = time.perf_counter() - start
         self._core = core
         stats = dict(out.pop("totals"))
@@ -175,6 +187,34 @@ class EkfSlam:
     @property
     def landmark_covariances(self) -> np.ndarray:
         return self._core.map()[2]
+
+    # -- pickling and copying ------------------------------------------------------------
+
+    def __getstate__(self) -> dict:
+        """Constructor arguments, the models in force and the joint belief (state,
+        covariance, landmark ids): an unpickled (or deep-copied) filter continues bit for bit
+        where this one is."""
+        state = {k: v for k, v in self.__dict__.items() if k != "_core"}
+        state["_core_state"] = (self._core.state, self._core.state_covariance, self._core.map()[0])
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        """Restore from :meth:`__getstate__`.
+
+        Raises
+        ------
+        ValueError
+            If the saved belief is malformed (the core's ``set_state`` checks: sizes
+            ``3 + 2L``, finite values, a symmetric positive semi-definite covariance, distinct
+            ids) or the saved models are invalid.
+        """
+        state = dict(state)
+        if "_core_state" not in state or "_models_in_force" not in state:
+            raise ValueError("state: expected an EkfSlam state from __getstate__ (missing '_core_state' or '_models_in_force')")
+        x, cov, ids = state.pop("_core_state")
+        self.__dict__.update(state)
+        self._core = self._core_from_models(tuple(state["_models_in_force"]))
+        self.set_state(x, cov, ids)
 
     def __repr__(self) -> str:
         return f"EkfSlam(data_association={self.data_association!r})"

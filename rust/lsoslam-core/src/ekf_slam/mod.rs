@@ -211,7 +211,8 @@ impl<M: MotionModel> EkfSlam<M> {
     /// Replaces the joint state (for stepping from a given belief and for testing).
     ///
     /// Errors (state untouched): `state` not of length `3 + 2 * ids.len()`, `cov` not square
-    /// of that size, non-finite values, `cov` not symmetric (relative 1e-9), repeated ids.
+    /// of that size, non-finite values, `cov` not symmetric or not positive semi-definite
+    /// (each up to a round-off of 1e-9 of its largest entry), repeated ids.
     pub fn set_state(
         &mut self,
         state: DVector<f64>,
@@ -244,6 +245,17 @@ impl<M: MotionModel> EkfSlam<M> {
         let scale = cov.amax().max(f64::MIN_POSITIVE);
         if (&cov - cov.transpose()).amax() > 1e-9 * scale {
             return Err(Error::input("cov", "expected a symmetric matrix"));
+        }
+        // Positive semi-definite up to the same relative round-off: the symmetrised matrix
+        // shifted by 1e-9 of its largest entry has a Cholesky factor (O(n^3 / 3), cheaper
+        // than its eigenvalues). A covariance the filter made passes; an indefinite one would
+        // give negative variances and NaN at the next update.
+        let shifted = symmetrised_dyn(&cov) + DMatrix::identity(n, n) * (1e-9 * scale);
+        if nalgebra::Cholesky::new(shifted).is_none() {
+            return Err(Error::input(
+                "cov",
+                "expected a positive semi-definite matrix (it has a negative eigenvalue)",
+            ));
         }
         let mut slot_of = HashMap::with_capacity(ids.len());
         for (slot, &id) in ids.iter().enumerate() {
@@ -654,6 +666,43 @@ mod tests {
         assert!(f.predict(&Control::new(f64::NAN, 0.0), 0.1).is_err());
         assert!(f.update(&[(Measurement::new(-1.0, 0.0), 0)]).is_err());
         assert_eq!(f.n_landmarks(), 0);
+        Ok(())
+    }
+
+    /// `set_state` refuses an indefinite covariance and a state of the wrong size, leaving
+    /// the filter as it was; a semi-definite one (the start's zero pose block) is accepted.
+    #[test]
+    fn set_state_requires_a_psd_covariance_of_the_right_size() -> Result<()> {
+        let (q, r) = noise()?;
+        let mut f = EkfSlam::new(
+            Bicycle::new(4.0)?,
+            q,
+            r,
+            Pose::zeros(),
+            EkfAssociation::Known,
+        )?;
+        let x = DVector::zeros(5);
+        let negative = -DMatrix::<f64>::identity(5, 5);
+        let message = f
+            .set_state(x.clone(), negative, vec![1])
+            .map_or_else(|e| e.to_string(), |()| String::from("accepted"));
+        assert!(
+            message.contains("`cov`") && message.contains("semi-definite"),
+            "{message}"
+        );
+        let mut indefinite = DMatrix::<f64>::identity(5, 5);
+        indefinite[(3, 4)] = 2.0;
+        indefinite[(4, 3)] = 2.0;
+        assert!(f.set_state(x.clone(), indefinite, vec![1]).is_err());
+        assert!(f
+            .set_state(DVector::zeros(7), DMatrix::zeros(7, 7), vec![1])
+            .is_err());
+        assert_eq!(f.n_landmarks(), 0);
+        let mut psd = DMatrix::<f64>::zeros(5, 5);
+        psd[(3, 3)] = 1.0;
+        psd[(4, 4)] = 1.0;
+        f.set_state(x, psd, vec![1])?;
+        assert_eq!(f.n_landmarks(), 1);
         Ok(())
     }
 }
