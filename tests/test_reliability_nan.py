@@ -220,3 +220,67 @@ def test_ekf_set_state_accepts_a_semi_definite_belief():
     cov[3:, 3:] = np.eye(2)
     f.set_state(np.array([0, 0, 0, 5.0, 1.0]), cov, [1])
     assert f.landmark_ids.tolist() == [1]
+
+
+# -- 12: kernels -----------------------------------------------------------------------
+
+R = [0.1, 0.01]
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    x=st.floats(-1e5, 1e5),
+    y=st.floats(-1e5, 1e5),
+    off=st.floats(0.0, 9.9e-7),
+    angle=st.floats(-math.pi, math.pi),
+)
+def test_kernels_refuse_a_landmark_at_the_pose(x, y, off, angle):
+    lm = [x + off * math.cos(angle), y + off * math.sin(angle)]
+    if math.hypot(lm[0] - x, lm[1] - y) >= 1e-6:
+        return
+    pose = [x, y, 0.2]
+    expect_value_error(lambda: K.range_bearing_jacobians(pose, lm), "landmark")
+    expect_value_error(lambda: K.landmark_update(lm, np.eye(2) * 0.01, pose, [1.0, 0.0], R), "mean")
+    expect_value_error(lambda: K.pose_proposal_update(pose, np.eye(3) * 0.01, lm, np.eye(2) * 0.01, [1.0, 0.0], R), "landmark_mean")
+
+
+def test_kernels_issue_reproducers():
+    expect_value_error(lambda: K.range_bearing_jacobians([1, 2, 0.3], [1, 2]), "landmark")
+    expect_value_error(lambda: K.landmark_update([1e-9, 0], np.eye(2) * 0.01, [0, 0, 0], [1e-9, 0], R), "mean")
+    expect_value_error(lambda: K.landmark_update([0, 0], np.eye(2) * 0.01, [0, 0, 0], [1, 0], R), "mean")
+    expect_value_error(lambda: K.pose_proposal_update([0, 0, 0], np.eye(3) * 0.01, [0, 0], np.eye(2) * 0.01, [1, 0], R), "landmark_mean")
+    expect_value_error(lambda: K.landmark_update([1, 0], -np.eye(2), [0, 0, 0], [1, 0], R), "cov", "semi-definite")
+    expect_value_error(lambda: K.resample([0.5, 0.5], "systematic", [5.0]), "uniforms", "[0, 1)")
+    # A batch names the row.
+    expect_value_error(lambda: K.range_bearing_jacobians(np.zeros((2, 3)), [[1, 0], [0, 0]]), "row 1")
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    a=st.floats(-10, 10),
+    b=st.floats(-10, 10),
+    c=st.floats(-10, 10),
+)
+def test_landmark_update_accepts_exactly_the_psd_covariances(a, b, c):
+    cov = np.array([[a, b], [b, c]])
+    psd = np.linalg.eigvalsh(cov).min() >= -1e-9 * max(np.abs(cov).max(), 1e-300)
+    call = lambda: K.landmark_update([5.0, 1.0], cov, [0, 0, 0], [5.1, 0.2], R)  # noqa: E731
+    if psd:
+        out = call()
+        assert all(np.isfinite(o).all() for o in out)
+    else:
+        expect_value_error(call, "cov")
+
+
+@pytest.mark.parametrize("u", [-0.1, 1.0, 5.0])
+@pytest.mark.parametrize("scheme", ["systematic", "stratified", "multinomial", "residual"])
+def test_resample_refuses_uniforms_outside_the_unit_interval(scheme, u):
+    w = [0.25, 0.25, 0.25, 0.25]
+    expect_value_error(lambda: K.resample(w, scheme, [0.5, 0.5, 0.5, u]), "uniforms")
+
+
+def test_kernels_still_agree_with_the_filters_on_valid_input():
+    mean, cov, res, s = K.landmark_update([5.0, 1.0], np.eye(2) * 0.04, [0, 0, 0], [5.1, 0.2], R)
+    assert np.isfinite(mean).all() and np.all(np.linalg.eigvalsh(cov) > 0)
+    pose, pcov = K.pose_proposal_update([0, 0, 0], np.zeros((3, 3)), [5.0, 1.0], np.eye(2) * 0.04, [5.1, 0.2], R)
+    assert np.array_equal(pcov, np.zeros((3, 3))) and np.array_equal(pose, [0, 0, 0])

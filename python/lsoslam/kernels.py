@@ -8,6 +8,11 @@ covariances beyond 1e12) are rejected, and a measurement needs 0 < range and |be
 The motion and sensor models also take many rows at once (poses ``(T, 3)`` with controls
 ``(T, 2)`` and step lengths ``(T,)``, or poses ``(N, 3)`` with landmarks ``(N, 2)``) and return
 the results stacked along a first axis: the same core functions, called in one loop in Rust.
+
+Where a step is undefined, it raises ``ValueError`` rather than return NaN: a landmark closer
+than 1e-6 m to the pose (the bearing and the Jacobians divide by the distance), a covariance
+that is not symmetric positive semi-definite, a uniform outside [0, 1). The filters handle the
+same situations themselves (they skip a degenerate EKF step and count it).
 """
 
 from __future__ import annotations
@@ -37,6 +42,10 @@ __all__ = [
 # The magnitudes the filters accept (their validation): beyond them squares overflow.
 _MAX = 1e6
 _MAX_COV = 1e12
+# The closest a landmark may be to the pose (m): the sensor model divides by the distance.
+_MIN_DISTANCE = 1.0 / _MAX
+# Relative round-off allowed in a covariance's symmetry and smallest eigenvalue.
+_COV_TOLERANCE = 1e-9
 
 
 def _bounded(value: Any, name: str, shape: tuple, limit: float = _MAX) -> np.ndarray:
@@ -44,6 +53,37 @@ def _bounded(value: Any, name: str, shape: tuple, limit: float = _MAX) -> np.nda
     if (np.abs(arr) > limit).any():
         raise ValueError(f"{name}: expected values within +-{limit:g}, got {arr.tolist()}")
     return arr
+
+
+def _covariance(value: Any, name: str, n: int) -> np.ndarray:
+    """A bounded ``(n, n)`` covariance, symmetric and positive semi-definite up to round-off."""
+    arr = _bounded(value, name, (n, n), _MAX_COV)
+    scale = max(float(np.abs(arr).max()), np.finfo(float).tiny)
+    if np.abs(arr - arr.T).max() > _COV_TOLERANCE * scale:
+        raise ValueError(f"{name}: expected a symmetric matrix, got {arr.tolist()}")
+    low = float(np.linalg.eigvalsh(0.5 * (arr + arr.T)).min())
+    if low < -_COV_TOLERANCE * scale:
+        raise ValueError(f"{name}: expected a positive semi-definite matrix, got smallest eigenvalue {low:.6g}")
+    return arr
+
+
+def _apart(poses: np.ndarray, landmarks: np.ndarray, name: str) -> None:
+    """Every landmark at least ``_MIN_DISTANCE`` from its pose's position."""
+    d = np.hypot(*(np.atleast_2d(landmarks) - np.atleast_2d(poses)[:, :2]).T)
+    bad = np.flatnonzero(~(d >= _MIN_DISTANCE))
+    if bad.size:
+        where = f" at row {bad[0]}" if np.ndim(poses) == 2 else ""
+        raise ValueError(
+            f"{name}: expected a landmark at least {_MIN_DISTANCE:g} m from the pose, got distance {d[bad[0]]:.6g} m{where} "
+            "(the range-bearing model is undefined at the pose)"
+        )
+
+
+def _finite(out: tuple, what: str) -> tuple:
+    """``out`` when every array in it is finite; a step that overflowed is an error, not NaN."""
+    if not all(np.isfinite(a).all() for a in out):
+        raise ValueError(f"{what}: the step overflowed (non-finite result); the inputs are too far apart in scale")
+    return out
 
 
 def _measurement(z: Any) -> np.ndarray:
@@ -129,34 +169,34 @@ def range_bearing_jacobians(pose: Any, landmark: Any) -> tuple[np.ndarray, np.nd
     """``(z (2,), dz/d pose (2, 3), dz/d landmark (2, 2))``, or ``((N, 2), (N, 2, 3),
     (N, 2, 2))`` for N pairs."""
     poses, landmarks, many = _sightings(pose, landmark)
+    _apart(poses, landmarks, "landmark")
     return _core.range_bearing_jacobians_batch(poses, landmarks) if many else _core.range_bearing_jacobians(poses, landmarks)
 
 
 def landmark_update(mean: Any, cov: Any, pose: Any, z: Any, observation_noise: Any) -> tuple[np.ndarray, ...]:
     """EKF update of one landmark from a measurement at a known pose (Joseph form).
 
-    Returns ``(mean (2,), cov (2, 2), residual (2,), innovation_cov (2, 2))``.
+    Returns ``(mean (2,), cov (2, 2), residual (2,), innovation_cov (2, 2))``. ``cov`` must be
+    symmetric positive semi-definite and ``mean`` at least 1e-6 m from the pose.
     """
-    return _core.landmark_update(
-        _bounded(mean, "mean", (2,)),
-        _bounded(cov, "cov", (2, 2), _MAX_COV),
-        _bounded(pose, "pose", (3,)),
-        _measurement(z),
-        _noise(observation_noise),
-    )
+    mean, pose = _bounded(mean, "mean", (2,)), _bounded(pose, "pose", (3,))
+    cov = _covariance(cov, "cov", 2)
+    _apart(pose, mean, "mean")
+    out = _core.landmark_update(mean, cov, pose, _measurement(z), _noise(observation_noise))
+    return _finite(out, "landmark_update")
 
 
 def pose_proposal_update(pose: Any, pose_cov: Any, landmark_mean: Any, landmark_cov: Any, z: Any, observation_noise: Any) -> tuple[np.ndarray, np.ndarray]:
     """One FastSLAM 2.0 proposal step: EKF update of the pose by one mapped landmark with
-    measurement covariance ``Hf Pf Hf' + R``. Returns ``(pose (3,), pose_cov (3, 3))``."""
-    return _core.pose_proposal_update(
-        _bounded(pose, "pose", (3,)),
-        _bounded(pose_cov, "pose_cov", (3, 3), _MAX_COV),
-        _bounded(landmark_mean, "landmark_mean", (2,)),
-        _bounded(landmark_cov, "landmark_cov", (2, 2), _MAX_COV),
-        _measurement(z),
-        _noise(observation_noise),
-    )
+    measurement covariance ``Hf Pf Hf' + R``. Returns ``(pose (3,), pose_cov (3, 3))``. Both
+    covariances must be symmetric positive semi-definite and the landmark at least 1e-6 m
+    from the pose."""
+    pose, landmark_mean = _bounded(pose, "pose", (3,)), _bounded(landmark_mean, "landmark_mean", (2,))
+    pose_cov = _covariance(pose_cov, "pose_cov", 3)
+    landmark_cov = _covariance(landmark_cov, "landmark_cov", 2)
+    _apart(pose, landmark_mean, "landmark_mean")
+    out = _core.pose_proposal_update(pose, pose_cov, landmark_mean, landmark_cov, _measurement(z), _noise(observation_noise))
+    return _finite(out, "pose_proposal_update")
 
 
 def new_landmark(pose: Any, z: Any, observation_noise: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -168,12 +208,16 @@ def new_landmark(pose: Any, z: Any, observation_noise: Any) -> tuple[np.ndarray,
 def resample(weights: Any, scheme: str, uniforms: Any) -> np.ndarray:
     """Resampled indices for normalised ``weights`` using the given U(0, 1) draws, consumed
     as ``filterpy.monte_carlo`` does (systematic: 1; stratified, multinomial: N; residual:
-    the N - sum(floor(N w)) residual draws)."""
+    the N - sum(floor(N w)) residual draws), each in [0, 1)."""
     scheme = as_choice(scheme, "scheme", ("systematic", "stratified", "multinomial", "residual"))
     w = as_array(weights, "weights", (None,))
     if (w < 0).any() or not np.isclose(w.sum(), 1.0, rtol=1e-9, atol=1e-12):
         raise ValueError(f"weights: expected non-negative weights summing to 1, got sum {w.sum()}")
-    return _core.resample(w, scheme, as_array(uniforms, "uniforms", (None,)))
+    u = as_array(uniforms, "uniforms", (None,))
+    bad = np.flatnonzero(~((u >= 0.0) & (u < 1.0)))
+    if bad.size:
+        raise ValueError(f"uniforms: expected draws in [0, 1), got {u[bad[0]]} at index {bad[0]}")
+    return _core.resample(w, scheme, u)
 
 
 def _dt(dt: float) -> float:
