@@ -332,7 +332,10 @@ impl PyParticleFilter {
 
     /// Restores a state dict from [`get_state`]. The format version is checked first (a dict
     /// without one is version 1, from before versioning), so a state of another version
-    /// fails with both versions named whatever its other keys.
+    /// fails with both versions named whatever its other keys. Then the particle count
+    /// (the configuration's) and the shapes, before any allocation; the core checks the
+    /// values (finite, covariances symmetric positive semi-definite, finite evidence) and
+    /// names the field and particle of the first bad one.
     fn set_state(&mut self, state: &Bound<'_, PyDict>) -> PyResult<()> {
         let version: u32 = match state.get_item("version")? {
             Some(v) => v.extract()?,
