@@ -127,7 +127,7 @@ CONSTRUCTOR_CASES = [
     ("negative motion noise", dict(motion_noise=[0.3, -0.01]), ("motion_noise", ">= 0")),
     ("seed -1", dict(seed=-1), ("seed", "[0, 2**64)")),
     ("seed 0.5", dict(seed=0.5), ("seed", "integer")),
-    ("wheelbase 0", dict(wheelbase=0.0), ("wheelbase", "> 0")),
+    ("wheelbase 0", dict(wheelbase=0.0), ("wheelbase", "[1e-6, 1e6]")),
     ("start pose shape", dict(start_pose=[0.0, 0.0]), ("start_pose", "(3,)")),
     ("n_threads 0", dict(n_threads=0), ("n_threads", ">= 1")),
 ]

@@ -365,7 +365,7 @@ impl PyParticleFilter {
         let n = poses.as_array().nrows();
         if n != configured || n > lsoslam_core::fastslam::MAX_PARTICLES {
             return Err(value_error(format!(
-                "state: expected {configured} particles (the filter's n_particles), got {n}"
+                "state.poses: expected {configured} particles (the filter's n_particles), got {n}"
             )));
         }
         let rows = landmark_means.as_array().nrows();
