@@ -150,7 +150,7 @@ def test_a_state_for_another_particle_count_is_refused_before_allocation(saved):
     sizes = np.array(core["map_sizes"], copy=True)
     sizes[0], sizes[1] = 2**62, 2**62
     core["map_sizes"] = sizes
-    expect_value_error(lambda: restore(dict(state, _core_state=core)), "inconsistent")
+    expect_value_error(lambda: restore(dict(state, _core_state=core)), "map_sizes")
 
 
 def test_an_untampered_state_still_continues_bit_for_bit(saved, log):

@@ -58,7 +58,7 @@ def _bounded(value: Any, name: str, shape: tuple, limit: float = _MAX) -> np.nda
 def _covariance(value: Any, name: str, n: int) -> np.ndarray:
     """A bounded ``(n, n)`` covariance, symmetric and positive semi-definite up to round-off."""
     arr = _bounded(value, name, (n, n), _MAX_COV)
-    scale = max(float(np.abs(arr).max()), np.finfo(float).tiny)
+    scale = max(float(np.abs(arr).max()), 1e-300)  # below this, entries are round-off of zero
     if np.abs(arr - arr.T).max() > _COV_TOLERANCE * scale:
         raise ValueError(f"{name}: expected a symmetric matrix, got {arr.tolist()}")
     low = float(np.linalg.eigvalsh(0.5 * (arr + arr.T)).min())
