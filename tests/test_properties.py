@@ -475,7 +475,15 @@ def test_run_rejects_hostile_log_observations(cls, tiny_log, defect):
         obs[1, 3] = 2.5
     else:
         obs[1, 3] = obs[0, 3]
-    bad = with_observations(tiny_log, obs)
+    if defect in ("range0", "range_neg", "neg_id", "frac_id"):
+        # The Log refuses these rows when built (issue 18) ...
+        with pytest.raises(ValueError, match="Log.observations: row 1: expected"):
+            with_observations(tiny_log, obs)
+        # ... and the filters still refuse them in a Log altered after construction.
+        bad = with_observations(tiny_log, tiny_log.observations)
+        object.__setattr__(bad, "observations", obs)
+    else:
+        bad = with_observations(tiny_log, obs)
     check_rejected_and_unchanged(cls, lambda s: s.run(bad), "observations")
 
 

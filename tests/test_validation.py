@@ -293,7 +293,11 @@ def test_run_rejects_log_the_filter_cannot_use_and_keeps_state(medium_log):
 
     dts = medium_log.dts.copy()
     dts[7] = 0.0
-    bad_dt = dataclasses.replace(medium_log, dts=dts)
+    # The Log refuses it when built (issue 18), naming the step ...
+    expect_value_error(lambda: dataclasses.replace(medium_log, dts=dts), "Log.dts", "index 7")
+    # ... and the filter still refuses one altered after construction.
+    bad_dt = dataclasses.replace(medium_log)
+    object.__setattr__(bad_dt, "dts", dts)
     expect_value_error(lambda: slam.run(bad_dt), "dt", "step 7")
     assert_same_state(before, snapshot(slam))
 

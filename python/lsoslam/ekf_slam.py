@@ -83,10 +83,10 @@ class EkfSlam:
             return from_log if log is not None else default
 
         return _core.EkfSlam(
-            [float(v) for v in pick(self.motion_noise, log and log.motion_noise, _PAPER["motion_noise"])],
-            [float(v) for v in pick(self.observation_noise, log and log.observation_noise, _PAPER["observation_noise"])],
-            float(pick(self.wheelbase, log and log.wheelbase, _PAPER["wheelbase"])),
-            [float(v) for v in pick(self.start_pose, log and log.start_pose, np.zeros(3))],
+            [float(v) for v in pick(self.motion_noise, None if log is None else log.motion_noise, _PAPER["motion_noise"])],
+            [float(v) for v in pick(self.observation_noise, None if log is None else log.observation_noise, _PAPER["observation_noise"])],
+            float(pick(self.wheelbase, None if log is None else log.wheelbase, _PAPER["wheelbase"])),
+            [float(v) for v in pick(self.start_pose, None if log is None else log.start_pose, np.zeros(3))],
             log.motion_model if log is not None else "bicycle",
             dict(log.motion_params) if log is not None else {},
             {"data_association": self.data_association, "gate_reject": self.gate_reject, "gate_augment": self.gate_augment},

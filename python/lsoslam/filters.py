@@ -94,10 +94,10 @@ class _ParticleFilter:
             return from_log if log is not None else default
 
         return {
-            "motion_noise": [float(v) for v in pick(self.motion_noise, log and log.motion_noise, _PAPER["motion_noise"])],
-            "observation_noise": [float(v) for v in pick(self.observation_noise, log and log.observation_noise, _PAPER["observation_noise"])],
-            "wheelbase": float(pick(self.wheelbase, log and log.wheelbase, _PAPER["wheelbase"])),
-            "start_pose": [float(v) for v in pick(self.start_pose, log and log.start_pose, _DEFAULTS["start_pose"])],
+            "motion_noise": [float(v) for v in pick(self.motion_noise, None if log is None else log.motion_noise, _PAPER["motion_noise"])],
+            "observation_noise": [float(v) for v in pick(self.observation_noise, None if log is None else log.observation_noise, _PAPER["observation_noise"])],
+            "wheelbase": float(pick(self.wheelbase, None if log is None else log.wheelbase, _PAPER["wheelbase"])),
+            "start_pose": [float(v) for v in pick(self.start_pose, None if log is None else log.start_pose, _DEFAULTS["start_pose"])],
             "motion_model": log.motion_model if log is not None else "bicycle",
             "motion_params": dict(log.motion_params) if log is not None else {},
             "max_range": log.max_range if log is not None else _PAPER["max_range"],

@@ -8,6 +8,7 @@ package are written with ``tz = 0`` and the rotation about z by the heading:
 
 from __future__ import annotations
 
+import io
 import math
 import os
 from pathlib import Path
@@ -62,28 +63,41 @@ def read_tum(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     ------
     ValueError
         ``"{path}:{line}: expected ..."`` for a line without 8 numbers or with a zero
-        quaternion.
+        quaternion, a timestamp below the one before it, or a file that is not UTF-8 text.
     """
     path = Path(path)
+    data = path.read_bytes()
+    try:
+        # Decoded whole, so a binary file is refused with its path and line before any parsing.
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise ValueError(f"{path}:{line}: expected UTF-8 text, got byte 0x{data[exc.start]:02x}") from None
     rows = []
-    with open(path, encoding="utf-8") as fh:
-        for n, line in enumerate(fh, start=1):
-            s = line.strip()
-            if not s or s.startswith("#"):
-                continue
-            fields = s.replace(",", " ").split()
-            if len(fields) != 8:
-                raise ValueError(f"{path}:{n}: expected 8 columns (timestamp tx ty tz qx qy qz qw), got {len(fields)}")
-            try:
-                row = [float(f) for f in fields]
-            except ValueError:
-                bad = next(f for f in fields if not _is_float(f))
-                raise ValueError(f"{path}:{n}: expected a number, got {bad!r}") from None
-            if not all(math.isfinite(v) for v in row):
-                raise ValueError(f"{path}:{n}: expected finite numbers, got {s!r}")
-            if row[4] == row[5] == row[6] == row[7] == 0.0:
-                raise ValueError(f"{path}:{n}: expected a non-zero quaternion")
-            rows.append(row)
+    previous = None  # (timestamp, line) of the last pose
+    # newline=None splits lines as open() in text mode does (universal newlines).
+    for n, line in enumerate(io.StringIO(text, newline=None), start=1):
+        s = line.strip()
+        if not s or s.startswith("#"):
+            continue
+        fields = s.replace(",", " ").split()
+        if len(fields) != 8:
+            raise ValueError(f"{path}:{n}: expected 8 columns (timestamp tx ty tz qx qy qz qw), got {len(fields)}")
+        try:
+            row = [float(f) for f in fields]
+        except ValueError:
+            bad = next(f for f in fields if not _is_float(f))
+            raise ValueError(f"{path}:{n}: expected a number, got {bad!r}") from None
+        if not all(math.isfinite(v) for v in row):
+            raise ValueError(f"{path}:{n}: expected finite numbers, got {s!r}")
+        if row[4] == row[5] == row[6] == row[7] == 0.0:
+            raise ValueError(f"{path}:{n}: expected a non-zero quaternion")
+        if previous is not None and row[0] < previous[0]:
+            raise ValueError(
+                f"{path}:{n}: expected non-decreasing timestamps, got {row[0]!r} after {previous[0]!r} (line {previous[1]})"
+            )
+        previous = (row[0], n)
+        rows.append(row)
     table = np.asarray(rows, dtype=float).reshape(-1, 8)
     q = table[:, 4:8] / np.linalg.norm(table[:, 4:8], axis=1, keepdims=True)
     qx, qy, qz, qw = q[:, 0], q[:, 1], q[:, 2], q[:, 3]

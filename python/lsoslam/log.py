@@ -11,6 +11,9 @@ from ._validate import as_array
 
 MOTION_MODELS = ("bicycle", "unicycle", "ackermann")
 
+# The longest accepted time step (s), the filters' limit: beyond it a prediction overflows.
+MAX_DT = 1e6
+
 
 @dataclass(frozen=True, eq=False)
 class Log:
@@ -121,18 +124,21 @@ class Log:
         if ids.shape != (m,) or ids.dtype.kind not in "iu":
             raise ValueError(f"Log.landmark_ids: expected {m} integer ids, got shape {ids.shape} and dtype {ids.dtype}")
         ids = ids.astype(np.int64)
+        _check_distinct(ids)
         ids.setflags(write=False)
         put(self, "landmark_ids", ids)
+        _check_dts(self.dts)
         steps = self.observations[:, 0]
         if steps.size and ((np.diff(steps) < 0).any() or steps[-1] >= len(self.dts) or steps[0] < 0):
             raise ValueError("Log.observations: expected rows ordered by step, with steps in [0, T)")
+        _check_observations(self.observations)
         put(self, "wheelbase", float(self.wheelbase))
-        put(self, "max_range", float(self.max_range))
+        put(self, "max_range", _positive(self.max_range, "Log.max_range", "m"))
         put(self, "metadata", dict(self.metadata))
         if self.motion_model not in MOTION_MODELS:
             raise ValueError(f"Log.motion_model: expected one of {MOTION_MODELS}, got {self.motion_model!r}")
         put(self, "motion_params", dict(self.motion_params))
-        put(self, "field_of_view", float(self.field_of_view))
+        put(self, "field_of_view", _positive(self.field_of_view, "Log.field_of_view", "rad"))
         if self.reference is not None:
             ref = dict(self.reference)
             times = as_array(ref.get("times"), "Log.reference['times']", (None,))
@@ -170,3 +176,52 @@ class Log:
     @classmethod
     def _from_core(cls, d: dict, metadata: dict) -> "Log":
         return cls(**d, metadata=metadata)
+
+
+# Checks of a Log's contents beyond shapes: what every consumer (the filters, the smoother,
+# dead reckoning, the bounds) relies on, so a Log that exists can be run.
+
+
+def _first(mask: np.ndarray) -> int:
+    return int(np.argmax(mask))
+
+
+def _check_dts(dts: np.ndarray) -> None:
+    bad = ~((dts > 0) & (dts <= MAX_DT))
+    if bad.any():
+        k = _first(bad)
+        raise ValueError(f"Log.dts: expected time steps in (0, {MAX_DT:g}] s, got {float(dts[k])!r} at index {k}")
+
+
+def _check_observations(obs: np.ndarray) -> None:
+    steps, ranges, ids = obs[:, 0], obs[:, 1], obs[:, 3]
+    checks = (
+        (steps != np.floor(steps), "a step index that is an integer", steps),
+        (~(ranges > 0), "a range > 0 m", ranges),
+        ((ids < 0) | (ids != np.floor(ids)), "a landmark id that is an integer >= 0", ids),
+    )
+    for bad, expected, column in checks:
+        if bad.any():
+            k = _first(bad)
+            raise ValueError(f"Log.observations: row {k}: expected {expected}, got {float(column[k])!r}")
+
+
+def _check_distinct(ids: np.ndarray) -> None:
+    # Sorting finds a repeat in O(M log M); the error names the first repeated row.
+    order = np.argsort(ids, kind="stable")
+    same = ids[order][1:] == ids[order][:-1]
+    if same.any():
+        rows = order[1:][same]
+        k = int(rows.min())
+        first = int(np.flatnonzero(ids == ids[k])[0])
+        raise ValueError(f"Log.landmark_ids: expected distinct ids, got id {int(ids[k])} at rows {first} and {k}")
+
+
+def _positive(value: object, name: str, unit: str) -> float:
+    try:
+        out = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a number, got {value!r}") from None
+    if not (math.isfinite(out) and out > 0):
+        raise ValueError(f"{name}: expected a finite number > 0 {unit}, got {out!r}")
+    return out

@@ -52,6 +52,28 @@ class _Motion:
         return _core.motion_jacobians_batch(self.model, self.wheelbase, self.params, poses, self.controls, self.dts)
 
 
+# The filters' input limits (the core's): ranges, controls and step lengths within 1e6,
+# bearings within 4 pi. A Log itself guarantees positive ranges and step lengths in (0, 1e6] s.
+_MAX_MAGNITUDE = 1e6
+_MAX_BEARING = 4.0 * np.pi
+
+
+def _check_log(log: Log) -> None:
+    """Refuses what the filters refuse, before any work: the smoother's motion and sensor
+    models are the filters', and beyond these limits their Jacobians overflow."""
+    obs = log.observations
+    checks = (
+        ("log.observations", obs[:, 1] > _MAX_MAGNITUDE, "a range <= 1e6 m", obs[:, 1]),
+        ("log.observations", np.abs(obs[:, 2]) > _MAX_BEARING, "a bearing within +-4 pi rad", obs[:, 2]),
+        ("log.controls", (np.abs(log.controls) > _MAX_MAGNITUDE).any(axis=1), "components within +-1e6", log.controls),
+    )
+    for name, bad, expected, values in checks:
+        if bad.any():
+            k = int(np.argmax(bad))
+            got = values[k].tolist()
+            raise ValueError(f"{name}: row {k}: expected {expected}, got {got!r}")
+
+
 def _batched_inverse_cholesky(s: np.ndarray) -> np.ndarray:
     """``W`` with ``W' W = S^-1`` for each (3, 3) block: the inverse of the Cholesky factor."""
     return np.linalg.inv(np.linalg.cholesky(s))
@@ -263,6 +285,7 @@ def smooth(
     t = len(log)
     if t == 0:
         raise ValueError("log: expected at least one control step")
+    _check_log(log)
     if initial is None:
         poses = log.dead_reckoning()
     else:
