@@ -197,3 +197,87 @@ def test_read_tum_still_reads_what_write_tum_writes(tmp_path):
     times, back = lio.read_tum(p)
     np.testing.assert_allclose(back, poses)
 
+
+# -- 4: a large update is validated in linear time ------------------------------------------
+
+
+def test_a_large_update_with_a_repeated_id_is_refused_quickly():
+    # 10^5 distinct ids, then a repeat of the first: the pairwise scan took ~40 s here.
+    k = 100_000
+    rows = np.column_stack([np.full(k + 1, 5.0), np.zeros(k + 1), np.r_[np.arange(k), 0]])
+    slam = lsoslam.FastSlam1(1)
+    start = time.perf_counter()
+    with pytest.raises(ValueError, match=f"row {k}: landmark id 0 appears twice in one update"):
+        slam.update(rows)
+    assert time.perf_counter() - start < 2.0
+
+
+# -- 17: floats in messages, motion parameters ------------------------------------------------
+
+
+_LONG_NUMBER = re.compile(r"\d{20,}")
+
+
+@settings(max_examples=40, deadline=None)
+@given(v=st.one_of(st.floats(min_value=1e6 + 1, max_value=1e308), st.floats(min_value=-1e308, max_value=-1e6 - 1)))
+def test_huge_controls_are_printed_compactly(v):
+    with pytest.raises(ValueError) as info:
+        lsoslam.FastSlam2(5).predict([v, 0.0], 0.1)
+    message = str(info.value)
+    assert not _LONG_NUMBER.search(message), message
+    assert "control" in message and "e" in message.split("got")[-1]
+
+
+@pytest.mark.parametrize(
+    "call",
+    [lambda: lsoslam.FastSlam1(5).predict([1.0, 0.0], 1e300),
+     lambda: lsoslam.FastSlam1(5).update([[1e300, 0.0, 0]]),
+     lambda: lsoslam.FastSlam1(5, observation_noise=[-1e300, 0.1]),
+     lambda: lsoslam.FastSlam1(5, motion_noise=[-1e300, 0.1]),
+     lambda: lsoslam.EkfSlam(observation_noise=[-1e300, 0.1])],
+)
+def test_other_huge_values_are_printed_compactly(call):
+    with pytest.raises(ValueError) as info:
+        call()
+    message = str(info.value)
+    assert not _LONG_NUMBER.search(message), message
+    assert "e300" in message or "e+300" in message, message
+
+
+def _ackermann(params: dict) -> Log:
+    return _log(5, motion_model="ackermann", motion_params=params)
+
+
+@pytest.mark.parametrize(
+    "params,name",
+    [({"encoder_offset": "x"}, "encoder_offset"),
+     ({"encoder_offset": True}, "encoder_offset"),
+     ({"encoder_offset": [1.0]}, "encoder_offset"),
+     ({"sensor_offset": "ab"}, "sensor_offset"),
+     ({"sensor_offset": (1.0,)}, "sensor_offset"),
+     ({"sensor_offset": (1.0, None)}, "sensor_offset"),
+     ({"sensor_offset": (1.0, False)}, "sensor_offset")],
+)
+@pytest.mark.parametrize("consumer", ["fastslam", "ekf", "dead_reckoning"])
+def test_a_wrong_typed_motion_parameter_is_a_value_error_naming_it(params, name, consumer):
+    log = _ackermann(params)
+    run = {"fastslam": lambda: lsoslam.FastSlam2(5).run(log), "ekf": lambda: lsoslam.EkfSlam().run(log),
+           "dead_reckoning": log.dead_reckoning}[consumer]
+    with pytest.raises(ValueError, match=rf"^motion_params\[\"{name}\"\]: expected "):
+        run()
+
+
+def test_an_unknown_motion_parameter_is_refused():
+    with pytest.raises(ValueError, match=r"motion_params: the \"ackermann\" model takes only .*encoder_offset.*got key 'encoder_ofset'"):
+        lsoslam.FastSlam2(5).run(_ackermann({"encoder_ofset": 0.5}))
+    with pytest.raises(ValueError, match=r"motion_params: the \"bicycle\" model takes no parameters, got key 'wheelbase'"):
+        _log(5, motion_params={"wheelbase": 2.0}).dead_reckoning()
+
+
+def test_well_typed_motion_parameters_still_work():
+    for offset in [(0.95, 0.5), [0.95, 0.5]]:
+        poses = _ackermann({"encoder_offset": 0.76, "sensor_offset": offset}).dead_reckoning()
+        assert np.isfinite(poses).all()
+    np.testing.assert_array_equal(
+        _ackermann({"encoder_offset": 1}).dead_reckoning(), _ackermann({"encoder_offset": 1.0}).dead_reckoning()
+    )

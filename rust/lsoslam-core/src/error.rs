@@ -62,15 +62,11 @@ impl Error {
 pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {
-    pub(crate) fn param(
-        name: &'static str,
-        expected: impl Into<String>,
-        got: impl ToString,
-    ) -> Self {
+    pub(crate) fn param(name: &'static str, expected: impl Into<String>, got: impl Shown) -> Self {
         Self::InvalidParameter {
             name,
             expected: expected.into(),
-            got: got.to_string(),
+            got: got.shown(),
         }
     }
 
@@ -81,6 +77,55 @@ impl Error {
         }
     }
 }
+
+/// A number as error messages print it: the shortest digits that read back to the same
+/// value, in exponent form when its magnitude is at least 1e6 or below 1e-4 (so `1e300` is
+/// not printed as 301 digits); `NaN`, `inf` and `-inf` as such.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0;
+        let a = v.abs();
+        if v.is_finite() && a != 0.0 && !(1e-4..1e6).contains(&a) {
+            write!(f, "{v:e}")
+        } else {
+            write!(f, "{v}")
+        }
+    }
+}
+
+/// How a rejected value appears in [`Error::InvalidParameter`]: numbers through [`Num`],
+/// pairs of numbers as `[a, b]`, text as given.
+pub(crate) trait Shown {
+    /// The value as the message shows it.
+    fn shown(&self) -> String;
+}
+
+impl Shown for f64 {
+    fn shown(&self) -> String {
+        Num(*self).to_string()
+    }
+}
+
+impl Shown for [f64; 2] {
+    fn shown(&self) -> String {
+        format!("[{}, {}]", Num(self[0]), Num(self[1]))
+    }
+}
+
+macro_rules! shown_by_display {
+    ($($t:ty),*) => {
+        $(impl Shown for $t {
+            fn shown(&self) -> String {
+                self.to_string()
+            }
+        })*
+    };
+}
+
+shown_by_display!(i32, u32, u64, usize, String, &str);
 
 /// Checks that `value` is finite and strictly positive.
 pub(crate) fn positive(name: &'static str, value: f64) -> Result<f64> {
@@ -97,7 +142,48 @@ pub(crate) fn finite(name: &str, values: &[f64]) -> Result<()> {
         None => Ok(()),
         Some(i) => Err(Error::input(
             name,
-            format!("expected finite values, found {} at index {i}", values[i]),
+            format!(
+                "expected finite values, found {} at index {i}",
+                Num(values[i])
+            ),
         )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_print_compactly_at_any_magnitude() {
+        let cases = [
+            (1e300, "1e300"),
+            (-1.5e-300, "-1.5e-300"),
+            (1234567.0, "1.234567e6"),
+            (0.5, "0.5"),
+            (-3.0, "-3"),
+            (0.0, "0"),
+            (1e-4, "0.0001"),
+            (f64::NAN, "NaN"),
+            (f64::NEG_INFINITY, "-inf"),
+        ];
+        for (v, want) in cases {
+            assert_eq!(Num(v).to_string(), want);
+        }
+    }
+
+    #[test]
+    fn parameters_show_their_value_compactly() {
+        let e = positive("wheelbase", -1e300).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid parameter `wheelbase`: expected a finite number > 0, got -1e300"
+        );
+        let e = Error::param("observation_noise", "two numbers", [1e-300, 2.0]);
+        assert!(e.to_string().ends_with("got [1e-300, 2]"), "{e}");
+        assert!(finite("x", &[0.0, f64::NAN])
+            .unwrap_err()
+            .to_string()
+            .ends_with("NaN at index 1"));
     }
 }

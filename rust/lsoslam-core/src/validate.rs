@@ -1,7 +1,9 @@
 //! Input validation shared by every estimator (the particle filters and EKF-SLAM): the
 //! checks that keep a state finite, applied before any state changes.
 
-use crate::error::{finite, Error, Result};
+use std::collections::HashSet;
+
+use crate::error::{finite, Error, Num, Result};
 use crate::log::Observation;
 use crate::{Control, Measurement};
 
@@ -21,29 +23,35 @@ pub(crate) fn validate_control(control: &Control, dt: f64) -> Result<()> {
             "control",
             format!(
                 "expected components within +-{MAX_MAGNITUDE:e}, got [{}, {}]",
-                control[0], control[1]
+                Num(control[0]),
+                Num(control[1])
             ),
         ));
     }
     if !(dt.is_finite() && dt > 0.0 && dt <= MAX_MAGNITUDE) {
         return Err(Error::input(
             "dt",
-            format!("expected a finite time step > 0 s and <= {MAX_MAGNITUDE:e} s, got {dt}"),
+            format!(
+                "expected a finite time step > 0 s and <= {MAX_MAGNITUDE:e} s, got {}",
+                Num(dt)
+            ),
         ));
     }
     Ok(())
 }
 
 /// A set of observations `(measurement, id)`: finite ranges in `(0, MAX_MAGNITUDE]`, finite
-/// bearings within [`MAX_BEARING`], ids distinct within the set.
+/// bearings within [`MAX_BEARING`], ids distinct within the set. Linear in the set's size
+/// (a hash set of the ids seen), so a large update is not held up here.
 pub(crate) fn validate_observations(name: &str, observations: &[(Measurement, u64)]) -> Result<()> {
+    let mut seen = HashSet::with_capacity(observations.len());
     for (k, (z, id)) in observations.iter().enumerate() {
         if !(z[0].is_finite() && z[0] > 0.0 && z[0] <= MAX_MAGNITUDE) {
             return Err(Error::input(
                 name,
                 format!(
                     "row {k}: expected a finite range > 0 m and <= {MAX_MAGNITUDE:e} m, got {}",
-                    z[0]
+                    Num(z[0])
                 ),
             ));
         }
@@ -52,11 +60,12 @@ pub(crate) fn validate_observations(name: &str, observations: &[(Measurement, u6
                 name,
                 format!(
                     "row {k}: expected a finite bearing within [-4 pi, 4 pi] rad, got {}",
-                    z[1]
+                    Num(z[1])
                 ),
             ));
         }
-        if observations[..k].iter().any(|(_, other)| other == id) {
+        // The first repeat is reported at its own row, as a scan of the earlier rows would.
+        if !seen.insert(*id) {
             return Err(Error::input(
                 name,
                 format!("row {k}: landmark id {id} appears twice in one update"),
@@ -129,4 +138,48 @@ pub(crate) fn validate_run(
         start = end;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn obs(ids: &[u64]) -> Vec<(Measurement, u64)> {
+        ids.iter()
+            .map(|&id| (Measurement::new(1.0, 0.0), id))
+            .collect()
+    }
+
+    #[test]
+    fn a_repeated_id_is_reported_at_its_second_row() {
+        let err = validate_observations("observations", &obs(&[4, 7, 9, 7, 4])).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "invalid input `observations`: row 3: landmark id 7 appears twice in one update"
+        );
+        assert!(validate_observations("observations", &obs(&[4, 7, 9])).is_ok());
+    }
+
+    #[test]
+    fn a_large_set_is_checked_in_linear_time() {
+        // 10^6 distinct ids, then a repeat of the first: a pairwise scan would take
+        // ~5e11 comparisons here.
+        let mut ids: Vec<u64> = (0..1_000_000).collect();
+        ids.push(0);
+        let start = std::time::Instant::now();
+        let err = validate_observations("observations", &obs(&ids)).unwrap_err();
+        assert!(err.to_string().contains("row 1000000: landmark id 0"));
+        assert!(start.elapsed().as_secs_f64() < 5.0);
+    }
+
+    #[test]
+    fn huge_values_are_printed_compactly() {
+        let err = validate_control(&Control::new(1e300, 0.0), 0.1).unwrap_err();
+        assert!(err.to_string().ends_with("got [1e300, 0]"), "{err}");
+        let err = validate_control(&Control::new(1.0, 0.0), -1e300).unwrap_err();
+        assert!(err.to_string().ends_with("got -1e300"), "{err}");
+        let z = Measurement::new(1e300, 0.0);
+        let err = validate_observations("observations", &[(z, 1)]).unwrap_err();
+        assert!(err.to_string().ends_with("got 1e300"), "{err}");
+    }
 }

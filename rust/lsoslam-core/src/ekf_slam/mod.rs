@@ -488,7 +488,7 @@ pub(crate) fn check_observation_noise(noise: &Noise2) -> Result<()> {
     Err(Error::param(
         "observation_noise",
         "two finite standard deviations > 0",
-        format!("[{}, {}]", s[0], s[1]),
+        [s[0], s[1]],
     ))
 }
 

@@ -102,7 +102,7 @@ impl MaximumLikelihood {
             return Err(Error::param(
                 "gates",
                 "finite 0 < gate_reject <= gate_augment",
-                format!("{r}, {a}"),
+                [r, a],
             ));
         }
         if self

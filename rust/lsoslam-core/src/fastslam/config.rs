@@ -226,7 +226,7 @@ impl FilterConfig {
             return Err(Error::param(
                 "observation_noise",
                 "two finite standard deviations > 0",
-                format!("[{range}, {bearing}]"),
+                [range, bearing],
             ));
         }
         let noise = Noise2::new("observation_noise", range, bearing)?;
@@ -234,7 +234,7 @@ impl FilterConfig {
             return Err(Error::param(
                 "observation_noise",
                 "two finite standard deviations > 0",
-                format!("[{range}, {bearing}]"),
+                [range, bearing],
             ));
         }
         self.observation_noise = noise;

@@ -68,7 +68,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             return Err(Error::param(
                 "observation_noise",
                 "two finite standard deviations > 0",
-                format!("[{}, {}]", s[0], s[1]),
+                [s[0], s[1]],
             ));
         }
         let pool = match config.threads() {
@@ -78,7 +78,11 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     .num_threads(n)
                     .build()
                     .map_err(|e| {
-                        Error::param("threads", "a thread count the system can start", e)
+                        Error::param(
+                            "threads",
+                            "a thread count the system can start",
+                            e.to_string(),
+                        )
                     })?,
             )),
         };

@@ -20,7 +20,7 @@ impl Noise2 {
                 return Err(Error::param(
                     name,
                     "two finite standard deviations >= 0",
-                    format!("[{sigma0}, {sigma1}]"),
+                    [sigma0, sigma1],
                 ));
             }
         }
