@@ -74,6 +74,16 @@ class Log:
 
     ``true_poses`` and ``true_controls`` may be None for real data without pose ground
     truth; ``landmarks`` may be empty (shape (0, 2)) when the map is unknown.
+
+    Raises
+    ------
+    ValueError
+        Naming the field, for a wrong shape or a non-finite value; a time step outside
+        ``(0, 1e6]`` s (the filters' limit); an observation row with a step that is not an
+        integer in ``[0, T)`` or out of order, a range <= 0, or an id that is not an integer
+        >= 0; repeated ``landmark_ids``; a ``max_range`` or ``field_of_view`` that is not a
+        finite number > 0. So every consumer (filters, smoother, dead reckoning, bounds)
+        gets a Log it can run.
     """
 
     times: np.ndarray
