@@ -27,7 +27,7 @@ impl Noise2 {
                         "two finite standard deviations >= 0 and <= {MAX_SCALE:e} \
                          (a non-zero one >= {MIN_SCALE:e})"
                     ),
-                    format!("[{sigma0:?}, {sigma1:?}]"),
+                    [sigma0, sigma1],
                 ));
             }
         }
