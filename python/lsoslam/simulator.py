@@ -16,7 +16,7 @@ _FLOAT_PARAMS = ("speed", "max_steer", "max_steer_rate", "wheelbase", "dt", "max
 # Probabilities and rates: (low, high, low open).
 _RATE_PARAMS = {"detection_probability": (0.0, 1.0, True), "clutter_rate": (0.0, 1e6, False)}
 # Upper bounds keep integers inside what the core accepts (and a run finite).
-_INT_PARAMS = {"observe_every": 1_000_000, "loops": 1_000_000, "max_steps_per_waypoint": 1_000_000_000}
+_INT_PARAMS = {"observe_every": 1_000_000, "loops": 10_000_000, "max_steps_per_waypoint": 10_000_000}
 
 
 class Simulator:
