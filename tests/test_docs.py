@@ -102,11 +102,13 @@ def test_readme_is_one_screen():
     assert size <= README_LIMIT, f"README.md is {size} bytes; move detail to docs/"
 
 
-@pytest.mark.parametrize("path", PAGES, ids=[p.name for p in PAGES])
+# Pages with something to run (a page of prose and commands only has no snippet test).
+RUNNABLE = [p for p in PAGES if python_blocks(p)]
+
+
+@pytest.mark.parametrize("path", RUNNABLE, ids=[p.name for p in RUNNABLE])
 def test_snippets_run(path, tmp_path, monkeypatch):
     blocks = python_blocks(path)
-    if not blocks:
-        pytest.skip(f"{path.name} has no python blocks")
     if any("LSOSLAM_DATA" in src for _, src in blocks):
         if not DATA.is_dir():
             pytest.skip(f"{path.name} reads the shared data, not found at {DATA} (set LSOSLAM_DATA)")

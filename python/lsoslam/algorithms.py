@@ -49,8 +49,7 @@ class Algorithm:
         The filter class, by its name in the ``lsoslam`` namespace.
     optimizer_name : str or None
         The optimiser class, by its name in the ``lsoslam`` namespace; None for a plain
-        filter. Resolved when first used, so an entry may name a class that a build of
-        the extension does not have yet (then only that entry fails, with ImportError).
+        filter. Resolved when first used (the package imports this module).
     minimize_only : tuple of str
         Optimiser parameters that apply to ``minimize`` only (the population size: in a
         filter the swarm is the particle set); not :attr:`parameters`.
@@ -274,9 +273,8 @@ def check_params(params: Mapping[str, Mapping[str, Any]] | None) -> dict[str, di
 
 
 def _resolve_class(class_name: str, algorithm: str) -> type:
-    # Looked up in the package namespace at use, not imported here: the registry must not
-    # import the filters (they may come to read it), and an entry may name a class that is
-    # not built yet.
+    # Looked up in the package namespace at use, not imported here: the package imports the
+    # registry, so importing the filters from it would be a cycle.
     package = importlib.import_module(__package__ or "lsoslam")
     cls = getattr(package, class_name, None)
     if not isinstance(cls, type):

@@ -16,7 +16,7 @@ use crate::convert::{
     point_array, pose_array, vector,
 };
 use crate::errors::{value_error, IntoPyResult};
-use crate::params::Params;
+use crate::params::{Params, Recorded};
 
 fn proposal(name: &str) -> PyResult<Proposal> {
     match name {
@@ -32,7 +32,7 @@ fn proposal(name: &str) -> PyResult<Proposal> {
 #[pyclass(name = "ParticleFilter", module = "lsoslam._core")]
 pub struct PyParticleFilter {
     inner: ParticleFilter<VehicleModel>,
-    parameters: Py<PyDict>,
+    parameters: Recorded,
 }
 
 /// The filter's configuration, every parameter read through `p` with the core's default.
@@ -188,17 +188,14 @@ impl PyParticleFilter {
         let inner = ParticleFilter::new(config, model).py_err()?;
         Ok(Self {
             inner,
-            parameters: p.values().unbind(),
+            parameters: Recorded::of(&p),
         })
     }
 
     /// Every parameter as the core read it (defaults filled in).
     #[getter]
-    fn parameters<'py>(&self, py: Python<'py>) -> Bound<'py, PyDict> {
-        self.parameters
-            .bind(py)
-            .copy()
-            .unwrap_or_else(|_| PyDict::new(py))
+    fn parameters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        self.parameters.copy(py)
     }
 
     /// Predicts through one control step `[speed, steer]` of `dt` seconds.

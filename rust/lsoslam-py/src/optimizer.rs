@@ -15,7 +15,7 @@ use pyo3::types::PyDict;
 
 use crate::convert::array1;
 use crate::errors::{value_error, IntoPyResult};
-use crate::params::Params;
+use crate::params::{Params, Recorded};
 
 /// The optimisers by name: the core's, in the order the docs list them.
 const OPTIMIZERS: [&str; 3] = ["lso", "gfa", "pso"];
@@ -24,7 +24,7 @@ const OPTIMIZERS: [&str; 3] = ["lso", "gfa", "pso"];
 #[pyclass(name = "SwarmOptimizer", module = "lsoslam._core", frozen)]
 pub struct PySwarmOptimizer {
     pub step: SwarmStep,
-    parameters: Py<PyDict>,
+    parameters: Recorded,
 }
 
 /// The swarm step a Python optimiser object stands for.
@@ -161,17 +161,14 @@ impl PySwarmOptimizer {
         let step = build(name, &mut p)?;
         Ok(Self {
             step,
-            parameters: p.values().unbind(),
+            parameters: Recorded::of(&p),
         })
     }
 
     /// Every parameter as the core read it (defaults filled in).
     #[getter]
-    fn parameters<'py>(&self, py: Python<'py>) -> Bound<'py, PyDict> {
-        self.parameters
-            .bind(py)
-            .copy()
-            .unwrap_or_else(|_| PyDict::new(py))
+    fn parameters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        self.parameters.copy(py)
     }
 
     /// The optimiser's short name.

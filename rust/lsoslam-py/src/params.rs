@@ -38,16 +38,23 @@ impl<'py> Params<'py> {
         }
     }
 
-    /// The given object for `name`, if any (a bool is refused unless `bool_ok`).
-    fn raw(&mut self, name: &str, expected: &str) -> PyResult<Option<Bound<'py, PyAny>>> {
+    /// The given object for `name`, if any. A Python bool is an int, so for a typed
+    /// parameter (`typed`) it is refused rather than read as 0 or 1.
+    fn raw(
+        &mut self,
+        name: &str,
+        expected: &str,
+        typed: bool,
+    ) -> PyResult<Option<Bound<'py, PyAny>>> {
         self.read.push(name.to_owned());
         let Some(given) = &self.given else {
             return Ok(None);
         };
         match given.get_item(name)? {
-            Some(v) if v.is_instance_of::<PyBool>() && !expected.contains("bool") => Err(
-                value_error(format!("{name}: expected {expected}, got {}", v.repr()?)),
-            ),
+            Some(v) if typed && v.is_instance_of::<PyBool>() => Err(value_error(format!(
+                "{name}: expected {expected}, got {}",
+                v.repr()?
+            ))),
             other => Ok(other),
         }
     }
@@ -57,7 +64,7 @@ impl<'py> Params<'py> {
     where
         T: for<'a> FromPyObject<'a, 'py> + IntoPyObject<'py> + Clone,
     {
-        let value = match self.raw(name, expected)? {
+        let value = match self.raw(name, expected, true)? {
             None => default,
             Some(v) => v.extract::<T>().map_err(|_| {
                 let shown = v.repr().map(|r| r.to_string()).unwrap_or_default();
@@ -97,7 +104,7 @@ impl<'py> Params<'py> {
 
     /// Any object (for parameters the caller converts itself); recorded as given.
     pub fn object(&mut self, name: &str) -> PyResult<Option<Bound<'py, PyAny>>> {
-        let value = self.raw(name, "an object or bool")?;
+        let value = self.raw(name, "an object", false)?;
         self.values.set_item(name, value.clone())?;
         Ok(value.filter(|v| !v.is_none()))
     }
@@ -126,5 +133,21 @@ impl<'py> Params<'py> {
     /// Every parameter as read (defaults filled in).
     pub fn values(&self) -> Bound<'py, PyDict> {
         self.values.clone()
+    }
+}
+
+/// The parameters an object was built with, kept as [`Params::values`] returned them, as a
+/// fresh dict the caller may change.
+pub struct Recorded(Py<PyDict>);
+
+impl Recorded {
+    /// Keeps what `params` read.
+    pub fn of(params: &Params<'_>) -> Self {
+        Self(params.values().unbind())
+    }
+
+    /// A copy for Python.
+    pub fn copy<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        self.0.bind(py).copy()
     }
 }

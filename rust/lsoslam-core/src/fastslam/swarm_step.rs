@@ -204,8 +204,30 @@ pub(super) fn move_particles(
         draw,
         0,
     );
-    // Masses for the optimisers that use them (GFA): the weights after this update's
-    // importance weights, normalised.
+    let optimizer = swarm.optimizer();
+    let masses = optimizer
+        .uses_weights()
+        .then(|| normalised_weights(log_weights, proposals));
+    let mut history = History::default();
+    let space = Space::pose();
+    let population = Population {
+        space: &space,
+        positions: &mut positions,
+        fitness: &mut fitness,
+        bounds: None,
+        weights: masses.as_deref(),
+    };
+    optimizer.optimize(population, &mut objective, &mut rng, Some(&mut history));
+    let poses = positions
+        .chunks_exact(3)
+        .map(|c| Pose::from(Vector3::new(c[0], c[1], wrap_angle(c[2]))))
+        .collect();
+    (poses, history.0)
+}
+
+/// The particles' weights after this update's importance weights, normalised (uniform when
+/// every one underflows): the masses of the optimisers that use them (GFA).
+fn normalised_weights(log_weights: &[f64], proposals: &[Proposed]) -> Vec<f64> {
     let log_m: Vec<f64> = log_weights
         .iter()
         .zip(proposals)
@@ -216,30 +238,12 @@ pub(super) fn move_particles(
         .copied()
         .filter(|v| !v.is_nan())
         .fold(f64::NEG_INFINITY, f64::max);
-    let masses: Vec<f64> = if max.is_finite() {
-        let e: Vec<f64> = log_m.iter().map(|v| (v - max).exp()).collect();
-        let total: f64 = e.iter().sum();
-        e.iter().map(|v| v / total).collect()
-    } else {
-        vec![1.0 / n as f64; n]
-    };
-    let mut history = History::default();
-    let space = Space::pose();
-    let population = Population {
-        space: &space,
-        positions: &mut positions,
-        fitness: &mut fitness,
-        bounds: None,
-        weights: Some(&masses),
-    };
-    swarm
-        .optimizer()
-        .optimize(population, &mut objective, &mut rng, Some(&mut history));
-    let poses = positions
-        .chunks_exact(3)
-        .map(|c| Pose::from(Vector3::new(c[0], c[1], wrap_angle(c[2]))))
-        .collect();
-    (poses, history.0)
+    if !max.is_finite() {
+        return vec![1.0 / log_m.len() as f64; log_m.len()];
+    }
+    let e: Vec<f64> = log_m.iter().map(|v| (v - max).exp()).collect();
+    let total: f64 = e.iter().sum();
+    e.iter().map(|v| v / total).collect()
 }
 
 #[cfg(test)]

@@ -280,6 +280,10 @@ impl PopulationOptimizer for GfaOptimizer {
         self.config.population
     }
 
+    fn uses_weights(&self) -> bool {
+        true
+    }
+
     fn optimize(
         &self,
         population: Population<'_>,

@@ -23,8 +23,7 @@ use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
 
 use super::{
-    argmax, bounding_box, offsets, summarise, Minimum, Objective, Observer, Population,
-    PopulationOptimizer,
+    argmax, bounding_box, offsets, summarise, Objective, Observer, Population, PopulationOptimizer,
 };
 use crate::error::{Error, Result};
 
@@ -493,16 +492,10 @@ impl PopulationOptimizer for LsoOptimizer {
         self.run(population, objective, rng, observer, KING_BATCH_VALUES)
     }
 
-    /// [`minimize`](fn@super::minimize), refusing first a problem whose king line
-    /// search (paper mode) would exceed [`MAX_KING_VALUES`] coordinates per iteration.
-    fn minimize(
-        &self,
-        f: &mut dyn FnMut(&[f64], &mut [f64]),
-        lower: &[f64],
-        upper: &[f64],
-        observer: Option<&mut dyn Observer>,
-    ) -> Result<Minimum> {
-        let (n, dims) = (self.config.n_lions, lower.len());
+    /// Refuses a problem whose king line search (paper mode) would exceed
+    /// [`MAX_KING_VALUES`] coordinates per iteration.
+    fn check_problem(&self, dims: usize) -> Result<()> {
+        let n = self.config.n_lions;
         if self.config.mode == LsoMode::Paper && self.config.iterations > 0 {
             let cost = Self::king_values(n, dims);
             if cost.is_none_or(|c| c > MAX_KING_VALUES) {
@@ -518,7 +511,7 @@ impl PopulationOptimizer for LsoOptimizer {
                 ));
             }
         }
-        super::minimize(self, f, lower, upper, observer)
+        Ok(())
     }
 }
 

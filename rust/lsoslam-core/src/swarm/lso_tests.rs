@@ -158,15 +158,14 @@ fn run_batched(
     space: &Space,
     bounded: bool,
     king_batch_values: usize,
-) -> (Vec<u64>, Vec<u64>, usize, crate::swarm::History) {
+) -> Result<(Vec<u64>, Vec<u64>, usize, crate::swarm::History)> {
     let (n, dims) = (11, space.dims());
     let opt = LsoOptimizer::new(LsoConfig {
         n_lions: n,
         iterations: 6,
         seed: 5,
         ..LsoConfig::default()
-    })
-    .expect("valid configuration");
+    })?;
     let mut rng = stream(9, Domain::Optimizer);
     let mut positions: Vec<f64> = (0..n * dims)
         .map(|_| rng.random::<f64>() * 4.0 - 2.0)
@@ -208,22 +207,22 @@ fn run_batched(
         king_batch_values,
     );
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    (bits(&positions), bits(&fitness), evaluations, history)
+    Ok((bits(&positions), bits(&fitness), evaluations, history))
 }
 
 #[test]
-fn king_search_in_batches_is_bit_identical_to_one_batch() {
+fn king_search_in_batches_is_bit_identical_to_one_batch() -> Result<()> {
     for (space, bounded) in [
         (Space::euclidean(5), true),
         (Space::euclidean(5), false),
         (Space::pose(), false),
     ] {
         let dims = space.dims();
-        let whole = run_batched(&space, bounded, usize::MAX);
+        let whole = run_batched(&space, bounded, usize::MAX)?;
         // One candidate per batch, a batch size that does not divide the search, and the
         // production limit.
         for limit in [1, 7 * dims, KING_BATCH_VALUES] {
-            let batched = run_batched(&space, bounded, limit);
+            let batched = run_batched(&space, bounded, limit)?;
             assert_eq!(batched.0, whole.0, "positions, limit {limit}");
             assert_eq!(batched.1, whole.1, "fitness, limit {limit}");
             assert_eq!(batched.2, whole.2, "evaluations, limit {limit}");
@@ -233,6 +232,7 @@ fn king_search_in_batches_is_bit_identical_to_one_batch() {
         let best: Vec<f64> = whole.3 .0.iter().map(|s| s.best_fitness).collect();
         assert!(best[best.len() - 1] > best[0], "{best:?}");
     }
+    Ok(())
 }
 
 #[test]

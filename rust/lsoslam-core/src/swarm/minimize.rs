@@ -58,6 +58,7 @@ pub fn minimize<O: PopulationOptimizer + ?Sized>(
             "expected finite lower < upper with a finite width in every dimension",
         ));
     }
+    optimizer.check_problem(dims)?;
     let n = optimizer.population_size();
     if n.checked_mul(dims).is_none_or(|values| values > MAX_VALUES) {
         return Err(Error::input(

@@ -107,6 +107,20 @@ pub trait PopulationOptimizer: Debug + Send + Sync {
         observer: Option<&mut dyn Observer>,
     ) -> usize;
 
+    /// Whether [`Population::weights`] matters to this optimiser; a filter computes the
+    /// normalised weights only for those that read them. Default: false.
+    fn uses_weights(&self) -> bool {
+        false
+    }
+
+    /// Refuses, before any work, a `minimize` problem of `dims` dimensions that this
+    /// optimiser could not afford (its cost grows faster than the population's size).
+    /// Default: every problem is accepted.
+    fn check_problem(&self, dims: usize) -> Result<()> {
+        let _ = dims;
+        Ok(())
+    }
+
     /// Minimises `f` over the box `[lower, upper]` from a uniform initial population of
     /// [`PopulationOptimizer::population_size`] members (see [`minimize`]).
     fn minimize(
