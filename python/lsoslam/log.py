@@ -71,6 +71,11 @@ class Log:
     reference : dict, optional
         A pose reference that is not at the control steps, e.g. GPS:
         ``{"name": str, "times": (R,), "positions": (R, 2)}``.
+    observation_times : ndarray, shape (K,), optional
+        The time each observation row was made (s, on the clock of ``times``). A row of step
+        ``k`` was made during that step: ``times[k] - dts[k] < t <= times[k]``. The filters
+        predict to that time, update, then predict the rest of the step. None (the
+        simulator's logs) means every observation was made at the end of its step.
 
     ``true_poses`` and ``true_controls`` may be None for real data without pose ground
     truth; ``landmarks`` may be empty (shape (0, 2)) when the map is unknown.
@@ -105,6 +110,7 @@ class Log:
     motion_params: dict = field(default_factory=dict)
     reference: dict | None = None
     field_of_view: float = math.pi / 2
+    observation_times: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         put = object.__setattr__
@@ -142,6 +148,11 @@ class Log:
         if steps.size and ((np.diff(steps) < 0).any() or steps[-1] >= len(self.dts) or steps[0] < 0):
             raise ValueError("Log.observations: expected rows ordered by step, with steps in [0, T)")
         _check_observations(self.observations)
+        if self.observation_times is not None:
+            at = as_array(self.observation_times, "Log.observation_times", (self.observations.shape[0],))
+            _check_observation_times(at, self.times, self.dts, self.observations)
+            at.setflags(write=False)
+            put(self, "observation_times", at)
         put(self, "wheelbase", float(self.wheelbase))
         put(self, "max_range", _positive(self.max_range, "Log.max_range", "m"))
         put(self, "metadata", dict(self.metadata))
@@ -170,6 +181,15 @@ class Log:
         steps = self.observations[:, 0]
         lo, hi = np.searchsorted(steps, [step, step + 1])
         return np.ascontiguousarray(self.observations[lo:hi, 1:])
+
+    def observation_lags(self) -> np.ndarray:
+        """Time from each observation to the end of its step, shape (K,) (s, >= 0): what the
+        filters still predict after updating with that row. Zeros when ``observation_times``
+        is None."""
+        if self.observation_times is None:
+            return np.zeros(self.observations.shape[0])
+        steps = self.observations[:, 0].astype(np.int64)
+        return np.maximum(self.times[steps] - self.observation_times, 0.0)
 
     def dead_reckoning(self) -> np.ndarray:
         """The poses from integrating the noisy controls alone, shape (T, 3): what the
@@ -214,6 +234,19 @@ def _check_observations(obs: np.ndarray) -> None:
         if bad.any():
             k = _first(bad)
             raise ValueError(f"Log.observations: row {k}: expected {expected}, got {float(column[k])!r}")
+
+
+def _check_observation_times(at: np.ndarray, times: np.ndarray, dts: np.ndarray, obs: np.ndarray) -> None:
+    steps = obs[:, 0].astype(np.int64)
+    end = times[steps]
+    bad = ~((at <= end) & (at > end - dts[steps]))
+    if bad.any():
+        k = _first(bad)
+        s = int(steps[k])
+        raise ValueError(
+            f"Log.observation_times: row {k}: expected a time within its step {s}, "
+            f"({float(end[k] - dts[s])!r}, {float(end[k])!r}] s, got {float(at[k])!r}"
+        )
 
 
 def _check_distinct(ids: np.ndarray) -> None:
