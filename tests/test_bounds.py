@@ -86,7 +86,8 @@ def test_linear_case_equals_kalman_filter():
     # on [x, m_x] (landmark initialised from its first range).
     log = _straight_log()
     b = bounds.pcrb(log)
-    qx = (log.dts[0] * log.motion_noise[0]) ** 2
+    # White control noise: a control held for dt has variance sigma^2 * noise_dt / dt.
+    qx = log.dts[0] ** 2 * log.motion_noise[0] ** 2 * log.noise_dt / log.dts[0]
     rr = log.observation_noise[0] ** 2
     p = np.zeros((1, 1))
     h = np.array([[-1.0, 1.0]])

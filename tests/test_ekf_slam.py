@@ -41,7 +41,8 @@ def test_one_step_matches_filterpy(case):
     ids = np.array([4, 9])
     control, dt = np.array([3.0, rng.uniform(-0.3, 0.3)]), 0.2
 
-    f = EkfSlam(motion_noise=Q_SIGMA, observation_noise=R_SIGMA, wheelbase=WHEELBASE)
+    # The reference adds Q_SIGMA per step of dt: the same noise with noise_dt = dt.
+    f = EkfSlam(motion_noise=Q_SIGMA, observation_noise=R_SIGMA, wheelbase=WHEELBASE, noise_dt=dt)
     f.set_state(x0, p0, ids)
 
     ekf = ExtendedKalmanFilter(dim_x=7, dim_z=2)

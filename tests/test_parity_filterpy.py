@@ -525,6 +525,7 @@ def _proposal_experiment(weighting, seed, n_particles=20000, n_final=1):
         neff_threshold=0.0,
         weighting=weighting,
         motion_noise=motion_noise,
+        noise_dt=dt,  # the reference adds this noise per step of dt
         observation_noise=obs_noise,
         wheelbase=wheelbase,
         start_pose=[0.0, 0.0, 0.0],

@@ -27,7 +27,8 @@ def pcrb(log: Log, *, motion_noise: Any = None, observation_noise: Any = None) -
     """The PCRB of the pose after every control step, shape (T, 3, 3).
 
     Needs ``log.true_poses``, ``log.true_controls`` and the true landmarks of every observed
-    id (``ValueError`` otherwise). Noise defaults to the log's.
+    id (``ValueError`` otherwise). Noise defaults to the log's (with its ``noise_dt``).
+    Observations count at the end of their step (``observation_times`` are not used).
     """
     if not isinstance(log, Log):
         raise ValueError(f"log: expected an lsoslam.Log, got {type(log).__name__}")
@@ -48,6 +49,7 @@ def pcrb(log: Log, *, motion_noise: Any = None, observation_noise: Any = None) -
         log.landmarks,
         [float(v) for v in q],
         [float(v) for v in r],
+        float(log.noise_dt),
     )
 
 

@@ -33,11 +33,14 @@ class EkfSlam:
     ----------
     motion_noise, observation_noise : array_like, shape (2,), optional
         Std. devs of the control noise ``[speed, steer]`` (>= 0) and of the sensor noise
-        ``[range, bearing]`` (> 0). Default: the log's.
+        ``[range, bearing]`` (> 0). Default: the log's. The control noise is that of a
+        control held for ``noise_dt`` seconds (white noise, see :class:`FastSlam2`).
     wheelbase : float, optional
         Bicycle wheelbase (m). Default: the log's.
     start_pose : array_like, shape (3,), optional
         Default: the log's.
+    noise_dt : float, optional
+        The period ``motion_noise`` refers to (s). Default: the log's (0.025 s without one).
     data_association : {"known", "ml"}
         ``"known"`` (default): by the id column. ``"ml"``: maximum likelihood against the
         joint covariance with Bailey's gates: the landmark with the smallest
@@ -61,6 +64,7 @@ class EkfSlam:
         observation_noise: Any = None,
         wheelbase: float | None = None,
         start_pose: Any = None,
+        noise_dt: float | None = None,
         data_association: str = _DEFAULTS["data_association"],
         gate_reject: float = _DEFAULTS["gate_reject"],
         gate_augment: float = _DEFAULTS["gate_augment"],
@@ -71,6 +75,7 @@ class EkfSlam:
         self.observation_noise = None if observation_noise is None else as_array(observation_noise, "observation_noise", (2,))
         self.wheelbase = None if wheelbase is None else as_float(wheelbase, "wheelbase")
         self.start_pose = None if start_pose is None else as_array(start_pose, "start_pose", (3,))
+        self.noise_dt = None if noise_dt is None else as_float(noise_dt, "noise_dt")
         self.data_association = data_association
         self.gate_reject = gate_reject
         self.gate_augment = gate_augment
@@ -89,6 +94,7 @@ class EkfSlam:
             [float(v) for v in pick(self.start_pose, None if log is None else log.start_pose, np.zeros(3))],
             log.motion_model if log is not None else "bicycle",
             dict(log.motion_params) if log is not None else {},
+            float(pick(self.noise_dt, None if log is None else log.noise_dt, _PAPER["noise_dt"])),
         )
         core = self._core_from_models(models)
         # Kept with the core it built, so a pickle rebuilds the same models without the log.
@@ -96,8 +102,9 @@ class EkfSlam:
         return core
 
     def _core_from_models(self, models: tuple) -> Any:
-        params = {"data_association": self.data_association, "gate_reject": self.gate_reject, "gate_augment": self.gate_augment}
-        return _core.EkfSlam(*models, params)
+        # models: the six positional models of the core, then noise_dt.
+        params = {"data_association": self.data_association, "gate_reject": self.gate_reject, "gate_augment": self.gate_augment, "noise_dt": models[6]}
+        return _core.EkfSlam(*models[:6], params)
 
     def run(self, log: Log) -> RunResult:
         """Run over a whole log from its start pose; returns a :class:`RunResult`.
@@ -112,7 +119,8 @@ class EkfSlam:
         core = self._build(log)
         start = time.perf_counter()
         try:
-            out = core.run(log.controls, log.dts, log.observations)
+            lags = None if log.observation_times is None else log.observation_lags()
+            out = core.run(log.controls, log.dts, log.observations, lags)
         except BaseException:
             self._models_in_force = previous
             raise
@@ -213,7 +221,13 @@ class EkfSlam:
             raise ValueError("state: expected an EkfSlam state from __getstate__ (missing '_core_state' or '_models_in_force')")
         x, cov, ids = state.pop("_core_state")
         self.__dict__.update(state)
-        self._core = self._core_from_models(tuple(state["_models_in_force"]))
+        models = tuple(state["_models_in_force"])
+        if len(models) == 6:  # saved before noise_dt existed: the default period
+            models = (*models, _PAPER["noise_dt"])
+        if len(models) != 7:
+            raise ValueError(f"state: expected 7 saved models, got {len(models)}")
+        self._models_in_force = models
+        self._core = self._core_from_models(models)
         self.set_state(x, cov, ids)
 
     def __repr__(self) -> str:

@@ -40,6 +40,7 @@ class _ParticleFilter:
         resampling: str = _DEFAULTS["resampling"],
         neff_threshold: float = _DEFAULTS["neff_threshold"],
         motion_noise: Any = None,
+        noise_dt: float | None = None,
         observation_noise: Any = None,
         wheelbase: float | None = None,
         start_pose: Any = None,
@@ -59,6 +60,7 @@ class _ParticleFilter:
             raise ValueError(f"optimizer: expected an lsoslam.SwarmOptimizer (LsoOptimizer, PsoOptimizer, ...) or None, got {type(optimizer).__name__}")
         # The models: None means "the log's" (the paper preset's without a log).
         self.motion_noise = None if motion_noise is None else as_array(motion_noise, "motion_noise", (2,))
+        self.noise_dt = None if noise_dt is None else as_float(noise_dt, "noise_dt")
         self.observation_noise = None if observation_noise is None else as_array(observation_noise, "observation_noise", (2,))
         self.wheelbase = None if wheelbase is None else as_float(wheelbase, "wheelbase")
         self.start_pose = None if start_pose is None else as_array(start_pose, "start_pose", (3,))
@@ -95,6 +97,7 @@ class _ParticleFilter:
 
         return {
             "motion_noise": [float(v) for v in pick(self.motion_noise, None if log is None else log.motion_noise, _PAPER["motion_noise"])],
+            "noise_dt": float(pick(self.noise_dt, None if log is None else log.noise_dt, _PAPER["noise_dt"])),
             "observation_noise": [float(v) for v in pick(self.observation_noise, None if log is None else log.observation_noise, _PAPER["observation_noise"])],
             "wheelbase": float(pick(self.wheelbase, None if log is None else log.wheelbase, _PAPER["wheelbase"])),
             "start_pose": [float(v) for v in pick(self.start_pose, None if log is None else log.start_pose, _DEFAULTS["start_pose"])],
@@ -112,6 +115,7 @@ class _ParticleFilter:
         params = {
             **self._params,
             "motion_noise": m["motion_noise"],
+            "noise_dt": m.get("noise_dt", _PAPER["noise_dt"]),
             "observation_noise": m["observation_noise"],
             "start_pose": m["start_pose"],
             "optimizer": None if self.optimizer is None else self.optimizer._core,
@@ -159,7 +163,8 @@ class _ParticleFilter:
         """Run the filter over a whole log, from its start pose.
 
         Models not given to the constructor (noise, wheelbase, start pose) are taken from
-        the log. The filter is reset first and holds the final state afterwards, so
+        the log. Observations with ``log.observation_times`` are applied at their own time:
+        the filter predicts to it, updates, and predicts the rest of the step. The filter is reset first and holds the final state afterwards, so
         :meth:`predict` and :meth:`update` can continue from it. Runs in Rust without the
         GIL, parallel over particles for large particle counts.
 
@@ -175,7 +180,8 @@ class _ParticleFilter:
             raise ValueError(f"log: expected an lsoslam.Log, got {type(log).__name__}")
         core = self._build(log)
         start = time.perf_counter()
-        out = core.run(log.controls, log.dts, log.observations)
+        lags = None if log.observation_times is None else log.observation_lags()
+        out = core.run(log.controls, log.dts, log.observations, lags)
         elapsed = time.perf_counter() - start
         self._core = core
         stats = {k: out.pop(k) for k in ("resamples", "degenerate_resets", "skipped_ekf_steps")}
@@ -325,8 +331,14 @@ class FastSlam2(_ParticleFilter):
         Resample when Neff falls below this fraction of ``n_particles``, in [0, 1].
         Default 0.75.
     motion_noise : array_like, shape (2,), optional
-        Control noise the filter assumes, std. devs ``[speed (m/s), steer (rad)]`` (>= 0).
-        Default: the log's (inflate it here to make the filter more cautious).
+        Control noise the filter assumes, std. devs ``[speed (m/s), steer (rad)]`` (>= 0)
+        of a control held for ``noise_dt`` seconds. Default: the log's (inflate it here to
+        make the filter more cautious).
+    noise_dt : float, optional
+        The period ``motion_noise`` refers to (s). The noise is white: a step of ``dt``
+        gets ``motion_noise * sqrt(noise_dt / dt)``, so the drift per second does not
+        depend on the step length. Default: the log's (0.025 s, the paper's control period,
+        for simulated logs).
     observation_noise : array_like, shape (2,), optional
         Sensor noise the filter assumes, std. devs ``[range (m), bearing (rad)]`` (> 0).
         Default: the log's.

@@ -46,7 +46,10 @@ class Log:
     wheelbase : float
         Wheelbase of the bicycle model (m).
     motion_noise : ndarray, shape (2,)
-        Standard deviations of the control noise ``[speed (m/s), steer (rad)]``.
+        Standard deviations of the control noise ``[speed (m/s), steer (rad)]`` of a control
+        held for ``noise_dt`` seconds. The noise is white: a control held for ``dt`` has
+        ``motion_noise * sqrt(noise_dt / dt)``, so a step's pose variance grows with ``dt``
+        and cutting a step in pieces changes nothing.
     observation_noise : ndarray, shape (2,)
         Standard deviations of the sensor noise ``[range (m), bearing (rad)]``.
     max_range : float
@@ -71,6 +74,9 @@ class Log:
     reference : dict, optional
         A pose reference that is not at the control steps, e.g. GPS:
         ``{"name": str, "times": (R,), "positions": (R, 2)}``.
+    noise_dt : float
+        The period ``motion_noise`` refers to (s). Default 0.025, the paper's control
+        period.
     observation_times : ndarray, shape (K,), optional
         The time each observation row was made (s, on the clock of ``times``). A row of step
         ``k`` was made during that step: ``times[k] - dts[k] < t <= times[k]``. The filters
@@ -111,6 +117,7 @@ class Log:
     reference: dict | None = None
     field_of_view: float = math.pi / 2
     observation_times: np.ndarray | None = None
+    noise_dt: float = 0.025
 
     def __post_init__(self) -> None:
         put = object.__setattr__
@@ -155,6 +162,7 @@ class Log:
             put(self, "observation_times", at)
         put(self, "wheelbase", float(self.wheelbase))
         put(self, "max_range", _positive(self.max_range, "Log.max_range", "m"))
+        put(self, "noise_dt", _positive(self.noise_dt, "Log.noise_dt", "s"))
         put(self, "metadata", dict(self.metadata))
         if self.motion_model not in MOTION_MODELS:
             raise ValueError(f"Log.motion_model: expected one of {MOTION_MODELS}, got {self.motion_model!r}")
@@ -240,6 +248,11 @@ def _check_observation_times(at: np.ndarray, times: np.ndarray, dts: np.ndarray,
     steps = obs[:, 0].astype(np.int64)
     end = times[steps]
     bad = ~((at <= end) & (at > end - dts[steps]))
+    if at.size > 1 and not bad.any():
+        bad = np.concatenate(([False], np.diff(at) < 0))
+        if bad.any():
+            k = _first(bad)
+            raise ValueError(f"Log.observation_times: row {k}: expected times in order, got {float(at[k])!r} after {float(at[k - 1])!r}")
     if bad.any():
         k = _first(bad)
         s = int(steps[k])

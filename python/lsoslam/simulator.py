@@ -12,7 +12,7 @@ from .log import Log
 
 PRESETS = ("paper", "bailey")
 
-_FLOAT_PARAMS = ("speed", "max_steer", "max_steer_rate", "wheelbase", "dt", "max_range", "waypoint_tolerance")
+_FLOAT_PARAMS = ("speed", "max_steer", "max_steer_rate", "wheelbase", "dt", "noise_dt", "max_range", "waypoint_tolerance")
 # Probabilities and rates: (low, high, low open).
 _RATE_PARAMS = {"detection_probability": (0.0, 1.0, True), "clutter_rate": (0.0, 1e6, False)}
 # Upper bounds keep integers inside what the core accepts (and a run finite).
@@ -46,7 +46,10 @@ class Simulator:
     **overrides
         Any preset parameter, in SI units: ``speed`` (m/s), ``max_steer`` (rad),
         ``max_steer_rate`` (rad/s), ``wheelbase`` (m), ``dt`` (s), ``motion_noise``
-        ``(sigma_speed, sigma_steer)``, ``observation_noise`` ``(sigma_range,
+        ``(sigma_speed, sigma_steer)`` of a control held for ``noise_dt`` seconds (default
+        0.025; the noise is white, so a control held for ``dt`` gets ``sigma *
+        sqrt(noise_dt / dt)`` and changing ``dt`` leaves the drift per second unchanged),
+        ``observation_noise`` ``(sigma_range,
         sigma_bearing)``, ``max_range`` (m), ``observe_every`` (steps),
         ``observation_timing`` (``"accumulated"``: Bailey's floating-point accumulator,
         which observes every 9 steps with the defaults, as behind the paper's numbers;

@@ -53,7 +53,8 @@ pub use fastslam::{FilterConfig, ParticleFilter, Proposal, RunOutput};
 pub use log::{Log, Observation};
 pub use math::angle::wrap_angle;
 pub use models::{
-    Ackermann, Bicycle, MotionModel, Noise2, ObservationModel, RangeBearing, Unicycle, VehicleModel,
+    Ackermann, Bicycle, MotionModel, Noise2, ObservationModel, RangeBearing, Unicycle,
+    VehicleModel, DEFAULT_NOISE_DT,
 };
 pub use resampling::ResamplingScheme;
 pub use scenario::Scenario;

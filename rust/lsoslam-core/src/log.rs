@@ -4,15 +4,32 @@
 use crate::models::Noise2;
 use crate::{Control, Measurement, Point, Pose};
 
-/// One range-bearing detection of landmark `id`, made after control step `step`.
+/// One range-bearing detection of landmark `id`, made during control step `step`, `lag`
+/// seconds before the step's end.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Observation {
-    /// 0-based index of the control step after which the detection was made.
+    /// 0-based index of the control step during which the detection was made.
     pub step: usize,
     /// `[range, bearing]`.
     pub measurement: Measurement,
     /// The landmark id (row of the scenario's landmark array).
     pub id: u64,
+    /// Time from the detection to the end of its step (s), in `[0, dts[step])`; 0 (the
+    /// simulator's) means at the step's end. The filters predict the step up to the
+    /// detection, update, then predict the rest of the step.
+    pub lag: f64,
+}
+
+impl Observation {
+    /// A detection at the end of step `step`.
+    pub fn at_step_end(step: usize, measurement: Measurement, id: u64) -> Self {
+        Self {
+            step,
+            measurement,
+            id,
+            lag: 0.0,
+        }
+    }
 }
 
 /// A simulated run. Step `k` applies `controls[k]` for `dts[k]` seconds and ends at
@@ -39,8 +56,11 @@ pub struct Log {
     pub start_pose: Pose,
     /// Wheelbase of the bicycle model (m).
     pub wheelbase: f64,
-    /// Standard deviations of the control noise `[speed (m/s), steer (rad)]`.
+    /// Standard deviations of the control noise `[speed (m/s), steer (rad)]` of a control
+    /// held for `noise_dt` seconds (white noise).
     pub motion_noise: Noise2,
+    /// The period `motion_noise` refers to (s).
+    pub noise_dt: f64,
     /// Standard deviations of the sensor noise `[range (m), bearing (rad)]`.
     pub observation_noise: Noise2,
     /// The sensor's maximum range (m).

@@ -12,7 +12,9 @@ use rand_distr::StandardNormal;
 use crate::error::{positive, Error, Result};
 use crate::log::{Log, Observation};
 use crate::math::angle::wrap_angle;
-use crate::models::{Bicycle, MotionModel, Noise2, ObservationModel, RangeBearing};
+use crate::models::{
+    noise_period, Bicycle, MotionModel, Noise2, ObservationModel, RangeBearing, DEFAULT_NOISE_DT,
+};
 use crate::rng::{stream, Domain};
 use crate::scenario::Scenario;
 use crate::{Control, Measurement};
@@ -70,8 +72,12 @@ pub struct SimConfig {
     pub wheelbase: f64,
     /// Control period (s). Default 0.025.
     pub dt: f64,
-    /// Control noise `[speed, steer]` std. dev. Paper: 0.3 m/s, 1.5 deg; Bailey: 0.3 m/s, 3 deg.
+    /// Control noise `[speed, steer]` std. dev. of a control held for `noise_dt` (white
+    /// noise: a control held for `dt` has `sigma * sqrt(noise_dt / dt)`). Paper: 0.3 m/s,
+    /// 1.5 deg; Bailey: 0.3 m/s, 3 deg.
     pub motion_noise: Noise2,
+    /// The period `motion_noise` refers to (s). Default 0.025, the presets' control period.
+    pub noise_dt: f64,
     /// Sensor noise `[range, bearing]` std. dev. Default 0.1 m, 1 deg.
     pub observation_noise: Noise2,
     /// Sensor range (m). Default 30.
@@ -116,6 +122,7 @@ impl SimConfig {
             wheelbase: 4.0,
             dt: 0.025,
             motion_noise: Noise2::from_sigma(0.3, 1.5f64.to_radians()),
+            noise_dt: DEFAULT_NOISE_DT,
             observation_noise: Noise2::from_sigma(0.1, 1f64.to_radians()),
             max_range: 30.0,
             observe_every: 8,
@@ -168,6 +175,12 @@ impl SimConfig {
     /// Sets the control noise std. devs `[speed (m/s), steer (rad)]`, each >= 0.
     pub fn with_motion_noise(mut self, speed: f64, steer: f64) -> Result<Self> {
         self.motion_noise = Noise2::new("motion_noise", speed, steer)?;
+        Ok(self)
+    }
+
+    /// Sets the period (s) the control noise refers to.
+    pub fn with_noise_dt(mut self, period: f64) -> Result<Self> {
+        self.noise_dt = noise_period(period)?;
         Ok(self)
     }
 
@@ -244,6 +257,7 @@ impl SimConfig {
         let o = self.observation_noise.sigma();
         Noise2::new("motion_noise", m[0], m[1])?;
         Noise2::new("observation_noise", o[0], o[1])?;
+        noise_period(self.noise_dt)?;
         self.clone()
             .with_detection_probability(self.detection_probability)?
             .with_clutter_rate(self.clutter_rate)?;
@@ -370,7 +384,7 @@ impl Simulator {
         // the same run as before they existed.
         let mut detection_rng = stream(self.seed, Domain::Detection);
         let mut next_clutter_id = landmarks.len() as u64;
-        let control_sigma = cfg.motion_noise.sigma();
+        let control_sigma = cfg.motion_noise.sigma_over(cfg.dt, cfg.noise_dt);
         let sensor_sigma = cfg.observation_noise.sigma();
         let tolerance2 = cfg.waypoint_tolerance * cfg.waypoint_tolerance;
         let max_steer_step = cfg.max_steer_rate * cfg.dt;
@@ -389,6 +403,7 @@ impl Simulator {
             start_pose: self.scenario.start_pose(),
             wheelbase: cfg.wheelbase,
             motion_noise: cfg.motion_noise,
+            noise_dt: cfg.noise_dt,
             observation_noise: cfg.observation_noise,
             max_range: cfg.max_range,
         };
@@ -473,14 +488,11 @@ impl Simulator {
                                 + sensor_sigma[0] * sensor_rng.sample::<f64, _>(StandardNormal);
                         }
                         let noise_b: f64 = sensor_rng.sample(StandardNormal);
-                        log.observations.push(Observation {
+                        log.observations.push(Observation::at_step_end(
                             step,
-                            measurement: Measurement::new(
-                                range,
-                                wrap_angle(z[1] + sensor_sigma[1] * noise_b),
-                            ),
-                            id: id as u64,
-                        });
+                            Measurement::new(range, wrap_angle(z[1] + sensor_sigma[1] * noise_b)),
+                            id as u64,
+                        ));
                     }
                 }
                 if cfg.clutter_rate > 0.0 {
@@ -488,11 +500,11 @@ impl Simulator {
                         // Uniform over the forward half disc of the sensor.
                         let range = cfg.max_range * detection_rng.random::<f64>().sqrt();
                         let bearing = (detection_rng.random::<f64>() - 0.5) * std::f64::consts::PI;
-                        log.observations.push(Observation {
+                        log.observations.push(Observation::at_step_end(
                             step,
-                            measurement: Measurement::new(range.max(f64::MIN_POSITIVE), bearing),
-                            id: next_clutter_id,
-                        });
+                            Measurement::new(range.max(f64::MIN_POSITIVE), bearing),
+                            next_clutter_id,
+                        ));
                         next_clutter_id += 1;
                     }
                 }

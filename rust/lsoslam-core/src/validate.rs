@@ -116,6 +116,7 @@ pub(crate) fn validate_run(
         while end < observations.len() && observations[end].step == step {
             end += 1;
         }
+        check_lags(&observations[start..end], start, dts[step])?;
         if end < observations.len() && observations[end].step < step {
             return Err(Error::input(
                 "observations",
@@ -125,17 +126,49 @@ pub(crate) fn validate_run(
                 ),
             ));
         }
-        let batch: Vec<(Measurement, u64)> = observations[start..end]
-            .iter()
-            .map(|o| (o.measurement, o.id))
-            .collect();
-        validate_observations("observations", &batch).map_err(|e| match e {
-            Error::InvalidInput { reason, .. } => {
-                Error::input("observations", format!("at step {step}, {reason}"))
+        // One update per detection time within the step: ids must be distinct in each.
+        let mut group = start;
+        while group < end {
+            let lag = observations[group].lag;
+            let mut group_end = group;
+            while group_end < end && observations[group_end].lag == lag {
+                group_end += 1;
             }
-            other => other,
-        })?;
+            let batch: Vec<(Measurement, u64)> = observations[group..group_end]
+                .iter()
+                .map(|o| (o.measurement, o.id))
+                .collect();
+            validate_observations("observations", &batch).map_err(|e| match e {
+                Error::InvalidInput { reason, .. } => {
+                    Error::input("observations", format!("at step {step}, {reason}"))
+                }
+                other => other,
+            })?;
+            group = group_end;
+        }
         start = end;
+    }
+    Ok(())
+}
+
+/// The lags of one step's rows: finite, in `[0, dt)`, and non-increasing (the rows in time
+/// order), so the run can predict to each detection in turn.
+fn check_lags(rows: &[Observation], first_row: usize, dt: f64) -> Result<()> {
+    let mut previous = f64::INFINITY;
+    for (i, o) in rows.iter().enumerate() {
+        if !(o.lag >= 0.0 && o.lag < dt && o.lag <= previous) {
+            return Err(Error::input(
+                "observations",
+                format!(
+                    "row {}: expected a lag (time to its step's end) in [0, {}) s and no \
+                     larger than the previous row's, got {}",
+                    first_row + i,
+                    Num(dt),
+                    Num(o.lag)
+                ),
+            ));
+        }
+        previous = o.lag;
     }
     Ok(())
 }
@@ -181,5 +214,37 @@ mod tests {
         let z = Measurement::new(1e300, 0.0);
         let err = validate_observations("observations", &[(z, 1)]).unwrap_err();
         assert!(err.to_string().ends_with("got 1e300"), "{err}");
+    }
+
+    fn lagged(step: usize, id: u64, lag: f64) -> Observation {
+        Observation {
+            lag,
+            ..Observation::at_step_end(step, Measurement::new(1.0, 0.0), id)
+        }
+    }
+
+    #[test]
+    fn lags_are_in_the_step_and_in_time_order_and_ids_distinct_per_detection_time() {
+        let controls = [Control::new(1.0, 0.0); 2];
+        let dts = [0.1, 0.1];
+        // The same landmark twice in one step, at two times: two updates, accepted.
+        let ok = [lagged(0, 3, 0.05), lagged(0, 3, 0.0), lagged(1, 3, 0.0)];
+        assert!(validate_run(&controls, &dts, &ok).is_ok());
+        for (bad, row) in [
+            (vec![lagged(0, 3, 0.1)], 0),
+            (vec![lagged(0, 3, -0.01)], 0),
+            (vec![lagged(0, 3, f64::NAN)], 0),
+            (vec![lagged(0, 3, 0.0), lagged(0, 4, 0.05)], 1),
+        ] {
+            let message = validate_run(&controls, &dts, &bad)
+                .map(|_| String::from("accepted"))
+                .unwrap_or_else(|e| e.to_string());
+            assert!(
+                message.contains(&format!("row {row}: expected a lag")),
+                "{message}"
+            );
+        }
+        let twice = [lagged(0, 3, 0.05), lagged(0, 3, 0.05)];
+        assert!(validate_run(&controls, &dts, &twice).is_err());
     }
 }

@@ -93,13 +93,36 @@ pub fn observation_log(a: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Ve
                     "{name}: row {k}: expected a step index that is an integer >= 0, got {step}"
                 )));
             }
-            Ok(Observation {
-                step: step as usize,
-                measurement: Measurement::new(r, b),
-                id: landmark_id(id, k, name)?,
-            })
+            Ok(Observation::at_step_end(
+                step as usize,
+                Measurement::new(r, b),
+                landmark_id(id, k, name)?,
+            ))
         })
         .collect()
+}
+
+/// `observations` with their lags (time to the end of their step, s) from an optional `(K,)`
+/// array; without it every detection is at its step's end. The run checks the values.
+pub fn observations_with_lags(
+    a: &PyReadonlyArray2<'_, f64>,
+    lags: Option<&PyReadonlyArray1<'_, f64>>,
+) -> PyResult<Vec<Observation>> {
+    let mut observations = observation_log(a, "observations")?;
+    if let Some(lags) = lags {
+        let lags = lags.as_array();
+        if lags.len() != observations.len() {
+            return Err(value_error(format!(
+                "observation_lags: expected shape ({},), got ({},)",
+                observations.len(),
+                lags.len()
+            )));
+        }
+        for (o, &lag) in observations.iter_mut().zip(lags.iter()) {
+            o.lag = lag;
+        }
+    }
+    Ok(observations)
 }
 
 pub fn pose_array<'py>(py: Python<'py>, poses: &[Pose]) -> PyResult<Bound<'py, PyArray2<f64>>> {
@@ -222,6 +245,7 @@ pub fn log_dict<'py>(py: Python<'py>, log: &Log) -> PyResult<Bound<'py, PyDict>>
         "motion_noise",
         array1(py, log.motion_noise.sigma().as_slice().to_vec()),
     )?;
+    d.set_item("noise_dt", log.noise_dt)?;
     d.set_item(
         "observation_noise",
         array1(py, log.observation_noise.sigma().as_slice().to_vec()),

@@ -3,7 +3,7 @@
 use lsoslam_core::bounds::{pcrb as core_pcrb, TrueRun};
 use lsoslam_core::ekf_slam::{EkfAssociation, EkfSlam, EkfUpdateReport};
 use lsoslam_core::fastslam::MaximumLikelihood;
-use lsoslam_core::{Control, Noise2, Pose, VehicleModel};
+use lsoslam_core::{Control, Noise2, Pose, VehicleModel, DEFAULT_NOISE_DT};
 use nalgebra::{DMatrix, DVector};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
@@ -12,7 +12,7 @@ use pyo3::types::PyDict;
 
 use crate::convert::{
     array1, controls, cov2_array, cov3_array, matrix, observation_log, observation_set,
-    point_array, points, pose_array, rows, vector,
+    observations_with_lags, point_array, points, pose_array, rows, vector,
 };
 use crate::errors::{value_error, IntoPyResult};
 use crate::params::Params;
@@ -48,7 +48,13 @@ fn association(p: &mut Params<'_>) -> PyResult<EkfAssociation> {
 pub fn ekf_slam_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     let mut p = Params::defaults(py);
     association(&mut p)?;
+    noise_dt(&mut p)?;
     Ok(p.values())
+}
+
+/// The period (s) the motion noise refers to (see `Noise2::covariance_over`).
+fn noise_dt(p: &mut Params<'_>) -> PyResult<f64> {
+    p.number("noise_dt", DEFAULT_NOISE_DT)
 }
 
 fn noise(name: &'static str, s: [f64; 2]) -> PyResult<Noise2> {
@@ -107,6 +113,7 @@ impl PyEkfSlam {
     ) -> PyResult<Self> {
         let mut p = Params::reading(params);
         let association = association(&mut p)?;
+        let noise_dt = noise_dt(&mut p)?;
         p.finish("EkfSlam")?;
         let model = crate::models::vehicle_model(motion_model, wheelbase, motion_params)?;
         let inner = EkfSlam::new(
@@ -116,6 +123,7 @@ impl PyEkfSlam {
             Pose::new(start_pose[0], start_pose[1], start_pose[2]),
             association,
         )
+        .and_then(|f| f.with_noise_dt(noise_dt))
         .py_err()?;
         Ok(Self { inner })
     }
@@ -139,16 +147,18 @@ impl PyEkfSlam {
 
     /// Runs a whole log (resets first); returns the per-step outputs as a dict. Runs without
     /// the GIL.
+    #[pyo3(signature = (controls_, dts, observations, observation_lags=None))]
     fn run<'py>(
         &mut self,
         py: Python<'py>,
         controls_: PyReadonlyArray2<'py, f64>,
         dts: PyReadonlyArray1<'py, f64>,
         observations: PyReadonlyArray2<'py, f64>,
+        observation_lags: Option<PyReadonlyArray1<'py, f64>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let controls = controls(&controls_, "controls")?;
         let dts: Vec<f64> = dts.as_array().to_vec();
-        let observations = observation_log(&observations, "observations")?;
+        let observations = observations_with_lags(&observations, observation_lags.as_ref())?;
         let inner = &mut self.inner;
         let out = py
             .detach(|| inner.run(&controls, &dts, &observations))
@@ -235,7 +245,7 @@ impl PyEkfSlam {
 
 /// The posterior Cramér-Rao bound of the pose after every step, `(T, 3, 3)`.
 #[pyfunction]
-#[pyo3(signature = (motion_model, wheelbase, motion_params, start_pose, true_poses, true_controls, dts, observations, landmark_ids, landmarks, motion_noise, observation_noise))]
+#[pyo3(signature = (motion_model, wheelbase, motion_params, start_pose, true_poses, true_controls, dts, observations, landmark_ids, landmarks, motion_noise, observation_noise, noise_dt=DEFAULT_NOISE_DT))]
 #[allow(clippy::too_many_arguments)]
 pub fn pcrb<'py>(
     py: Python<'py>,
@@ -251,6 +261,7 @@ pub fn pcrb<'py>(
     landmarks: PyReadonlyArray2<'py, f64>,
     motion_noise: [f64; 2],
     observation_noise: [f64; 2],
+    noise_dt: f64,
 ) -> PyResult<Bound<'py, PyArray3<f64>>> {
     let model = crate::models::vehicle_model(motion_model, wheelbase, motion_params)?;
     let poses: Vec<Pose> = rows::<3>(&true_poses, "true_poses")?
@@ -276,6 +287,8 @@ pub fn pcrb<'py>(
         landmark_ids: &ids,
         landmarks: &lms,
     };
-    let bound = py.detach(|| core_pcrb(&model, &truth, q, r)).py_err()?;
+    let bound = py
+        .detach(|| core_pcrb(&model, &truth, q, noise_dt, r))
+        .py_err()?;
     cov3_array(py, &bound)
 }

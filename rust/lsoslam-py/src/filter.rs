@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{
-    array1, controls, cov2_array, cov3_array, matrix, observation_log, observation_set,
+    array1, controls, cov2_array, cov3_array, matrix, observation_set, observations_with_lags,
     point_array, pose_array, vector,
 };
 use crate::errors::{value_error, IntoPyResult};
@@ -51,6 +51,7 @@ fn filter_config(
     let resampling: ResamplingScheme = p.choice("resampling", d.resampling())?;
     let neff_threshold = p.number("neff_threshold", d.neff_threshold())?;
     let motion_noise = p.numbers("motion_noise", sigma(&d.motion_noise()))?;
+    let noise_dt = p.number("noise_dt", d.noise_dt())?;
     let observation_noise = p.numbers("observation_noise", sigma(&d.observation_noise()))?;
     let start_pose = p.numbers("start_pose", [start[0], start[1], start[2]])?;
     let threads: Option<usize> = p.get("n_threads", d.threads(), "an integer >= 1 or None")?;
@@ -75,6 +76,7 @@ fn filter_config(
         .with_n_particles(n_particles)
         .and_then(|c| c.with_neff_threshold(neff_threshold))
         .and_then(|c| c.with_motion_noise(motion_noise[0], motion_noise[1]))
+        .and_then(|c| c.with_noise_dt(noise_dt))
         .and_then(|c| c.with_observation_noise(observation_noise[0], observation_noise[1]))
         .and_then(|c| c.with_start_pose(Pose::new(start_pose[0], start_pose[1], start_pose[2])))
         .and_then(|c| c.with_threads(threads))
@@ -217,16 +219,18 @@ impl PyParticleFilter {
 
     /// Runs a whole log (resets first); returns the per-step outputs as a dict. Runs without
     /// the GIL.
+    #[pyo3(signature = (controls_, dts, observations, observation_lags=None))]
     fn run<'py>(
         &mut self,
         py: Python<'py>,
         controls_: PyReadonlyArray2<'py, f64>,
         dts: PyReadonlyArray1<'py, f64>,
         observations: PyReadonlyArray2<'py, f64>,
+        observation_lags: Option<PyReadonlyArray1<'py, f64>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let controls = controls(&controls_, "controls")?;
         let dts: Vec<f64> = dts.as_array().to_vec();
-        let observations = observation_log(&observations, "observations")?;
+        let observations = observations_with_lags(&observations, observation_lags.as_ref())?;
         let inner = &mut self.inner;
         let out = py
             .detach(|| inner.run(&controls, &dts, &observations))

@@ -33,6 +33,7 @@ fn configure(preset: &str, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Si
                 let [a, b]: [f64; 2] = value.extract()?;
                 cfg.with_observation_noise(a, b)
             }
+            "noise_dt" => cfg.with_noise_dt(value.extract()?),
             "observe_every" => cfg.with_observe_every(value.extract()?),
             "loops" => cfg.with_loops(value.extract()?),
             "max_steps_per_waypoint" => cfg.with_max_steps_per_waypoint(value.extract()?),
@@ -45,7 +46,7 @@ fn configure(preset: &str, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Si
             other => {
                 return Err(value_error(format!(
                     "unknown simulator parameter {other:?}; expected one of speed, max_steer, max_steer_rate, wheelbase, dt, \
-                     motion_noise, observation_noise, max_range, observe_every, observation_timing, waypoint_tolerance, \
+                     motion_noise, noise_dt, observation_noise, max_range, observe_every, observation_timing, waypoint_tolerance, \
                      loops, max_steps_per_waypoint, detection_probability, clutter_rate"
                 )))
             }
@@ -74,6 +75,7 @@ pub fn sim_config<'py>(
         "motion_noise",
         array1(py, cfg.motion_noise.sigma().as_slice().to_vec()),
     )?;
+    d.set_item("noise_dt", cfg.noise_dt)?;
     d.set_item(
         "observation_noise",
         array1(py, cfg.observation_noise.sigma().as_slice().to_vec()),

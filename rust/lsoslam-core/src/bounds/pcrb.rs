@@ -11,7 +11,7 @@ use crate::ekf_slam::{
 };
 use crate::error::{finite, Error, Result};
 use crate::log::Observation;
-use crate::models::{MotionModel, Noise2, ObservationModel, RangeBearing};
+use crate::models::{noise_period, MotionModel, Noise2, ObservationModel, RangeBearing};
 use crate::validate::validate_run;
 use crate::{Control, Measurement, Point, Pose};
 
@@ -55,9 +55,11 @@ pub fn pcrb<M: MotionModel>(
     motion: &M,
     truth: &TrueRun<'_>,
     motion_noise: Noise2,
+    noise_dt: f64,
     observation_noise: Noise2,
 ) -> Result<Vec<Matrix3<f64>>> {
     check_observation_noise(&observation_noise)?;
+    let noise_dt = noise_period(noise_dt)?;
     let t = truth.controls.len();
     if truth.poses.len() != t {
         return Err(Error::input(
@@ -89,11 +91,7 @@ pub fn pcrb<M: MotionModel>(
     let as_obs: Vec<Observation> = truth
         .observations
         .iter()
-        .map(|&(step, id)| Observation {
-            step,
-            measurement: Measurement::new(1.0, 0.0),
-            id,
-        })
+        .map(|&(step, id)| Observation::at_step_end(step, Measurement::new(1.0, 0.0), id))
         .collect();
     validate_run(truth.controls, truth.dts, &as_obs)?;
     validate_model_controls(motion, truth.controls)?;
@@ -125,7 +123,8 @@ pub fn pcrb<M: MotionModel>(
     let mut cursor = 0;
     for k in 0..t {
         let jac = motion.jacobians(&prior, &truth.controls[k], truth.dts[k]);
-        predict_covariance(&mut p, &jac, &q);
+        // White control noise over this step's own duration (exactly `q` at `noise_dt`).
+        predict_covariance(&mut p, &jac, &(q * (noise_dt / truth.dts[k])));
         let pose = truth.poses[k];
         let mut new_ids = Vec::new();
         while cursor < truth.observations.len() && truth.observations[cursor].0 == k {
@@ -191,6 +190,7 @@ mod tests {
             &Bicycle::new(log.wheelbase)?,
             &truth,
             log.motion_noise,
+            log.noise_dt,
             log.observation_noise,
         )?;
         assert_eq!(bound.len(), t);

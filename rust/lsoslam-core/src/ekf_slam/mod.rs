@@ -34,7 +34,9 @@ use crate::error::{finite, Error, Result};
 use crate::fastslam::MapEstimate;
 use crate::log::Observation;
 use crate::math::angle::wrap_angle;
-use crate::models::{MotionModel, Noise2, ObservationModel, RangeBearing};
+use crate::models::{
+    noise_period, MotionModel, Noise2, ObservationModel, RangeBearing, DEFAULT_NOISE_DT,
+};
 use crate::validate::{validate_control, validate_observations, validate_run};
 use crate::{Control, Measurement, Point, Pose};
 pub(crate) use covariance::{augment_covariance, predict_covariance, update_covariance};
@@ -91,6 +93,9 @@ pub struct EkfSlam<M: MotionModel> {
     motion: M,
     sensor: RangeBearing,
     motion_cov: Matrix2<f64>,
+    /// The period (s) `motion_cov` refers to: white control noise (see
+    /// [`Noise2::covariance_over`]).
+    noise_dt: f64,
     observation_cov: Matrix2<f64>,
     start_pose: Pose,
     association: EkfAssociation,
@@ -139,6 +144,7 @@ impl<M: MotionModel> EkfSlam<M> {
             motion,
             sensor: RangeBearing,
             motion_cov: motion_noise.covariance(),
+            noise_dt: DEFAULT_NOISE_DT,
             observation_cov: observation_noise.covariance(),
             start_pose,
             association,
@@ -274,6 +280,15 @@ impl<M: MotionModel> EkfSlam<M> {
         Ok(())
     }
 
+    /// The same filter with its control noise referring to `period` seconds (default
+    /// 0.025, the paper's control period).
+    ///
+    /// Errors: a period not finite within `[1e-6, 1e6]` s.
+    pub fn with_noise_dt(mut self, period: f64) -> Result<Self> {
+        self.noise_dt = noise_period(period)?;
+        Ok(self)
+    }
+
     /// Predicts through one control step.
     ///
     /// Errors (state untouched): a non-finite control or one the model cannot drive, or `dt`
@@ -289,7 +304,8 @@ impl<M: MotionModel> EkfSlam<M> {
         let (next, jac) = self
             .motion
             .predict_with_jacobians(&self.pose(), control, dt);
-        predict_covariance(&mut self.p, &jac, &self.motion_cov);
+        let q = self.motion_cov * (self.noise_dt / dt);
+        predict_covariance(&mut self.p, &jac, &q);
         self.x[0] = next[0];
         self.x[1] = next[1];
         self.x[2] = next[2];
@@ -428,9 +444,9 @@ impl<M: MotionModel> EkfSlam<M> {
         self.ids.push(id);
     }
 
-    /// Runs a whole log from the start pose: `controls[k]` for `dts[k]`, then the
-    /// observations whose `step` is `k`. Resets first; on return the filter holds the final
-    /// state.
+    /// Runs a whole log from the start pose: `controls[k]` for `dts[k]`, with the
+    /// observations of step `k` applied at their own times (`lag` before the step's end).
+    /// Resets first; on return the filter holds the final state.
     ///
     /// Errors (state untouched): as [`crate::ParticleFilter::run`].
     pub fn run(
@@ -458,17 +474,22 @@ impl<M: MotionModel> EkfSlam<M> {
         let mut cursor = 0;
         let mut batch: Vec<(Measurement, u64)> = Vec::new();
         for (k, (control, &dt)) in controls.iter().zip(dts).enumerate() {
-            self.predict_unchecked(control, dt);
-            batch.clear();
-            while cursor < observations.len() && observations[cursor].step == k {
-                let o = &observations[cursor];
-                batch.push((
-                    Measurement::new(o.measurement[0], wrap_angle(o.measurement[1])),
-                    o.id,
-                ));
-                cursor += 1;
-            }
-            if !batch.is_empty() {
+            // Predict to each detection time of the step (rows of equal `lag`), update, and
+            // predict the rest of the step after the last one.
+            let at_step = |i: usize| observations.get(i).filter(|o| o.step == k);
+            let mut remaining = dt;
+            while let Some(first) = at_step(cursor) {
+                let lag = first.lag;
+                self.predict_unchecked(control, remaining - lag);
+                remaining = lag;
+                batch.clear();
+                while let Some(o) = at_step(cursor).filter(|o| o.lag == lag) {
+                    batch.push((
+                        Measurement::new(o.measurement[0], wrap_angle(o.measurement[1])),
+                        o.id,
+                    ));
+                    cursor += 1;
+                }
                 let before = out.nis.len();
                 let r = self.update_unchecked(&batch, &mut out.nis);
                 out.nis_steps
@@ -477,6 +498,9 @@ impl<M: MotionModel> EkfSlam<M> {
                 out.totals.n_new += r.n_new;
                 out.totals.n_discarded += r.n_discarded;
                 out.totals.n_skipped += r.n_skipped;
+            }
+            if remaining > 0.0 {
+                self.predict_unchecked(control, remaining);
             }
             out.estimates.push(self.pose());
             out.covariances.push(self.pose_covariance());

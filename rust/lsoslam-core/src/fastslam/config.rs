@@ -3,7 +3,7 @@
 use super::association::{FeatureManagement, MaximumLikelihood};
 use super::swarm_step::{SwarmFitness, SwarmStep};
 use crate::error::{Error, Result};
-use crate::models::Noise2;
+use crate::models::{noise_period, Noise2, DEFAULT_NOISE_DT};
 use crate::resampling::ResamplingScheme;
 use crate::Pose;
 
@@ -75,9 +75,12 @@ pub struct FilterConfig {
     /// Resample when `Neff < neff_threshold * n_particles`; in `[0, 1]`, 0 never resamples,
     /// 1 resamples at every update with unequal weights. Default 0.75 (Bailey's).
     neff_threshold: f64,
-    /// Control noise the filter assumes `[speed (m/s), steer (rad)]`. Default: the paper's
-    /// Table 1 (0.3 m/s, 1.5 deg).
+    /// Control noise the filter assumes `[speed (m/s), steer (rad)]`: the deviations of a
+    /// control held for `noise_dt` seconds (white noise, see [`Noise2::covariance_over`]).
+    /// Default: the paper's Table 1 (0.3 m/s, 1.5 deg).
     motion_noise: Noise2,
+    /// The period `motion_noise` refers to (s). Default 0.025, the paper's control period.
+    noise_dt: f64,
     /// Sensor noise the filter assumes `[range (m), bearing (rad)]`, both > 0. Default 0.1 m,
     /// 1 deg.
     observation_noise: Noise2,
@@ -112,6 +115,7 @@ impl FilterConfig {
             resampling: ResamplingScheme::Stratified,
             neff_threshold: 0.75,
             motion_noise: Noise2::from_sigma(0.3, 1.5f64.to_radians()),
+            noise_dt: DEFAULT_NOISE_DT,
             observation_noise: Noise2::from_sigma(0.1, 1f64.to_radians()),
             weighting: Weighting::Sample,
             seed: 0,
@@ -220,6 +224,12 @@ impl FilterConfig {
         Ok(self)
     }
 
+    /// Sets the period (s) the control noise refers to.
+    pub fn with_noise_dt(mut self, period: f64) -> Result<Self> {
+        self.noise_dt = noise_period(period)?;
+        Ok(self)
+    }
+
     /// Sets the assumed sensor noise std. devs (each finite, > 0).
     pub fn with_observation_noise(mut self, range: f64, bearing: f64) -> Result<Self> {
         if !(range > 0.0 && bearing > 0.0) {
@@ -295,6 +305,11 @@ impl FilterConfig {
     /// See the field `motion_noise`.
     pub fn motion_noise(&self) -> Noise2 {
         self.motion_noise
+    }
+
+    /// See the field `noise_dt`.
+    pub fn noise_dt(&self) -> f64 {
+        self.noise_dt
     }
 
     /// See the field `observation_noise`.

@@ -317,7 +317,10 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             Proposal::Optimal => {
                 // Bailey's predict, Pv = Gv Pv Gv' + Gu Q Gu', once for every particle.
                 let step = self.motion.body_motion(control, dt);
-                self.pending.advance(&step, &self.motion_cov);
+                // White control noise: the covariance of a control held for `dt` (exactly
+                // `motion_cov` when `dt` is the noise's period).
+                let q = self.motion_cov * (self.config.noise_dt() / dt);
+                self.pending.advance(&step, &q);
             }
             Proposal::Motion => {
                 self.advance_motion(&[(*control, dt)], false);

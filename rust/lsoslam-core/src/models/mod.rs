@@ -12,7 +12,7 @@ mod vehicle;
 
 pub use ackermann::Ackermann;
 pub use motion::{Bicycle, BodyMotion, MotionJacobians, MotionModel};
-pub use noise::Noise2;
+pub use noise::{noise_period, Noise2, DEFAULT_NOISE_DT};
 pub use observation::{ObservationJacobians, ObservationModel, RangeBearing};
 pub use unicycle::Unicycle;
 pub use vehicle::VehicleModel;

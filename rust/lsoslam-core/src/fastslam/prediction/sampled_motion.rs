@@ -8,7 +8,7 @@
 //! (particle 0's pose at that step, computed first), per chunk, and the chunks are combined
 //! in order: the same bits on any number of threads, and the same as one step at a time.
 
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, Vector2};
 use rand::RngExt;
 use rand_distr::StandardNormal;
 
@@ -37,7 +37,13 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         let parallel = self.parallel(PARALLEL_MIN_PREDICT);
         self.headings
             .refresh(&self.particles, self.pool.as_deref(), parallel);
-        let sigma = self.config.motion_noise().sigma();
+        let noise = self.config.motion_noise();
+        let noise_dt = self.config.noise_dt();
+        // Each step's control deviations for its own duration (white control noise).
+        let sigmas: Vec<Vector2<f64>> = steps
+            .iter()
+            .map(|(_, dt)| noise.sigma_over(*dt, noise_dt))
+            .collect();
         let seed = self.config.seed();
         let motion = &self.motion;
         let streams: Vec<KeyedStreams> = (0..steps.len() as u64)
@@ -49,6 +55,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             let mut rng = streams[j].get(i as u64);
             let nv: f64 = rng.sample(StandardNormal);
             let ng: f64 = rng.sample(StandardNormal);
+            let sigma = &sigmas[j];
             Control::new(control[0] + sigma[0] * nv, control[1] + sigma[1] * ng)
         };
         let advance = |i: usize, pose: &mut Pose, heading: &mut Heading, j: usize| {
