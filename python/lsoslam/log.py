@@ -76,6 +76,11 @@ class Log:
         ``k`` was made during that step: ``times[k] - dts[k] < t <= times[k]``. The filters
         predict to that time, update, then predict the rest of the step. None (the
         simulator's logs) means every observation was made at the end of its step.
+    truth_valid : ndarray of bool, shape (T,), optional
+        Where ``true_poses`` is a measured reference: False at steps the reader filled in
+        (e.g. held constant after the ground truth ended). The metrics score only the True
+        steps and report their share as ``coverage``. None means every step is valid, as
+        does any mask when ``true_poses`` is None (then it is dropped).
 
     ``true_poses`` and ``true_controls`` may be None for real data without pose ground
     truth; ``landmarks`` may be empty (shape (0, 2)) when the map is unknown.
@@ -87,7 +92,7 @@ class Log:
         ``(0, 1e6]`` s (the filters' limit); an observation row with a step that is not an
         integer in ``[0, T)`` or out of order, a range <= 0, or an id that is not an integer
         >= 0; repeated ``landmark_ids``; a ``max_range`` or ``field_of_view`` that is not a
-        finite number > 0. So every consumer (filters, smoother, dead reckoning, bounds)
+        finite number > 0; a ``truth_valid`` that is not a boolean (T,) mask. So every consumer (filters, smoother, dead reckoning, bounds)
         gets a Log it can run.
     """
 
@@ -111,6 +116,7 @@ class Log:
     reference: dict | None = None
     field_of_view: float = math.pi / 2
     observation_times: np.ndarray | None = None
+    truth_valid: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         put = object.__setattr__
@@ -153,6 +159,10 @@ class Log:
             _check_observation_times(at, self.times, self.dts, self.observations)
             at.setflags(write=False)
             put(self, "observation_times", at)
+        if self.truth_valid is not None:
+            # Without true_poses there is nothing for a mask to qualify (a log copied with
+            # true_poses=None stays valid).
+            put(self, "truth_valid", None if self.true_poses is None else _check_truth_valid(self.truth_valid, len(self.dts)))
         put(self, "wheelbase", float(self.wheelbase))
         put(self, "max_range", _positive(self.max_range, "Log.max_range", "m"))
         put(self, "metadata", dict(self.metadata))
@@ -247,6 +257,14 @@ def _check_observation_times(at: np.ndarray, times: np.ndarray, dts: np.ndarray,
             f"Log.observation_times: row {k}: expected a time within its step {s}, "
             f"({float(end[k] - dts[s])!r}, {float(end[k])!r}] s, got {float(at[k])!r}"
         )
+
+
+def _check_truth_valid(value: object, t: int) -> np.ndarray:
+    mask = np.array(value)
+    if mask.shape != (t,) or mask.dtype != bool:
+        raise ValueError(f"Log.truth_valid: expected a boolean array of shape ({t},), got shape {mask.shape} and dtype {mask.dtype}")
+    mask.setflags(write=False)
+    return mask
 
 
 def _check_distinct(ids: np.ndarray) -> None:

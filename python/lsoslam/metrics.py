@@ -1,4 +1,11 @@
-"""Error metrics of a run against its ground truth (the paper's Tables 2-4)."""
+"""Error metrics of a run against its ground truth (the paper's Tables 2-4).
+
+Pose errors are computed only at the steps where the log has a pose reference
+(``Log.truth_valid``; every step when it is None): a reader may fill ``true_poses`` beyond
+the end of a ground-truth recording, and those steps are not scored. Per-step arrays are
+NaN there; summaries report ``coverage``, the fraction of steps with a reference, and
+``coverage_time``, the fraction of the run's time (sum of ``dts``) they cover.
+"""
 
 from __future__ import annotations
 
@@ -36,10 +43,56 @@ def nees_band(dof: int = 3) -> tuple[float, float]:
     return float(chi2.ppf(0.025, dof)), float(chi2.ppf(0.975, dof))
 
 
+def truth_mask(log: Log) -> np.ndarray:
+    """The steps with a pose reference, boolean shape (T,): ``log.truth_valid``, or every
+    step when it is None.
+
+    Raises
+    ------
+    ValueError
+        If the log has no ``true_poses``.
+    """
+    if log.true_poses is None:
+        raise ValueError("log.true_poses: this log has no pose ground truth")
+    return np.ones(len(log), dtype=bool) if log.truth_valid is None else np.asarray(log.truth_valid, dtype=bool)
+
+
+def coverage(log: Log) -> dict:
+    """How much of the run has a pose reference.
+
+    Returns
+    -------
+    dict
+        ``coverage``: fraction of control steps with a reference; ``coverage_time``:
+        fraction of the run's time (``sum(dts)``) in those steps; ``steps``: their number.
+
+    Raises
+    ------
+    ValueError
+        If the log has no ``true_poses``, or no step has a reference (nothing to score).
+    """
+    mask = _valid_steps(log)
+    return {"coverage": float(mask.mean()), "coverage_time": float(log.dts[mask].sum() / log.dts.sum()),
+            "steps": int(mask.sum())}
+
+
+def reference_poses(log: Log) -> np.ndarray | None:
+    """``log.true_poses`` with NaN rows where there is no reference (for plots: a line
+    breaks there), or None without true poses."""
+    if log.true_poses is None:
+        return None
+    poses = np.array(log.true_poses, dtype=float)
+    poses[~truth_mask(log)] = np.nan
+    return poses
+
+
 def position_errors(log: Log, result: RunResult) -> np.ndarray:
-    """Euclidean position error after each control step (paper eq. 16), shape (T,)."""
-    _check(log, result)
-    return np.hypot(*(result.estimates[:, :2] - log.true_poses[:, :2]).T)
+    """Euclidean position error after each control step (paper eq. 16), shape (T,); NaN at
+    steps without a pose reference (``log.truth_valid``)."""
+    mask = _check(log, result)
+    err = np.full(len(log), np.nan)
+    err[mask] = np.hypot(*(result.estimates[mask, :2] - log.true_poses[mask, :2]).T)
+    return err
 
 
 def match_landmarks(estimated: np.ndarray, truth: np.ndarray, max_distance: float = MATCH_DISTANCE) -> list[tuple[int, int]]:
@@ -116,18 +169,21 @@ def pose_nees(log: Log, result: RunResult) -> np.ndarray:
     ``e' P^-1 e`` with ``e`` the pose error (heading wrapped) and ``P`` the estimate's
     covariance; NaN where ``P`` is numerically singular (smallest eigenvalue below 1e-12
     times the largest). For a consistent filter it follows a
-    chi-square distribution with 3 degrees of freedom (mean 3).
+    chi-square distribution with 3 degrees of freedom (mean 3). NaN too at steps without a
+    pose reference (``log.truth_valid``).
     """
-    _check(log, result)
-    err = result.estimates - log.true_poses
+    mask = _check(log, result)
+    err = result.estimates[mask] - log.true_poses[mask]
     err[:, 2] = wrap_angles(np.ascontiguousarray(err[:, 2]))
     # Only numerically positive definite covariances: a depleted particle set (many copies
     # of few poses) gives a near-singular covariance whose inverse is round-off.
     # Non-finite covariances (a method that reports none) give NaN, like singular ones.
     # The condition is decided in the core (lsoslam_core::nees), mostly from a Cholesky
     # factor; only near-singular covariances need their eigenvalues.
-    covariances = np.ascontiguousarray(result.covariances, dtype=float)
-    return _core.pose_nees(np.ascontiguousarray(err), covariances)
+    covariances = np.ascontiguousarray(result.covariances[mask], dtype=float)
+    out = np.full(len(log), np.nan)
+    out[mask] = _core.pose_nees(np.ascontiguousarray(err), covariances)
+    return out
 
 
 def error_statistics(errors: np.ndarray) -> dict:
@@ -147,13 +203,58 @@ def error_statistics(errors: np.ndarray) -> dict:
 
 def ape(log: Log, result: RunResult) -> dict:
     """Absolute position error against the log's true poses, with no alignment beyond the
-    shared start pose (evo's APE, translation part), as :func:`error_statistics`."""
-    return error_statistics(position_errors(log, result))
+    shared start pose (evo's APE, translation part).
+
+    Only the steps with a pose reference are scored (``log.truth_valid``).
+
+    Returns
+    -------
+    dict
+        :func:`error_statistics` of those steps' errors, and ``coverage`` and
+        ``coverage_time`` (see :func:`coverage`).
+
+    Raises
+    ------
+    ValueError
+        Without true poses, for a result of another log, or when no step has a reference.
+    """
+    err = position_errors(log, result)
+    cov = coverage(log)
+    return {**error_statistics(err[np.isfinite(err)]), "coverage": cov["coverage"], "coverage_time": cov["coverage_time"]}
+
+
+def aligned_ape(log: Log, result: RunResult) -> dict:
+    """Absolute position error after the rigid alignment (rotation and translation, no
+    scale) of the estimated trajectory onto the true one (evo's ``ape --align``).
+
+    Both the alignment and the errors use only the steps with a pose reference
+    (``log.truth_valid``). An estimate that drifted by one rotation early in the run (the
+    usual failure on real odometry) scores its shape here, not the rotation.
+
+    Returns
+    -------
+    dict
+        :func:`error_statistics` of the aligned errors, ``rotation`` (rad, the alignment's
+        angle), ``coverage`` and ``coverage_time`` (see :func:`coverage`).
+
+    Raises
+    ------
+    ValueError
+        Without true poses, for a result of another log, or with fewer than 2 steps with
+        a reference.
+    """
+    mask = _check(log, result)
+    est, truth = result.estimates[mask, :2], log.true_poses[mask, :2]
+    rot, t = rigid_alignment(est, truth)
+    cov = coverage(log)
+    return {**error_statistics(np.hypot(*((est @ rot.T + t) - truth).T)), "rotation": float(math.atan2(rot[1, 0], rot[0, 0])),
+            "coverage": cov["coverage"], "coverage_time": cov["coverage_time"]}
 
 
 def reference_errors(log: Log, result: RunResult) -> np.ndarray:
     """Position error against ``log.reference`` (e.g. GPS) at its times within the run, the
-    estimate interpolated linearly between control steps; shape (R',)."""
+    estimate interpolated linearly between control steps; shape (R',). Reference points
+    outside the run's time span are not scored (the estimate is not extrapolated)."""
     if log.reference is None:
         raise ValueError("log.reference: this log has no reference positions")
     _check_lengths(log, result)
@@ -163,9 +264,24 @@ def reference_errors(log: Log, result: RunResult) -> np.ndarray:
     return np.hypot(*(est - xy[inside]).T)
 
 
+def reference_coverage(log: Log) -> float:
+    """Fraction of control steps whose time lies within the time span of ``log.reference``
+    (what :func:`reference_errors` can score)."""
+    if log.reference is None:
+        raise ValueError("log.reference: this log has no reference positions")
+    t = log.reference["times"]
+    if not len(t) or not len(log):
+        return 0.0
+    return float(np.mean((log.times >= t.min()) & (log.times <= t.max())))
+
+
 def evaluate(log: Log, result: RunResult) -> dict:
     """The paper's metrics of one run, and a few more; NaN for what the log cannot tell
     (no true poses, no landmarks).
+
+    Pose errors use only the steps with a pose reference (``log.truth_valid``; the
+    means, RMSEs, maximum and NEES are over those steps, the final error is the last of
+    them).
 
     Returns
     -------
@@ -181,19 +297,30 @@ def evaluate(log: Log, result: RunResult) -> dict:
         one within 5 m), ``nees_mean`` and ``nees_median`` (pose NEES, 3 for a consistent
         filter), ``nees_in_band`` (fraction of steps inside the 95% chi-square(3) band),
         ``reference_rmse`` and ``reference_mean`` (against ``log.reference``, e.g. GPS),
-        ``elapsed`` (s).
+        ``coverage`` and ``coverage_time`` (fractions of steps and of time with a pose
+        reference, see :func:`coverage`), ``reference_coverage`` (fraction of steps
+        within the reference's time span), ``elapsed`` (s).
+
+    Raises
+    ------
+    ValueError
+        For a result of another log, or a log with true poses but no step with a
+        reference (nothing to score).
     """
     _check_lengths(log, result)
     nan = math.nan
     out: dict = dict.fromkeys(
         ("mean_localization_error", "localization_error_variance", "rmse_x", "rmse_y", "rmse_position", "rmse_heading",
-         "max_localization_error", "final_localization_error", "nees_mean", "nees_median", "nees_in_band"), nan)
+         "max_localization_error", "final_localization_error", "nees_mean", "nees_median", "nees_in_band",
+         "coverage", "coverage_time"), nan)
     if log.true_poses is not None:
-        err = position_errors(log, result)
-        dx, dy = (result.estimates[:, :2] - log.true_poses[:, :2]).T
-        dh = wrap_angles(np.ascontiguousarray(result.estimates[:, 2] - log.true_poses[:, 2]))
-        nees = pose_nees(log, result)
+        mask = _check(log, result)
+        err = position_errors(log, result)[mask]
+        dx, dy = (result.estimates[mask, :2] - log.true_poses[mask, :2]).T
+        dh = wrap_angles(np.ascontiguousarray(result.estimates[mask, 2] - log.true_poses[mask, 2]))
+        nees = pose_nees(log, result)[mask]
         finite = nees[np.isfinite(nees)]
+        out.update({k: v for k, v in coverage(log).items() if k != "steps"})
         lo, hi = nees_band(3)
         out.update({
             "mean_localization_error": float(err.mean()),
@@ -217,15 +344,24 @@ def evaluate(log: Log, result: RunResult) -> dict:
         "n_landmarks_matched": int(len(lm_err)),
         "reference_rmse": float(np.sqrt(np.mean(ref**2))) if ref.size else nan,
         "reference_mean": float(ref.mean()) if ref.size else nan,
+        "reference_coverage": reference_coverage(log) if log.reference is not None else nan,
         "elapsed": float(result.elapsed),
     })
     return out
 
 
-def _check(log: Log, result: RunResult) -> None:
+def _check(log: Log, result: RunResult) -> np.ndarray:
+    """The steps with a reference, after checking the pair; at least one."""
     _check_lengths(log, result)
-    if log.true_poses is None:
-        raise ValueError("log.true_poses: this log has no pose ground truth")
+    return _valid_steps(log)
+
+
+def _valid_steps(log: Log) -> np.ndarray:
+    mask = truth_mask(log)
+    if not mask.any():
+        what = "the log has no steps" if not len(log) else f"none of its {len(log)} steps has one (log.truth_valid)"
+        raise ValueError(f"log.true_poses: expected at least one step with a pose reference to score, but {what}")
+    return mask
 
 
 def _check_lengths(log: Log, result: RunResult) -> None:

@@ -2,7 +2,8 @@
 
 Runs a filter over a data set for a number of seeds and prints what the data can tell:
 the absolute position error against the pose ground truth (evo's APE statistics, no
-alignment beyond the known start), against a position reference such as GPS, the landmark
+alignment beyond the known start; also after a rigid alignment of the trajectory; both only
+over the steps with a ground truth, whose share is ``ape_coverage``), against a position reference such as GPS, the landmark
 error against the landmark ground truth (by id with known association, one-to-one within 5 m
 with "ml"), the number of landmarks mapped and the time; with more than one seed, each
 figure's mean and 95% interval over seeds.
@@ -38,7 +39,11 @@ def run_dataset(log: Log, algorithm: str = "fastslam2", n_particles: int = 100, 
         m = metrics.evaluate(log, res)
         row: dict[str, Any] = {"seed": seed, "time_s": wall, "landmarks_mapped": m["n_landmarks_mapped"], "result": res}
         if log.true_poses is not None:
+            # Scored only where the ground truth exists; ape_coverage says how much of the run.
             row.update({f"ape_{k}": v for k, v in metrics.ape(log, res).items()})
+            if metrics.coverage(log)["steps"] >= 2:
+                aligned = metrics.aligned_ape(log, res)
+                row.update({f"aligned_ape_{k}": aligned[k] for k in ("rmse", "mean", "max")})
         if log.reference is not None:
             row.update({f"{log.reference['name']}_{k}": v for k, v in metrics.error_statistics(metrics.reference_errors(log, res)).items()})
         if len(log.landmarks):

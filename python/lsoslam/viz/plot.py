@@ -100,14 +100,18 @@ def plot_map(
 
 def plot_run(log: Any, *results: Any, ax: Any = None, confidence: float | None = CONFIDENCE, dead_reckoning: bool = False, title: str | None = None) -> Any:
     """:func:`plot_map` of a :class:`~lsoslam.Log` and any number of its
-    :class:`~lsoslam.RunResult`s (labelled by algorithm), optionally with dead reckoning."""
+    :class:`~lsoslam.RunResult`s (labelled by algorithm), optionally with dead reckoning.
+    The true trajectory is drawn only where the log has a pose reference
+    (``Log.truth_valid``)."""
+    from ..metrics import reference_poses
+
     estimates: dict[str, dict] = {}
     if dead_reckoning:
         estimates["dead reckoning"] = {"poses": log.dead_reckoning()}
     for res in results:
         label = res.algorithm if res.algorithm not in estimates else f"{res.algorithm} (seed {res.seed}, N {res.n_particles})"
         estimates[label] = {"poses": res.estimates, "landmarks": res.landmarks, "landmark_covariances": res.landmark_covariances}
-    return plot_map(log.true_poses, log.landmarks, estimates, ax=ax, confidence=confidence, title=title)
+    return plot_map(reference_poses(log), log.landmarks, estimates, ax=ax, confidence=confidence, title=title)
 
 
 def plot_neff(neff: Mapping[str, Any], *, ax: Any = None, n_particles: int | None = None, title: str | None = None) -> Any:

@@ -140,6 +140,14 @@ def _to_view(xy: Any) -> np.ndarray:
     return np.asarray(xy, dtype=float)[..., :2] * np.array([1.0, -1.0])
 
 
+def _truth_strips(log: Any) -> list[np.ndarray]:
+    """The true trajectory in view coordinates, one strip per run of steps with a pose
+    reference (``Log.truth_valid``): steps a reader filled in are not drawn."""
+    valid = _metrics.truth_mask(log)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(np.int8), [0]])))
+    return [_to_view(log.true_poses[a:b]) for a, b in zip(edges[::2], edges[1::2])]
+
+
 def _ellipses(means: np.ndarray, covariances: np.ndarray, scale: float = ELLIPSE_SCALE_95) -> np.ndarray:
     """Closed ``scale``-sigma ellipses, shape (L, P+1, 2), in world coordinates."""
     means = np.asarray(means, dtype=float).reshape(-1, 2)
@@ -205,7 +213,7 @@ def _send_scalars(rec: rr.RecordingStream, entity: str, steps: np.ndarray, times
 
 
 def _log_static_scene(rec: rr.RecordingStream, log: Any) -> None:
-    rec.log(TRUE_TRAJECTORY, rr.LineStrips2D([_to_view(log.true_poses)], colors=[_COLOURS["truth"]], radii=[0.15], labels=["truth"]), static=True)
+    rec.log(TRUE_TRAJECTORY, rr.LineStrips2D(_truth_strips(log), colors=[_COLOURS["truth"]], radii=[0.15], labels=["truth"]), static=True)
     rec.log(
         TRUE_LANDMARKS,
         rr.Points2D(_to_view(log.landmarks), colors=[_COLOURS["landmarks_true"]], radii=[0.6], labels=[str(int(i)) for i in log.landmark_ids], show_labels=False),
@@ -367,9 +375,11 @@ def log_run(
         _style_series(rec, entity, colour, name)
     neff_steps = np.asarray(result.neff_steps, dtype=np.int64)
     _send_scalars(rec, NEFF, neff_steps, times[neff_steps], result.neff)
-    _send_scalars(rec, POSITION_ERROR, steps, times, errors)
-    dh = wrap_angles(np.ascontiguousarray(est[:, 2] - np.asarray(log.true_poses)[:, 2], dtype=float))
-    _send_scalars(rec, HEADING_ERROR, steps, times, dh)
+    # Errors only at the steps with a pose reference (NaN elsewhere).
+    valid = np.isfinite(errors)
+    _send_scalars(rec, POSITION_ERROR, steps[valid], times[valid], errors[valid])
+    dh = wrap_angles(np.ascontiguousarray(est[valid, 2] - np.asarray(log.true_poses)[valid, 2], dtype=float))
+    _send_scalars(rec, HEADING_ERROR, steps[valid], times[valid], dh)
     nees = _metrics.pose_nees(log, result)
     ok = np.isfinite(nees)
     _send_scalars(rec, NEES, steps[ok], times[ok], nees[ok])
@@ -460,6 +470,7 @@ def log_filter(
     last_obs = max(obs_steps) if obs_steps else -1
     n_updates = 0
     truth = np.asarray(log.true_poses, dtype=float)
+    valid = _metrics.truth_mask(log)
 
     for k in range(n_steps):
         slam.predict(log.controls[k], float(log.dts[k]))
@@ -487,7 +498,8 @@ def log_filter(
         estimates[k] = est
         vec = _HEADING_ARROW * np.array([[math.cos(est[2]), math.sin(est[2])]])
         rec.log(ESTIMATED_POSE, rr.Points2D(_to_view(est[None])), rr.Arrows2D(origins=_to_view(est[None]), vectors=_to_view(vec)))
-        rec.log(POSITION_ERROR, rr.Scalars(float(np.hypot(*(est[:2] - truth[k, :2])))))
+        if valid[k]:
+            rec.log(POSITION_ERROR, rr.Scalars(float(np.hypot(*(est[:2] - truth[k, :2])))))
 
     rec.log(ESTIMATED_TRAJECTORY, rr.LineStrips2D([_to_view(estimates)], colors=[_COLOURS["estimate"]], radii=[0.12]), static=True)
     _close(rec, path)
