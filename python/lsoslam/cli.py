@@ -9,7 +9,7 @@ import numpy as np
 
 from . import algorithms, metrics
 from .simulator import PRESETS, Simulator
-from .studies import bench
+from .studies import bench, checks
 from .stats import mean_ci
 
 _SHOWN = (
@@ -25,6 +25,13 @@ _SHOWN = (
 )
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser with a one-line usage error (argparse prints the usage first)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def _run(args: argparse.Namespace) -> int:
     overrides = {} if args.loops is None else {"loops": args.loops}
     if args.clutter_rate:
@@ -33,8 +40,15 @@ def _run(args: argparse.Namespace) -> int:
     if args.feature_management:
         filter_kwargs["feature_management"] = True
     entry = algorithms.get(args.algorithm)
+    # Everything checked before the first simulation: the seeds, the simulator's and the
+    # filter's arguments.
+    checks.at_least(args.seeds, "--seeds", 1)
+    seeds = range(args.seed, args.seed + args.seeds)
+    for seed in (seeds[0], seeds[-1]):
+        Simulator(preset=args.preset, seed=seed, **overrides)
+    checks.filters([args.algorithm], [args.particles], [seeds[0], seeds[-1]], **filter_kwargs)
     per_seed = []
-    for seed in range(args.seed, args.seed + args.seeds):
+    for seed in seeds:
         log = Simulator(preset=args.preset, seed=seed, **overrides).run()
         res = entry.make(args.particles, seed, **filter_kwargs).run(log)
         per_seed.append(metrics.evaluate(log, res))
@@ -57,6 +71,8 @@ def _compare(args: argparse.Namespace) -> int:
     # Only the iterations given: the others keep their optimiser's default.
     params = {e.name: {"iterations": getattr(args, _iterations_dest(e))} for e in _swarm_entries()
               if getattr(args, _iterations_dest(e)) is not None}
+    _check_study(args, params)
+    checks.output_folder(args.out)
     res = run_experiment(
         particles=args.particles,
         runs=args.runs,
@@ -83,12 +99,26 @@ def _value(text: str) -> int | float | str:
     return text
 
 
+def _check_study(args: argparse.Namespace, params: dict) -> None:
+    """The options ``compare`` and ``sweep`` share, before any run."""
+    checks.at_least(args.runs, "--runs", 1)
+    if args.workers is not None:
+        checks.at_least(args.workers, "--workers", 1)
+    algs = getattr(args, "algorithms", None) or [args.algorithm]
+    seeds = [args.seed, args.seed + args.runs - 1]
+    for seed in seeds:
+        Simulator(preset=args.preset, seed=seed)
+    checks.filters(algs, args.particles, seeds, params=params)
+
+
 def _sweep(args: argparse.Namespace) -> int:
     from .studies.sweep import format_sweep, run_sweep
 
+    values = [_value(v) for v in args.values]
+    _check_study(args, {})
     rows = run_sweep(
         args.parameter,
-        [_value(v) for v in args.values],
+        values,
         algorithm=args.algorithm,
         particles=args.particles,
         runs=args.runs,
@@ -114,7 +144,7 @@ def _names_help(default: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="lsoslam", description="Landmark SLAM with particle filters.")
+    parser = _Parser(prog="lsoslam", description="Landmark SLAM with particle filters.")
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="simulate the paper's scenario and print a filter's errors")
     run.add_argument("--algorithm", type=algorithms.cli_name, metavar="NAME", default="fastslam2", help=_names_help("fastslam2"))

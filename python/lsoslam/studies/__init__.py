@@ -5,6 +5,7 @@
 * :mod:`~lsoslam.studies.tradeoff`: accuracy against time (``lsoslam tradeoff``);
 * :mod:`~lsoslam.studies.bench`: timings and memory (``lsoslam bench``);
 * :mod:`~lsoslam.studies.dataset_runs`: filters on real data (``lsoslam dataset``);
+* :mod:`~lsoslam.studies.checks`: what the subcommands check before any work;
 * :mod:`~lsoslam.studies.report`: the tables, labels and JSON they share;
 * :mod:`~lsoslam.studies.paper`: the paper's published numbers (``paper_results.json``).
 
@@ -17,7 +18,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-_SUBMODULES = ("bench", "dataset_runs", "experiments", "paper", "report", "sweep", "tradeoff")
+_SUBMODULES = ("bench", "checks", "dataset_runs", "experiments", "paper", "report", "sweep", "tradeoff")
 __all__ = list(_SUBMODULES)
 
 

@@ -333,7 +333,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run every configuration in this process (faster to start; peak RSS less precise)")
 
 
+def _check_arguments(args: argparse.Namespace) -> None:
+    """Every option before the first timed run (the extras come last, minutes later)."""
+    from ..simulator import Simulator
+    from . import checks
+
+    checks.filters(args.algorithms, [*args.particles, *args.swarm_particles], threads=args.threads)
+    Simulator(preset=args.preset, loops=args.loops)
+    for name in ("repeats", "rounds"):
+        checks.at_least(getattr(args, name), f"--{name}", 1)
+    if not args.max_seconds > 0:
+        raise ValueError(f"--max-seconds: expected a number > 0 s, got {args.max_seconds!r}")
+    # map_size_benchmark observes landmarks 7k and 7k + 3 (mod M), distinct for M >= 4; a
+    # map beyond a million landmarks per particle is out of a benchmark's reach.
+    bad = [m for m in args.map_sizes if not 4 <= m <= 10**6]
+    if bad and not args.skip_extras:
+        raise ValueError(f"--map-sizes: expected landmark counts in [4, 1000000], got {bad[0]}")
+
+
 def run(args: argparse.Namespace) -> int:
+    _check_arguments(args)
     # Plain filters over the whole grid; the swarm filters, slower by their iterations, at
     # their own particle counts.
     plain = [a for a in args.algorithms if registry.get(a).optimizer_name is None]

@@ -7,12 +7,20 @@ over the steps with a ground truth, whose share is ``ape_coverage``), against a 
 error against the landmark ground truth (by id with known association, one-to-one within 5 m
 with "ml"), the number of landmarks mapped and the time; with more than one seed, each
 figure's mean and 95% interval over seeds.
+
+``lsoslam dataset mrclam PATH --robot all`` runs every robot of a ``MRCLAM_DatasetN``
+folder (PATH may also be a folder of such folders) and prints one row per robot-run, each
+figure the mean over seeds, and the mean over robot-runs. Every input and output is checked,
+and every log loaded, before the first filter runs.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import re
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -21,6 +29,8 @@ from .. import algorithms as registry
 from .. import datasets, io, metrics
 from ..log import Log
 from ..stats import mean_ci
+from . import checks
+from .report import num, pm, text_table
 
 
 def run_dataset(log: Log, algorithm: str = "fastslam2", n_particles: int = 100, seeds: int = 1, first_seed: int = 1, **filter_kwargs: Any) -> list[dict]:
@@ -89,9 +99,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default_association = "ml" if name == "victoria-park" else "known"
         p.add_argument("--association", choices=("known", "ml"), default=default_association)
         p.add_argument("--feature-management", action="store_true", help="with --association ml: delete landmarks not seen when expected")
-        p.add_argument("--tum", help="write the first seed's trajectory to this TUM file")
+        p.add_argument("--tum", help="write the first seed's trajectory to this TUM file (with --robot all: "
+                                     "one file per robot-run, NAME_DatasetN_robotR.tum)")
         if name == "mrclam":
-            p.add_argument("--robot", type=int, default=1)
+            p.add_argument("--robot", type=_robot, default=1,
+                           help="robot number, or 'all' for every robot of the folder; with a folder of MRCLAM_DatasetN "
+                                "folders, that robot of each (default 1)")
             p.add_argument("--start", type=float, default=None, help="seconds after the first odometry row")
             p.add_argument("--duration", type=float, default=None, help="seconds")
         if name == "victoria-park":
@@ -99,21 +112,172 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             p.add_argument("--stop", type=float, default=None, help="seconds after the first control")
 
 
-def run(args: argparse.Namespace) -> int:
-    if args.dataset == "mrclam":
-        log = datasets.load_mrclam(args.path, robot=args.robot, start_time=args.start, duration=args.duration)
-    elif args.dataset == "victoria-park":
-        log = datasets.load_victoria_park(args.path, start=args.start, stop=args.stop)
+def _robot(text: str) -> int | str:
+    """``--robot``: a robot number >= 1, or ``all``."""
+    if text.strip().lower() == "all":
+        return "all"
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a robot number >= 1 or 'all', got {text!r}")
+    return value
+
+
+_ROBOT_FILE = re.compile(r"Robot(\d+)_Odometry\.dat")
+
+
+def mrclam_runs(path: str | Path, robot: int | str = 1) -> list[tuple[Path, int]]:
+    """The (data set folder, robot) pairs a MRCLAM path and ``--robot`` name.
+
+    Parameters
+    ----------
+    path : path
+        A ``MRCLAM_DatasetN`` folder (one with ``Barcodes.dat``), or a folder of them.
+    robot : int or "all"
+        A robot number, or every robot with a ``Robot<N>_Odometry.dat`` file.
+
+    Returns
+    -------
+    list of (Path, int)
+        In folder then robot order.
+
+    Raises
+    ------
+    ValueError
+        If the path is not such a folder, or no data set in it has the robot.
+    """
+    folder = checks.input_folder(path)
+    if (folder / "Barcodes.dat").is_file():
+        sets = [folder]
     else:
-        log = datasets.load_freiburg(args.path)
+        sets = sorted(d for d in folder.iterdir() if d.is_dir() and (d / "Barcodes.dat").is_file())
+    if not sets:
+        raise ValueError(f"path: expected a MRCLAM_DatasetN folder (with Barcodes.dat) or a folder of them, got {str(folder)!r}")
+    found = {d: sorted(int(m.group(1)) for f in d.iterdir() if (m := _ROBOT_FILE.fullmatch(f.name))) for d in sets}
+    pairs = [(d, r) for d in sets for r in found[d] if robot == "all" or r == robot]
+    if not pairs:
+        have = "; ".join(f"{d.name}: {', '.join(map(str, rs)) or 'none'}" for d, rs in found.items())
+        raise ValueError(f"--robot: expected a robot with a Robot<N>_Odometry.dat file ({have}), got {robot}")
+    return pairs
+
+
+def _run_name(folder: Path, robot: int) -> str:
+    return f"{folder.name} robot {robot}"
+
+
+def _load(args: argparse.Namespace, pairs: list[tuple[Path, int]]) -> list[tuple[str, Log]]:
+    """(name, log) of every run the arguments name (``pairs`` for MRCLAM), all loaded (and
+    so checked) up front."""
+    try:
+        if args.dataset == "mrclam":
+            return [(_run_name(folder, r), datasets.load_mrclam(folder, robot=r, start_time=args.start, duration=args.duration))
+                    for folder, r in pairs]
+        checks.input_folder(args.path)
+        if args.dataset == "victoria-park":
+            return [(str(args.path), datasets.load_victoria_park(args.path, start=args.start, stop=args.stop))]
+        return [(str(args.path), datasets.load_freiburg(args.path))]
+    except OSError as exc:
+        # A file the folder lacks or that cannot be read: one line, as for a bad value.
+        what = f"{exc.filename!r} ({exc.strerror})" if exc.filename else str(exc)
+        raise ValueError(f"path: cannot read {what}") from None
+
+
+def _tum_path(tum: str, name: str) -> Path:
+    """Per robot-run TUM file: ``out.tum`` -> ``out_MRCLAM_Dataset7_robot2.tum``."""
+    p = Path(tum)
+    return p.with_name(f"{p.stem}_{name.replace(' ', '_')}{p.suffix or '.tum'}")
+
+
+def summary_row(name: str, log: Log, rows: list[dict]) -> dict:
+    """One robot-run's figures, each the mean over its seeds (``rows`` of
+    :func:`run_dataset`), with the dead-reckoning APE of the log and its coverage."""
+    out: dict[str, Any] = {"run": name, "steps": len(log), "seeds": len(rows)}
+    keys = [k for k in rows[0] if k not in ("seed", "result")]
+    for k in keys:
+        values = np.array([float(r[k]) for r in rows])
+        out[k], out[f"{k}_ci95"] = mean_ci(values)
+    if log.true_poses is not None:
+        dr = dataclasses.replace(rows[0]["result"], estimates=log.dead_reckoning())
+        out["dead_reckoning_ape_rmse"] = metrics.ape(log, dr)["rmse"]
+    return out
+
+
+# Columns of the robot-run table: (key, header); those a run lacks are left out.
+_TABLE = (
+    ("ape_rmse", "APE rmse m"),
+    ("ape_mean", "APE mean m"),
+    ("aligned_ape_rmse", "aligned APE rmse m"),
+    ("dead_reckoning_ape_rmse", "dead reckoning m"),
+    ("ape_coverage", "coverage"),
+    ("landmark_rmse", "landmark rmse m"),
+    ("aligned_landmark_rmse", "aligned landmark rmse m"),
+    ("landmarks_mapped", "mapped"),
+    ("time_s", "time s"),
+)
+
+
+def format_summary(summaries: list[dict]) -> str:
+    """One row per robot-run (mean +- 95% interval over seeds where there are several) and
+    a last row with the mean over robot-runs."""
+    cols = [(k, h) for k, h in _TABLE if any(k in s for s in summaries)]
+    several = any(s["seeds"] > 1 for s in summaries)
+
+    def cell(s: dict, k: str) -> str:
+        if k not in s:
+            return "-"
+        if k == "landmarks_mapped":
+            return f"{s[k]:.1f}"
+        return pm(s[k], s[f"{k}_ci95"]) if several and k.startswith(("ape_", "aligned_ape")) and k != "ape_coverage" else num(s[k], 3)
+
+    rows = [[s["run"], s["steps"], *(cell(s, k) for k, _ in cols)] for s in summaries]
+    mean = ["mean", int(np.mean([s["steps"] for s in summaries]))]
+    for k, _ in cols:
+        values = [s[k] for s in summaries if k in s]
+        mean.append(("-" if not values else f"{np.mean(values):.1f}" if k == "landmarks_mapped" else num(float(np.mean(values)), 3)))
+    rows.append(mean)
+    note = f"; '+-': 95% interval over {summaries[0]['seeds']} seeds" if several else ""
+    return text_table(f"{len(summaries)} robot-runs, figures the mean over seeds{note}",
+                      ["run", "steps", *(h for _, h in cols)], rows)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``lsoslam dataset``: check everything, load every log, run, print."""
     kwargs: dict[str, Any] = {"data_association": args.association}
     if args.feature_management:
         kwargs["feature_management"] = True
-    rows = run_dataset(log, args.algorithm, args.particles, args.seeds, args.seed, **kwargs)
-    print(f"{args.dataset} {args.path}: {len(log)} steps, {len(log.observations)} observations, {len(log.landmarks)} true landmarks; "
-          f"{args.algorithm}, {args.particles} particles, association {args.association}{', feature management' if args.feature_management else ''}")
-    print(format_rows(rows))
+    # Arguments and outputs first (no file touched), then every log (loading checks the
+    # data), then the runs.
+    checks.at_least(args.seeds, "--seeds", 1)
+    checks.filters([args.algorithm], [args.particles], [args.seed, args.seed + args.seeds - 1], **kwargs)
+    pairs = mrclam_runs(args.path, args.robot) if args.dataset == "mrclam" else []
+    multi = args.dataset == "mrclam" and (args.robot == "all" or len(pairs) > 1)
+    if args.tum and not multi:
+        checks.output_file(args.tum, "--tum")
+    if args.tum and multi:
+        for folder, r in pairs:
+            checks.output_file(_tum_path(args.tum, _run_name(folder, r)), "--tum")
+    logs = _load(args, pairs)
+    setting = (f"{args.algorithm}, {args.particles} particles, association {args.association}"
+               f"{', feature management' if args.feature_management else ''}")
+    if not multi:
+        (_, log), = logs
+        rows = run_dataset(log, args.algorithm, args.particles, args.seeds, args.seed, **kwargs)
+        print(f"{args.dataset} {args.path}: {len(log)} steps, {len(log.observations)} observations, {len(log.landmarks)} true landmarks; {setting}")
+        print(format_rows(rows))
+        if args.tum:
+            io.write_tum_result(args.tum, log, rows[0]["result"])
+            print(f"trajectory of seed {rows[0]['seed']} written to {args.tum} (TUM format)")
+        return 0
+    print(f"{args.dataset} {args.path}: {len(logs)} robot-runs; {setting}")
+    summaries = []
+    for name, log in logs:
+        rows = run_dataset(log, args.algorithm, args.particles, args.seeds, args.seed, **kwargs)
+        summaries.append(summary_row(name, log, rows))
+        if args.tum:
+            io.write_tum_result(_tum_path(args.tum, name), log, rows[0]["result"])
+    print(format_summary(summaries))
     if args.tum:
-        io.write_tum_result(args.tum, log, rows[0]["result"])
-        print(f"trajectory of seed {rows[0]['seed']} written to {args.tum} (TUM format)")
+        print(f"trajectories of seed {args.seed} written to {_tum_path(args.tum, '<run>')} (TUM format)")
     return 0

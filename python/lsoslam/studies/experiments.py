@@ -33,6 +33,7 @@ from ..metrics import nees_band
 from ..simulator import Simulator
 from ..stats import mean_ci
 from . import paper
+from .checks import filters as check_filters
 from .report import jsonable, label, num, pm, text_table, write_csv
 
 #: The algorithms run by default: the paper's, in its order. Any name of
@@ -475,8 +476,9 @@ def run_experiment(
         raise ValueError(f"runs: expected >= 1, got {runs}")
     if workers is not None and int(workers) < 1:
         raise ValueError(f"workers: expected >= 1, got {workers}")
-    # Fails early on bad arguments, not inside a worker.
+    # Fails early on bad arguments (and particle counts, seeds), not inside a worker.
     params = registry.check_params(params)
+    check_filters(algorithms, particles, (int(first_seed), int(first_seed) + runs - 1), params=params)
     # Every parameter in force, defaults included, so the summary says what ran.
     settings = {"params": {a: {**registry.get(a).parameters, **params.get(a, {})} for a in algorithms}}
     result = ExperimentResult(runs=[], particles=particles, algorithms=algorithms, n_runs=runs, preset=preset,

@@ -44,11 +44,11 @@ def pm(mean: float, half: float) -> str:
 
 
 def text_table(title: str, header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
-    """A titled table: columns aligned to their widest cell, an ``algorithm`` column to the
+    """A titled table: columns aligned to their widest cell, an ``algorithm`` or ``run`` column to the
     left and every other column to the right, a dashed line under the header."""
     cells = [[str(c) for c in header]] + [[str(c) for c in row] for row in rows]
     widths = [max(len(row[k]) for row in cells) for k in range(len(header))]
-    left = [h == "algorithm" for h in header]
+    left = [h in ("algorithm", "run") for h in header]
 
     def line(row: list[str]) -> str:
         return "  ".join(c.ljust(w) if lf else c.rjust(w) for c, w, lf in zip(row, widths, left)).rstrip()

@@ -73,6 +73,9 @@ def run_sweep(
         raise ValueError(f"parameter: expected one of {', '.join(entry.parameters)} for {algorithm}, got {parameter!r}")
     if not values:
         raise ValueError("values: expected at least one value")
+    # Every value before the baseline's runs: a bad last value must not cost the others' time.
+    for value in values:
+        registry.check_params({algorithm: {**(base_kwargs or {}), parameter: value}})
     common = dict(particles=particles, runs=runs, preset=preset, first_seed=first_seed, workers=workers, executor=executor, progress=progress)
     baseline = run_experiment(algorithms=("fastslam2",), **common)
     rows = []

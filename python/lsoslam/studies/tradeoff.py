@@ -36,6 +36,8 @@ from .. import algorithms as registry
 from .. import metrics
 from ..simulator import Simulator
 from ..stats import mean_ci
+from .checks import filters as check_filters
+from .checks import output_folder
 from .report import jsonable, label, machine, num, pm, text_table, write_csv
 
 DEFAULT_PARTICLES = (10, 30, 100, 300, 1000, 3000, 10000)
@@ -372,18 +374,7 @@ def run_tradeoff(
     -------
     TradeoffResult
     """
-    algorithms = tuple(registry.resolve(a) for a in (registry.names() if algorithms is None else algorithms))
-    if not algorithms or len(set(algorithms)) != len(algorithms):
-        raise ValueError(f"algorithms: expected distinct names, got {algorithms}")
-    particles = tuple(sorted(int(n) for n in particles))
-    if not particles or particles[0] < 1 or len(set(particles)) != len(particles):
-        raise ValueError(f"particles: expected distinct counts >= 1, got {particles}")
-    if int(seeds) < 1:
-        raise ValueError(f"seeds: expected >= 1, got {seeds}")
-    if not max_seconds > 0:
-        raise ValueError(f"max_seconds: expected > 0, got {max_seconds}")
-    # Fail on bad optimiser arguments before minutes of runs, not in the middle.
-    params = registry.check_params(params)
+    algorithms, particles, params = _check_arguments(algorithms, particles, seeds, loops, first_seed, max_seconds, params)
     seed_list = tuple(range(int(first_seed), int(first_seed) + int(seeds)))
     # Simulate once per seed, outside the timed region, and share the logs: every
     # algorithm and N sees the same data, so their differences are paired.
@@ -415,6 +406,28 @@ def run_tradeoff(
 
 
 # -- helpers -------------------------------------------------------------------------------
+
+
+def _check_arguments(algorithms: Sequence[str] | None, particles: Sequence[int], seeds: int, loops: int, first_seed: int,
+                     max_seconds: float, params: Mapping[str, dict] | None) -> tuple[tuple, tuple, dict]:
+    """:func:`run_tradeoff`'s arguments checked (before minutes of runs): the canonical
+    algorithms, the sorted particle counts and the checked parameters."""
+    algorithms = tuple(registry.resolve(a) for a in (registry.names() if algorithms is None else algorithms))
+    if not algorithms or len(set(algorithms)) != len(algorithms):
+        raise ValueError(f"algorithms: expected distinct names, got {algorithms}")
+    particles = tuple(sorted(int(n) for n in particles))
+    if not particles or particles[0] < 1 or len(set(particles)) != len(particles):
+        raise ValueError(f"particles: expected distinct counts >= 1, got {particles}")
+    if int(seeds) < 1:
+        raise ValueError(f"seeds: expected >= 1, got {seeds}")
+    if not max_seconds > 0:
+        raise ValueError(f"max_seconds: expected > 0, got {max_seconds}")
+    # Fail on bad optimiser arguments, particle counts or seeds before minutes of runs, not
+    # in the middle.
+    params = registry.check_params(params)
+    check_filters(algorithms, particles, (int(first_seed), int(first_seed) + int(seeds) - 1), params=params)
+    Simulator(preset="paper", seed=int(first_seed), loops=loops)
+    return algorithms, particles, params
 
 
 def _check_budgets(budgets: Sequence[float]) -> list[float]:
@@ -469,7 +482,10 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit status, 0.
     """
+    # Every argument and the output folder before the runs: they take minutes, the checks none.
     budgets = _check_budgets(args.budgets)
+    _check_arguments(args.algorithms, args.particles, args.seeds, args.loops, args.seed, args.max_seconds, None)
+    output_folder(args.out)
 
     def report(row: dict) -> None:
         print(f"  {row['algorithm']} N={row['particles']} seed {row['seed']}: {row['time_s']:.3g} s, "

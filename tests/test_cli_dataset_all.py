@@ -1,0 +1,95 @@
+"""`lsoslam dataset mrclam PATH --robot all`: every robot-run of a folder in one command
+(issue 17), one row per robot-run and their mean."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import lsoslam
+from lsoslam import cli, datasets, io
+from lsoslam.studies import dataset_runs
+
+import _ref
+
+
+def _mrclam_folder(root, name, robots):
+    folder = root / name
+    folder.mkdir()
+    for f in ("Barcodes.dat", "Landmark_Groundtruth.dat", *(f"Robot{r}_Odometry.dat" for r in robots)):
+        (folder / f).write_text("# placeholder: the reader is replaced in these tests\n")
+    return folder
+
+
+@pytest.fixture
+def fake_loader(monkeypatch):
+    """datasets.load_mrclam replaced by short simulated logs, one per (folder, robot); robot
+    2's truth is marked valid for its first half only."""
+    calls = []
+
+    def load(folder, robot=1, *, start_time=None, duration=None, **kwargs):
+        calls.append((folder.name, robot))
+        log = _ref.truncate_log(lsoslam.Simulator(seed=robot).run(), 400)
+        if robot == 2:
+            log = dataclasses.replace(log, truth_valid=np.arange(len(log)) < len(log) // 2)
+        return log
+
+    monkeypatch.setattr(datasets, "load_mrclam", load)
+    return calls
+
+
+def test_mrclam_runs_lists_every_robot_of_a_folder_or_of_its_data_sets(tmp_path):
+    a = _mrclam_folder(tmp_path, "MRCLAM_Dataset1", [1])
+    b = _mrclam_folder(tmp_path, "MRCLAM_Dataset7", [1, 2, 10])
+    (tmp_path / "notes").mkdir()  # not a data set: skipped
+    assert dataset_runs.mrclam_runs(b, "all") == [(b, 1), (b, 2), (b, 10)]
+    assert dataset_runs.mrclam_runs(b, 2) == [(b, 2)]
+    assert dataset_runs.mrclam_runs(tmp_path, "all") == [(a, 1), (b, 1), (b, 2), (b, 10)]
+    assert dataset_runs.mrclam_runs(tmp_path, 1) == [(a, 1), (b, 1)]
+    with pytest.raises(ValueError, match=r"^--robot: .*MRCLAM_Dataset1: 1; MRCLAM_Dataset7: 1, 2, 10\), got 3$"):
+        dataset_runs.mrclam_runs(tmp_path, 3)
+    with pytest.raises(ValueError, match="expected a MRCLAM_DatasetN folder"):
+        dataset_runs.mrclam_runs(tmp_path / "notes", "all")
+
+
+def test_robot_all_prints_one_row_per_robot_run_and_the_mean(tmp_path, fake_loader, capsys):
+    folder = _mrclam_folder(tmp_path, "MRCLAM_Dataset7", [1, 2, 3])
+    tum = tmp_path / "out.tum"
+    assert cli.main(["dataset", "mrclam", str(folder), "--robot", "all", "--particles", "10", "--seeds", "2", "--tum", str(tum)]) == 0
+    assert fake_loader == [("MRCLAM_Dataset7", 1), ("MRCLAM_Dataset7", 2), ("MRCLAM_Dataset7", 3)]
+    lines = capsys.readouterr().out.splitlines()
+    rows = {l.split(" robot ")[1].split()[0]: l for l in lines if l.startswith("MRCLAM_Dataset7 robot")}
+    assert sorted(rows) == ["1", "2", "3"]
+    mean = next(l for l in lines if l.startswith("mean "))
+    header = next(l for l in lines if l.startswith("run "))
+    assert "APE rmse m" in header and "coverage" in header and "aligned APE rmse m" in header
+    # The coverage column: robot 2's truth covers half its steps.
+    summaries = [dataset_runs.summary_row(f"r{r}", fake(r), dataset_runs.run_dataset(fake(r), "fastslam2", 10, 2)) for r in (1, 2, 3)]
+    assert [s["ape_coverage"] for s in summaries] == [1.0, 0.5, 1.0]
+    assert f"{np.mean([s['ape_rmse'] for s in summaries]):.3f}" in mean
+    # One TUM file per robot-run, named after it.
+    for r in (1, 2, 3):
+        times, poses = io.read_tum(tmp_path / f"out_MRCLAM_Dataset7_robot_{r}.tum")
+        assert poses.shape == (400, 3)
+
+
+def fake(robot):
+    log = _ref.truncate_log(lsoslam.Simulator(seed=robot).run(), 400)
+    return dataclasses.replace(log, truth_valid=np.arange(400) < 200) if robot == 2 else log
+
+
+def test_a_robot_that_fails_to_load_stops_before_any_run(tmp_path, monkeypatch, capsys):
+    folder = _mrclam_folder(tmp_path, "MRCLAM_Dataset7", [1, 2])
+    ran = []
+    monkeypatch.setattr(dataset_runs, "run_dataset", lambda *a, **k: ran.append(a))
+
+    def load(folder, robot=1, **kwargs):
+        if robot == 2:
+            raise ValueError(f"{folder}/Robot2_Odometry.dat:7: expected time increasing")
+        return fake(1)
+
+    monkeypatch.setattr(datasets, "load_mrclam", load)
+    assert cli.main(["dataset", "mrclam", str(folder), "--robot", "all"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "Robot2_Odometry.dat:7" in err
+    assert ran == []
