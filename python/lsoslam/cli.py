@@ -1,4 +1,9 @@
-"""The ``lsoslam`` command: ``lsoslam run``, ``lsoslam bench`` and ``lsoslam compare``."""
+"""The ``lsoslam`` command: ``run``, ``bench``, ``compare``, ``sweep``, ``tradeoff`` and ``dataset``.
+
+Every subcommand checks its arguments, inputs and outputs before any work
+(:mod:`lsoslam.studies.checks`); a refusal is one line on stderr and exit status 2, usage
+errors included.
+"""
 
 from __future__ import annotations
 
