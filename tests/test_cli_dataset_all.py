@@ -2,6 +2,8 @@
 (issue 17), one row per robot-run and their mean."""
 
 import dataclasses
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -93,3 +95,22 @@ def test_a_robot_that_fails_to_load_stops_before_any_run(tmp_path, monkeypatch, 
     err = capsys.readouterr().err
     assert len(err.splitlines()) == 1 and "Robot2_Odometry.dat:7" in err
     assert ran == []
+
+
+DATA = Path(os.environ.get("LSOSLAM_DATA", Path(__file__).resolve().parent.parent.parent / "shared" / "data"))
+
+
+@pytest.mark.skipif(not (DATA / "utias_mrclam").is_dir(), reason="no MRCLAM data")
+def test_a_folder_of_data_sets_runs_that_robot_of_each_on_real_data(capsys):
+    # Dataset 1 has no pose ground truth in the shared copy, Dataset 7 has: the table shows
+    # APE for one and '-' for the other, and the mean over the runs that have it.
+    assert cli.main(["dataset", "mrclam", str(DATA / "utias_mrclam"), "--robot", "1", "--duration", "20", "--particles", "10"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    d1 = next(l for l in lines if l.startswith("MRCLAM_Dataset1 robot 1"))
+    d7 = next(l for l in lines if l.startswith("MRCLAM_Dataset7 robot 1"))
+    header = next(l for l in lines if l.startswith("run "))
+    col = header.index("APE rmse m") + len("APE rmse m")
+    assert d1[:col].rstrip().endswith("-")
+    assert float(d7[:col].split()[-1]) > 0
+    mean = next(l for l in lines if l.startswith("mean "))
+    assert mean[:col].split()[-1] == d7[:col].split()[-1]  # the only run with an APE
