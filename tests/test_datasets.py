@@ -127,20 +127,31 @@ def test_mrclam_d7_steps_and_times(d7: Log) -> None:
 
 
 def test_mrclam_observations_ordered_and_unique(d7: Log) -> None:
-    o = d7.observations
+    o, at = d7.observations, d7.observation_times
+    # Ordered by step, then time, then subject; one per landmark per step.
+    order = np.lexsort((o[:, 3], at, o[:, 0]))
+    np.testing.assert_array_equal(order, np.arange(len(o)))
     key = o[:, 0] * 100 + o[:, 3]
-    assert (np.diff(key) > 0).all()  # ordered by step then subject, one per landmark per step
+    assert len(np.unique(key)) == len(key)
     assert (o[:, 0] == np.round(o[:, 0])).all() and o[:, 0].min() >= 0 and o[:, 0].max() < len(d7)
 
 
-def test_mrclam_measurements_attach_to_latest_step(d7: Log) -> None:
+def test_mrclam_measurements_attach_to_their_step(d7: Log) -> None:
+    """Issue 17.4: each measurement goes to the step it was made in (the first step ending at
+    or after it), not to the last step that ended before it, and keeps its own time."""
     meas = np.loadtxt(MRCLAM7 / "Robot1_Measurement.dat")
-    ends = d7.times + d7.metadata["start_time_abs"]
-    # The first landmark observation: its step ends at or before the measurement, the next after.
-    first = d7.observations[0]
+    t0 = d7.metadata["start_time_abs"]
+    o, at = d7.observations, d7.observation_times
+    assert at is not None and at.shape == (len(o),)
+    k = o[:, 0].astype(int)
+    assert ((d7.times[k] - d7.dts[k] < at) & (at <= d7.times[k])).all()
+    # The first landmark observation: its own time and step.
+    first = o[0]
     t_meas = meas[(meas[:, 2] == first[1]) & (meas[:, 3] == first[2]), 0][0]
-    k = int(first[0])
-    assert ends[k] <= t_meas + 1e-9 < ends[k + 1]
+    assert at[0] == pytest.approx(t_meas - t0, abs=1e-6)
+    assert d7.times[int(first[0]) - 1] < at[0] <= d7.times[int(first[0])]
+    # Nothing is more than a step old any more: the lag is below the step length.
+    assert (d7.observation_lags() < d7.dts[k] + 1e-9).all()
 
 
 def test_mrclam_d1_has_no_ground_truth(d1: Log) -> None:

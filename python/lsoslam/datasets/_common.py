@@ -12,67 +12,38 @@ from pathlib import Path
 
 import numpy as np
 
+from ._text import MAX_VALUE, fields, parse_number, read_bytes, read_table, show
+from ._text import lines as text_lines
 
-def read_lines(path: Path) -> list[tuple[int, list[str]]]:
-    """The non-comment, non-blank lines of ``path`` as (1-based line number, fields)."""
-    with open(path, encoding="utf-8", errors="replace", newline=None) as fh:
-        text = fh.read()
+__all__ = ["MAX_VALUE", "read_table", "records", "parse_float", "parse_int"]
+
+# The filters' limits (docs/reliability.md): positions, controls and ranges within 1e6,
+# bearings within 4 pi. A value beyond them loads nowhere, so the readers refuse it at its line.
+MAX_MAGNITUDE = 1e6
+MAX_ANGLE = 4 * math.pi
+
+
+def records(path: Path) -> list[tuple[int, list[bytes]]]:
+    """The data lines of ``path`` as (1-based line number, fields), for files whose lines are
+    not all numbers (the Freiburg log). Lines, comments and fields follow :mod:`._text`."""
+    data, start = read_bytes(Path(path))
     out = []
-    for n, line in enumerate(text.splitlines(), start=1):
-        s = line.strip()
-        if not s or s.startswith("#"):
-            continue
-        out.append((n, s.split()))
+    for n, line in text_lines(data, start):
+        f = fields(line)
+        if f is not None:
+            out.append((n, f))
     return out
 
 
-# Largest magnitude accepted for any number in a data file: epoch times are about 1e9 s and
-# coordinates metres; beyond this differences and squares would overflow downstream.
-MAX_VALUE = 1e12
+def parse_float(path: Path, line: int, token: bytes, what: str, limit: float = MAX_VALUE) -> float:
+    return parse_number(path, line, token, what, limit)
 
 
-def parse_float(path: Path, line: int, token: str, what: str) -> float:
-    try:
-        value = float(token)
-    except ValueError:
-        raise ValueError(f"{path}:{line}: expected a number for {what}, got {token!r}") from None
-    if not math.isfinite(value) or abs(value) > MAX_VALUE:
-        raise ValueError(f"{path}:{line}: expected a finite number within +-{MAX_VALUE:g} for {what}, got {token!r}")
-    return value
-
-
-def parse_int(path: Path, line: int, token: str, what: str) -> int:
-    value = parse_float(path, line, token, what)
+def parse_int(path: Path, line: int, token: bytes, what: str, limit: float = MAX_VALUE) -> int:
+    value = parse_number(path, line, token, what, limit)
     if value != int(value):
-        raise ValueError(f"{path}:{line}: expected an integer for {what}, got {token!r}")
+        raise ValueError(f"{path}:{line}: expected an integer for {what}, got {show(token)}")
     return int(value)
-
-
-def read_table(path: Path, columns: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """A whitespace-separated numeric table with exactly ``len(columns)`` fields per line.
-
-    Returns ``(values (n, c), line numbers (n,))``.
-    """
-    path = Path(path)
-    rows = read_lines(path)
-    c = len(columns)
-    values = np.empty((len(rows), c))
-    lines = np.empty(len(rows), dtype=np.int64)
-    for i, (n, fields) in enumerate(rows):
-        if len(fields) != c:
-            raise ValueError(f"{path}:{n}: expected {c} columns ({' '.join(columns)}), got {len(fields)}")
-        try:
-            values[i] = [float(f) for f in fields]
-        except ValueError:
-            for f, name in zip(fields, columns):
-                parse_float(path, n, f, name)  # raises with the offending field
-            raise  # pragma: no cover
-        bad = ~np.isfinite(values[i]) | (np.abs(values[i]) > MAX_VALUE)
-        if bad.any():
-            k = int(np.argmax(bad))
-            raise ValueError(f"{path}:{n}: expected a finite number within +-{MAX_VALUE:g} for {columns[k]}, got {fields[k]!r}")
-        lines[i] = n
-    return values, lines
 
 
 def check_integral(path: Path, values: np.ndarray, lines: np.ndarray, col: int, what: str) -> np.ndarray:
@@ -93,14 +64,71 @@ def check_increasing(path: Path, t: np.ndarray, lines: np.ndarray, what: str = "
         )
 
 
+def check_not_decreasing(path: Path, t: np.ndarray, lines: np.ndarray, what: str = "time") -> None:
+    bad = np.diff(t) < 0
+    if bad.any():
+        i = int(np.argmax(bad)) + 1
+        raise ValueError(
+            f"{path}:{lines[i]}: expected {what} not decreasing, got {t[i]!r} after {t[i - 1]!r} (line {lines[i - 1]})"
+        )
+
+
+def merge_repeated_times(path: Path, t: np.ndarray, lines: np.ndarray, what: str = "time") -> np.ndarray:
+    """Rows to keep of a table whose ``t`` may repeat but must not go back: of each run of rows
+    with the same time only the last is kept (a zero-length interval carries nothing; the
+    later row is the newer value). Time going back is refused at its line."""
+    d = np.diff(t)
+    back = d < 0
+    if back.any():
+        i = int(np.argmax(back)) + 1
+        raise ValueError(
+            f"{path}:{lines[i]}: expected {what} increasing (rows with a repeated time are merged), "
+            f"got {t[i]!r} after {t[i - 1]!r} (line {lines[i - 1]})"
+        )
+    keep = np.ones(len(t), dtype=bool)
+    keep[:-1] = d != 0
+    return keep
+
+
+def check_gaps(path: Path, t: np.ndarray, lines: np.ndarray, limit: float, what: str = "time") -> None:
+    """Refuse a step between consecutive (increasing) times longer than ``limit`` seconds."""
+    bad = ~(np.diff(t) <= limit)
+    if bad.any():
+        i = int(np.argmax(bad)) + 1
+        raise ValueError(
+            f"{path}:{lines[i]}: expected {what} at most {limit:g} s after the row before, "
+            f"got {t[i]!r} after {t[i - 1]!r} (line {lines[i - 1]})"
+        )
+
+
+def check_range(path: Path, values: np.ndarray, lines: np.ndarray, lo: float, hi: float, what: str, *, open_lo: bool = False) -> None:
+    """Refuse values outside ``[lo, hi]`` (``(lo, hi]`` with ``open_lo``) at their line."""
+    ok = (values > lo if open_lo else values >= lo) & (values <= hi)
+    if not ok.all():
+        i = int(np.argmax(~ok))
+        bracket = "(" if open_lo else "["
+        raise ValueError(f"{path}:{lines[i]}: expected {what} in {bracket}{lo:g}, {hi:g}], got {values[i]!r}")
+
+
 def wrap(a: np.ndarray | float) -> np.ndarray:
     """Angles wrapped to [-pi, pi)."""
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
-def attach(step_ends: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Index of the latest step whose end time is <= ``t`` (0 for times before the first end)."""
-    return np.maximum(np.searchsorted(step_ends, t, side="right") - 1, 0)
+def attach(times: np.ndarray, dts: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The step each time ``t`` falls in: the first step ending at or after it, so that
+    ``times[k] - dts[k] < t <= times[k]`` (the condition :class:`~lsoslam.Log` checks for
+    ``observation_times``, computed the same way).
+
+    Returns ``(steps, before, after)``: ``before`` marks times at or before the start of their
+    step (before the first step, or within round-off of a step boundary), ``after`` times
+    after the last step's end; both are to be dropped (``steps`` is clipped there).
+    """
+    k = np.searchsorted(times, t, side="left")
+    after = k >= len(times)
+    k = np.minimum(k, len(times) - 1)
+    before = ~after & ~(t > times[k] - dts[k])
+    return k, before, after
 
 
 def noise(value, default) -> np.ndarray:

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..log import Log
-from ._common import check_integral, noise, parse_float, parse_int, read_lines, read_table
+from ._common import MAX_ANGLE, MAX_MAGNITUDE, check_integral, noise, parse_float, parse_int, read_table, records, show
 
 # Noise defaults (standard deviations). See the report in each constant's comment.
 
@@ -54,7 +54,7 @@ def load_freiburg(folder: str | os.PathLike, *, motion_noise=None, observation_n
     p_world = folder / "world.dat"
     p_sens = folder / "sensor_data.dat"
 
-    world, world_lines = read_table(p_world, ("id", "x", "y"))
+    world, world_lines = read_table(p_world, ("id", "x", "y"), (MAX_MAGNITUDE,) * 3)
     ids = check_integral(p_world, world, world_lines, 0, "id")
     for i, (s, n) in enumerate(zip(ids.tolist(), world_lines.tolist())):
         if s < 0:
@@ -65,25 +65,26 @@ def load_freiburg(folder: str | os.PathLike, *, motion_noise=None, observation_n
 
     odometry: list[tuple[float, float, float]] = []
     sensors: list[tuple[int, float, float, int]] = []  # (odometry index, id, range, bearing)
-    for n, fields in read_lines(p_sens):
+    limits = {"r1": MAX_ANGLE, "t": MAX_MAGNITUDE, "r2": MAX_ANGLE}
+    for n, fields in records(p_sens):
         kind = fields[0]
-        if kind == "ODOMETRY":
+        if kind == b"ODOMETRY":
             if len(fields) != 4:
                 raise ValueError(f"{p_sens}:{n}: expected 'ODOMETRY r1 t r2' (4 fields), got {len(fields)}")
-            odometry.append(tuple(parse_float(p_sens, n, f, w) for f, w in zip(fields[1:], ("r1", "t", "r2"))))
-        elif kind == "SENSOR":
+            odometry.append(tuple(parse_float(p_sens, n, f, w, limits[w]) for f, w in zip(fields[1:], ("r1", "t", "r2"))))
+        elif kind == b"SENSOR":
             if len(fields) != 4:
                 raise ValueError(f"{p_sens}:{n}: expected 'SENSOR id range bearing' (4 fields), got {len(fields)}")
             if not odometry:
                 raise ValueError(f"{p_sens}:{n}: expected an ODOMETRY line before the first SENSOR line")
-            lid = parse_int(p_sens, n, fields[1], "id")
+            lid = parse_int(p_sens, n, fields[1], "id", MAX_MAGNITUDE)
             if lid not in id_set:
                 raise ValueError(f"{p_sens}:{n}: expected a landmark id from {p_world.name}, got {lid}")
-            r = parse_float(p_sens, n, fields[2], "range")
-            b = parse_float(p_sens, n, fields[3], "bearing")
+            r = parse_float(p_sens, n, fields[2], "range", MAX_MAGNITUDE)
+            b = parse_float(p_sens, n, fields[3], "bearing", MAX_ANGLE)  # the log reaches 3.21 rad
             sensors.append((len(odometry) - 1, lid, r, b))
         else:
-            raise ValueError(f"{p_sens}:{n}: expected a line starting with ODOMETRY or SENSOR, got {kind!r}")
+            raise ValueError(f"{p_sens}:{n}: expected a line starting with ODOMETRY or SENSOR, got {show(kind)}")
     if not odometry:
         raise ValueError(f"{p_sens}: expected ODOMETRY lines, got none")
 

@@ -1,5 +1,26 @@
 """The UTIAS MRCLAM reader (Leung et al., IJRR 2011): one robot of one data set as a unicycle
 :class:`~lsoslam.Log` with known data association and landmark and pose ground truth.
+
+What the published files hold and how each case is handled (every refusal is a
+``ValueError`` starting ``"{path}:{line}: expected ..."``):
+
+- Odometry rows that repeat the time of the row before (robots 2-5 of Dataset 7 have 4-11
+  such pairs): a zero-length step moves nothing, so the rows are merged, keeping the later
+  row's command; counted in ``metadata["merged_odometry_rows"]``. Time going back, or a gap
+  over 1e6 s, is refused.
+- Measurement rows share times (several barcodes in one camera frame); time going back is
+  refused. Ground-truth rows with a repeated time keep the later row (counted in
+  ``metadata["merged_ground_truth_rows"]``); time going back is refused.
+- Measurements of barcodes of the other robots (subjects 1-5) and of barcodes that are not in
+  ``Barcodes.dat`` (Dataset 7 robot 3 has 9 rows of barcodes 34 and 52) are in the published
+  files: skipped and counted. A landmark measurement with a bearing beyond the camera's field
+  of view (:data:`MRCLAM_FIELD_OF_VIEW`; the published files reach 0.592 rad) is skipped and
+  counted too (``n_outside_field_of_view_dropped``): a few such rows in runs not checked
+  here should not make a run unloadable.
+- Refused because no filter can use them (none occurs in the published files): a range <= 0
+  or over 1e6 m, a bearing beyond +-pi, a control or coordinate beyond +-1e6, a heading beyond
+  +-4 pi, a time beyond +-1e12 s, a subject or barcode that is not an integer, a number that
+  is not ASCII decimal (``nan``, ``inf``, ``1_0``, non-ASCII digits).
 """
 
 from __future__ import annotations
@@ -10,8 +31,21 @@ from pathlib import Path
 
 import numpy as np
 
-from ..log import Log
-from ._common import attach, check_increasing, check_integral, noise, read_table, window, wrap
+from ..log import MAX_DT, Log
+from ._common import (
+    MAX_ANGLE,
+    MAX_MAGNITUDE,
+    attach,
+    check_gaps,
+    check_integral,
+    check_not_decreasing,
+    check_range,
+    merge_repeated_times,
+    noise,
+    read_table,
+    window,
+    wrap,
+)
 
 # Half-angle of the MRCLAM cameras' field of view (rad): bearings reach +-0.575 rad.
 MRCLAM_FIELD_OF_VIEW = 0.6
@@ -74,21 +108,29 @@ def load_mrclam(
     Returns
     -------
     Log
-        ``motion_model="unicycle"``, controls ``[v, omega]``. Odometry row ``k`` is applied over
-        ``dts[k] = t[k+1] - t[k]``; the last row of the file gets the median dt (it is kept, so
-        there is one step per odometry row). ``times`` are the step end times relative to the
-        first kept odometry time (its epoch time is ``metadata["start_time_abs"]``).
-        Observations ``[step, range, bearing, subject]``: measurements of landmark subjects
-        (6..20) only, at most one per landmark per step (the latest), ordered by step then
-        subject. ``landmarks``/``landmark_ids`` from ``Landmark_Groundtruth.dat``.
-        ``true_poses``: the Vicon ground truth linearly interpolated at ``times`` (heading
-        unwrapped, interpolated, rewrapped to [-pi, pi)), held constant outside its time span,
-        or None without a ground-truth file. ``start_pose``: the ground truth at the first
-        kept odometry time, else zeros (``metadata["start_pose_source"]``).
+        ``motion_model="unicycle"``, controls ``[v, omega]``. After merging rows with a
+        repeated time (see the module docstring), odometry row ``k`` is applied from its
+        time to the next row's (``dts[k]``); the last row gets the median dt (it is kept, so
+        there is one step per distinct odometry time). ``times`` are the step end times
+        relative to the first kept odometry time (its epoch time is
+        ``metadata["start_time_abs"]``).
 
-    Measurements before the window start or after its end are dropped only when
-    ``start_time``/``duration`` are given; without them, measurements before the end of the
-    first step go to step 0 and those after the last step to the last step.
+        Observations ``[step, range, bearing, subject]``: measurements of landmark subjects
+        only. Each goes to the step it was made in, the first step that ends at or after its
+        time (``times[k] - dts[k] < t <= times[k]``), and its time is kept in
+        ``observation_times`` (same clock as ``times``). Measurements at or before the start
+        of the first step or after the end of the last are dropped
+        (``metadata["n_before_first_step_dropped"]``, ``["n_after_last_step_dropped"]``; with
+        a window their sum is ``["n_outside_window_dropped"]``). At most one measurement per
+        landmark per step (the latest; ``["n_duplicates_dropped"]``); rows ordered by step,
+        time, subject. ``landmarks``/``landmark_ids`` from ``Landmark_Groundtruth.dat``.
+
+        ``true_poses``: the Vicon ground truth linearly interpolated at ``times`` (heading
+        unwrapped, interpolated, rewrapped to [-pi, pi)), held constant outside its time span
+        (``metadata["ground_truth_span"]``, on the clock of ``times``, and
+        ``["n_true_poses_extrapolated"]`` say where), or None without a ground-truth file.
+        ``start_pose``: the ground truth at the first kept odometry time, else zeros
+        (``metadata["start_pose_source"]``).
     """
     if isinstance(robot, bool) or not isinstance(robot, (int, np.integer)) or robot < 1:
         raise ValueError(f"robot: expected a positive integer, got {robot!r}")
@@ -98,9 +140,15 @@ def load_mrclam(
     p_odo = folder / f"Robot{robot}_Odometry.dat"
     p_meas = folder / f"Robot{robot}_Measurement.dat"
     p_gt = folder / f"Robot{robot}_Groundtruth.dat"
+    if duration is not None and not float(duration) > 0:
+        raise ValueError(f"duration: expected a positive number of seconds, got {duration!r}")
+    if max_range is not None:
+        max_range = float(max_range)
+        if not 0 < max_range <= MAX_MAGNITUDE:
+            raise ValueError(f"max_range: expected a number in (0, {MAX_MAGNITUDE:g}] m, got {max_range!r}")
 
     # Barcodes: subject -> barcode.
-    bar, bar_lines = read_table(p_bar, ("subject", "barcode"))
+    bar, bar_lines = read_table(p_bar, ("subject", "barcode"), (MAX_MAGNITUDE, MAX_MAGNITUDE))
     subjects = check_integral(p_bar, bar, bar_lines, 0, "subject")
     barcodes = check_integral(p_bar, bar, bar_lines, 1, "barcode")
     barcode_to_subject: dict[int, int] = {}
@@ -114,7 +162,7 @@ def load_mrclam(
         seen_subjects.add(s)
 
     # Landmarks: subject x y x_std y_std.
-    lm, lm_lines = read_table(p_lm, ("subject", "x", "y", "x_std", "y_std"))
+    lm, lm_lines = read_table(p_lm, ("subject", "x", "y", "x_std", "y_std"), (MAX_MAGNITUDE,) * 5)
     if len(lm) == 0:
         raise ValueError(f"{p_lm}: expected at least one landmark row, found none")
     lm_ids = check_integral(p_lm, lm, lm_lines, 0, "subject")
@@ -128,12 +176,15 @@ def load_mrclam(
             raise ValueError(f"{p_lm}:{n}: expected each landmark subject once, got subject {s} again")
     landmark_set = set(lm_ids.tolist())
 
-    # Odometry: time v omega, strictly increasing time.
-    odo, odo_lines = read_table(p_odo, ("time", "v", "omega"))
+    # Odometry: time v omega; repeated times merged (the later command kept), never back.
+    odo, odo_lines = read_table(p_odo, ("time", "v", "omega"), (1e12, MAX_MAGNITUDE, MAX_MAGNITUDE))
     if len(odo) == 0:
         raise ValueError(f"{p_odo}: expected odometry rows, got none")
-    t_all = odo[:, 0]
-    check_increasing(p_odo, t_all, odo_lines)
+    distinct = merge_repeated_times(p_odo, odo[:, 0], odo_lines)
+    n_merged = int((~distinct).sum())
+    odo_kept, odo_kept_lines = odo[distinct], odo_lines[distinct]
+    t_all = odo_kept[:, 0]
+    check_gaps(p_odo, t_all, odo_kept_lines, MAX_DT)
     dt_all = np.empty(len(t_all))
     dt_all[:-1] = np.diff(t_all)
     median_dt = float(np.median(dt_all[:-1])) if len(t_all) > 1 else 0.01
@@ -142,54 +193,51 @@ def load_mrclam(
     windowed = start_time is not None or duration is not None
     lo = 0.0 if start_time is None else float(start_time)
     hi = None if duration is None else lo + float(duration)
-    if duration is not None and not float(duration) > 0:
-        raise ValueError(f"duration: expected a positive number of seconds, got {duration!r}")
     keep = window(t_all - t_all[0], lo if start_time is not None else None, hi, p_odo)
-    t_start = t_all[keep]
+    t0 = float(t_all[keep][0])
     dts = dt_all[keep]
-    controls = odo[keep, 1:3]
-    t0 = float(t_start[0])
-    ends_abs = t_start + dts
-    times = ends_abs - t0
+    controls = odo_kept[keep, 1:3]
+    times = (t_all[keep] - t0) + dts
+    ends_abs = t0 + times
 
     # Measurements: time barcode range bearing.
-    meas, meas_lines = read_table(p_meas, ("time", "barcode", "range", "bearing"))
+    meas, meas_lines = read_table(
+        p_meas, ("time", "barcode", "range", "bearing"), (1e12, MAX_MAGNITUDE, MAX_MAGNITUDE, MAX_ANGLE)
+    )
     meas_barcodes = check_integral(p_meas, meas, meas_lines, 1, "barcode")
-    order = np.argsort(meas[:, 0], kind="stable")  # the files are sorted; be lenient if not
-    meas, meas_barcodes = meas[order], meas_barcodes[order]
+    check_not_decreasing(p_meas, meas[:, 0], meas_lines)
+    check_range(p_meas, meas[:, 2], meas_lines, 0.0, MAX_MAGNITUDE, "a range (m)", open_lo=True)
+    check_range(p_meas, meas[:, 3], meas_lines, -math.pi, math.pi, "a bearing (rad)")
     subj = np.array([barcode_to_subject.get(b, -1) for b in meas_barcodes.tolist()], dtype=np.int64)
     is_robot = np.isin(subj, list(_MRCLAM_ROBOT_SUBJECTS))
     is_landmark = np.isin(subj, list(landmark_set))
     n_unknown = int((~is_robot & ~is_landmark).sum())
-    m_t, m_r, m_b, m_s = meas[is_landmark, 0], meas[is_landmark, 2], meas[is_landmark, 3], subj[is_landmark]
-    n_landmark_measurements = int(len(m_t))
-
-    inside = np.ones(len(m_t), dtype=bool)
-    if windowed:
-        inside = (m_t >= t0) & (m_t <= ends_abs[-1])
-    n_outside = int((~inside).sum())
-    m_t, m_r, m_b, m_s = m_t[inside], m_r[inside], m_b[inside], m_s[inside]
+    in_view = np.abs(meas[:, 3]) <= MRCLAM_FIELD_OF_VIEW
+    n_outside_fov = int((is_landmark & ~in_view).sum())
+    use = is_landmark & in_view
+    m_t, m_r, m_b, m_s = meas[use, 0], meas[use, 2], meas[use, 3], subj[use]
+    n_landmark_measurements = int(is_landmark.sum())
 
     n_out_of_range = 0
     if max_range is not None:
-        max_range = float(max_range)
-        if not max_range > 0:
-            raise ValueError(f"max_range: expected a positive number, got {max_range!r}")
         near = m_r <= max_range
         n_out_of_range = int((~near).sum())
         m_t, m_r, m_b, m_s = m_t[near], m_r[near], m_b[near], m_s[near]
 
-    steps = attach(ends_abs, m_t)
+    at = m_t - t0
+    steps, before, after = attach(times, dts, at)
+    inside = ~before & ~after
+    n_before, n_after = int(before.sum()), int(after.sum())
+    steps, at, m_r, m_b, m_s = steps[inside], at[inside], m_r[inside], m_b[inside], m_s[inside]
     # At most one measurement per (step, landmark): the latest. Rows are in time order, so the
     # last row of each (step, subject) pair wins.
     key = steps * (int(max(landmark_set)) + 1) + m_s
     _, last_rev = np.unique(key[::-1], return_index=True)
     last = len(key) - 1 - last_rev
     n_duplicates = int(len(key) - len(last))
-    sel = last[np.lexsort((m_s[last], steps[last]))]
-    observations = np.column_stack([steps[sel], m_r[sel], m_b[sel], m_s[sel]]).astype(float)
-    if observations.size == 0:
-        observations = np.zeros((0, 4))
+    sel = last[np.lexsort((m_s[last], at[last], steps[last]))]
+    observations = np.column_stack([steps[sel], m_r[sel], m_b[sel], m_s[sel]]).astype(float).reshape(-1, 4)
+    observation_times = at[sel]
 
     if max_range is None:
         max_range = float(math.ceil(observations[:, 1].max())) if len(observations) else 1.0
@@ -199,15 +247,19 @@ def load_mrclam(
     start_pose = np.zeros(3)
     start_pose_source = "zeros"
     n_extrapolated = 0
+    n_gt_merged = 0
+    gt_span = None
     has_gt = p_gt.exists()
     if has_gt:
-        gt, gt_lines = read_table(p_gt, ("time", "x", "y", "theta"))
+        gt, gt_lines = read_table(p_gt, ("time", "x", "y", "theta"), (1e12, MAX_MAGNITUDE, MAX_MAGNITUDE, MAX_ANGLE))
+        distinct_gt = merge_repeated_times(p_gt, gt[:, 0], gt_lines)
+        n_gt_merged = int((~distinct_gt).sum())
+        gt = gt[distinct_gt]
         if len(gt) < 2:
-            raise ValueError(f"{p_gt}: expected at least 2 ground-truth rows, got {len(gt)}")
-        check_increasing(p_gt, gt[:, 0], gt_lines)
+            raise ValueError(f"{p_gt}: expected at least 2 ground-truth rows with distinct times, got {len(gt)}")
         heading = np.unwrap(gt[:, 3])
 
-        def at(t: np.ndarray) -> np.ndarray:
+        def at_time(t: np.ndarray) -> np.ndarray:
             return np.column_stack(
                 [
                     np.interp(t, gt[:, 0], gt[:, 1]),
@@ -216,10 +268,11 @@ def load_mrclam(
                 ]
             )
 
-        true_poses = at(ends_abs)
-        start_pose = at(np.array([t0]))[0]
+        true_poses = at_time(ends_abs)
+        start_pose = at_time(np.array([t0]))[0]
         start_pose_source = "ground_truth"
         n_extrapolated = int(((ends_abs < gt[0, 0]) | (ends_abs > gt[-1, 0])).sum())
+        gt_span = (float(gt[0, 0] - t0), float(gt[-1, 0] - t0))
 
     metadata = {
         "source": "mrclam",
@@ -229,6 +282,7 @@ def load_mrclam(
         "start_time_abs": t0,
         "window": (None if start_time is None else float(start_time), None if duration is None else float(duration)),
         "n_odometry_rows": int(len(odo)),
+        "merged_odometry_rows": n_merged,
         "n_steps": int(len(dts)),
         "last_step_dt": "median",
         "median_dt": median_dt,
@@ -236,13 +290,19 @@ def load_mrclam(
         "n_landmark_measurements": n_landmark_measurements,
         "n_robot_measurements_dropped": int(is_robot.sum()),
         "n_unknown_barcodes_dropped": n_unknown,
-        "n_outside_window_dropped": n_outside,
+        "n_outside_field_of_view_dropped": n_outside_fov,
+        "n_before_first_step_dropped": n_before,
+        "n_after_last_step_dropped": n_after,
+        "n_outside_window_dropped": n_before + n_after,
         "n_out_of_range_dropped": n_out_of_range,
         "n_duplicates_dropped": n_duplicates,
         "n_observations": int(len(observations)),
         "has_ground_truth": has_gt,
+        "merged_ground_truth_rows": n_gt_merged,
+        "ground_truth_span": gt_span,
         "n_true_poses_extrapolated": n_extrapolated,
         "start_pose_source": start_pose_source,
+        "windowed": windowed,
         "noise_source": "measured on MRCLAM Dataset 7 Robot 1 against Vicon ground truth (see lsoslam.datasets)",
     }
     return Log(
@@ -266,4 +326,5 @@ def load_mrclam(
         reference=None,
         # The camera sees about +-0.58 rad (README of the data); a little margin.
         field_of_view=MRCLAM_FIELD_OF_VIEW,
+        observation_times=observation_times,
     )
