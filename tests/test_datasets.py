@@ -284,7 +284,10 @@ def test_victoria_park_counts(vp: Log) -> None:
     assert m["n_scans"] == 7_249 and m["n_scans_with_detections"] == 7_230
     assert m["n_detections"] == 52_974
     assert m["n_gps_fixes"] == 4_466 and vp.reference["positions"].shape == (4_466, 2)
-    assert m["n_observations"] + m["n_out_of_range_dropped"] == 52_974
+    assert m["n_observations"] + m["n_out_of_range_dropped"] + m["n_outside_window_dropped"] == 52_974
+    # The first scan (21.819 s) precedes the first control sample (21.94 s): dropped.
+    assert m["n_scans_outside_window_dropped"] == 1 and m["n_after_last_step_dropped"] == 0
+    assert 0 < m["n_before_first_step_dropped"] == m["n_outside_window_dropped"] <= 18
     assert len(vp.observations) == m["n_observations"] and len(m["diameters"]) == m["n_observations"]
 
 
@@ -308,22 +311,21 @@ def test_victoria_park_observations(vp: Log) -> None:
     ids = o[:, 3]
     assert (ids >= 0).all() and (ids == np.round(ids)).all() and len(np.unique(ids)) == len(ids)
     assert (np.diff(o[:, 0]) >= 0).all()
-    # The first scan (21.819 s) precedes the first control (21.94 s): step 0.
+    # Issue 17.4: a scan goes to the step it was made in and keeps its own time.
     import scipy.io
 
     raw = scipy.io.loadmat(str(VICTORIA / "VictoriaParkSinSincronizar.mat"))
-    z0 = raw["zt"][0, 0]
-    first = o[o[:, 3] < z0.shape[1]]
-    np.testing.assert_array_equal(first[:, 0], 0)
-    np.testing.assert_allclose(first[:, 2], z0[1, first[:, 3].astype(int)] - np.pi / 2)
-    # A scan attaches to the latest step ending at or before it.
     tl = raw["TLsr"].ravel()
     counts = np.array([z.shape[1] if z.size else 0 for z in raw["zt"].ravel()])
     scan_of = np.repeat(np.arange(len(tl)), counts)[o[:, 3].astype(int)]
-    ends = vp.times + vp.metadata["start_time_abs"]
-    later = o[:, 0] > 0
-    k = o[later, 0].astype(int)
-    assert (ends[k] <= tl[scan_of[later]] + 1e-9).all() and (tl[scan_of[later]] < ends[k + 1]).all()
+    assert scan_of.min() == 1  # scan 0 is before the first step
+    at = vp.observation_times
+    np.testing.assert_allclose(at, tl[scan_of] - vp.metadata["start_time_abs"], atol=1e-9)
+    k = o[:, 0].astype(int)
+    assert ((vp.times[k] - vp.dts[k] < at) & (at <= vp.times[k])).all()
+    z1 = raw["zt"][0, 1]
+    first = o[scan_of == 1]
+    np.testing.assert_allclose(first[:, 2], z1[1, first[:, 3].astype(int) - counts[0]] - np.pi / 2)
 
 
 def test_victoria_park_start_pose_and_gps(vp: Log) -> None:
@@ -345,10 +347,13 @@ def test_victoria_park_window() -> None:
     assert len(log.observations) > 0 and log.metadata["n_outside_window_dropped"] > 0
 
 
-def test_victoria_park_requires_scipy(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_victoria_park_needs_no_scipy(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The .mat files are read by the package's own level-5 reader (scipy crashes on corrupt
+    files, issue 18.7), so scipy is no longer needed."""
     monkeypatch.setitem(sys.modules, "scipy.io", None)
-    with pytest.raises(ImportError, match="pip install scipy"):
-        datasets.load_victoria_park(VICTORIA)
+    monkeypatch.setitem(sys.modules, "scipy", None)
+    log = datasets.load_victoria_park(VICTORIA, stop=10.0)
+    assert len(log) == 400
 
 
 def _vp_copy(tmp_path: Path) -> tuple[Path, dict]:

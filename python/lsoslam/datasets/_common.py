@@ -115,6 +115,23 @@ def wrap(a: np.ndarray | float) -> np.ndarray:
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
+def step_times(t_all: np.ndarray, keep: np.ndarray, last_dt: float) -> tuple[float, np.ndarray, np.ndarray]:
+    """``(t0, times, dts)`` of the steps that start at the kept rows of increasing ``t_all``.
+
+    Step ``k`` runs from its row's time to the next row's (the last row of the file gets
+    ``last_dt``); ``times`` are end times relative to the first kept row, ``t0``. The end of
+    step ``k`` is exactly the start of step ``k + 1`` (both are the same difference
+    ``t - t0``), so a measurement made at a row's time goes to the step that ends there.
+    """
+    t0 = float(t_all[keep][0])
+    rel = t_all - t0
+    ends = np.empty(len(rel))
+    ends[:-1] = rel[1:]
+    ends[-1] = rel[-1] + last_dt
+    times = ends[keep]
+    return t0, times, times - rel[keep]
+
+
 def attach(times: np.ndarray, dts: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The step each time ``t`` falls in: the first step ending at or after it, so that
     ``times[k] - dts[k] < t <= times[k]`` (the condition :class:`~lsoslam.Log` checks for

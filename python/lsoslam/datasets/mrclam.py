@@ -43,6 +43,7 @@ from ._common import (
     merge_repeated_times,
     noise,
     read_table,
+    step_times,
     window,
     wrap,
 )
@@ -185,19 +186,14 @@ def load_mrclam(
     odo_kept, odo_kept_lines = odo[distinct], odo_lines[distinct]
     t_all = odo_kept[:, 0]
     check_gaps(p_odo, t_all, odo_kept_lines, MAX_DT)
-    dt_all = np.empty(len(t_all))
-    dt_all[:-1] = np.diff(t_all)
-    median_dt = float(np.median(dt_all[:-1])) if len(t_all) > 1 else 0.01
-    dt_all[-1] = median_dt
+    median_dt = float(np.median(np.diff(t_all))) if len(t_all) > 1 else 0.01
 
     windowed = start_time is not None or duration is not None
     lo = 0.0 if start_time is None else float(start_time)
     hi = None if duration is None else lo + float(duration)
     keep = window(t_all - t_all[0], lo if start_time is not None else None, hi, p_odo)
-    t0 = float(t_all[keep][0])
-    dts = dt_all[keep]
+    t0, times, dts = step_times(t_all, keep, median_dt)
     controls = odo_kept[keep, 1:3]
-    times = (t_all[keep] - t0) + dts
     ends_abs = t0 + times
 
     # Measurements: time barcode range bearing.

@@ -1,7 +1,21 @@
 """The ACFR Victoria Park reader (Guivant and Nebot): an Ackermann :class:`~lsoslam.Log` of laser
 tree detections with unknown data association and GPS as the only reference.
 
-scipy (for the ``.mat`` files) is imported by :func:`load_victoria_park` when it is called.
+The ``.mat`` files are read by this package's own level-5 reader (:mod:`._mat`), not
+``scipy.io.loadmat``, which crashes the interpreter on some corrupt files; scipy is not needed.
+
+What the published files hold and how each case is handled (a refusal is a ``ValueError``
+``"{path}: {variable}[{index}]: expected ..."``, 1-based index):
+
+- Laser scans before the first control sample (the first scan is 0.12 s before it) or after
+  the last step's end are dropped and counted (``n_before_first_step_dropped``,
+  ``n_after_last_step_dropped``); detections beyond ``max_range`` likewise.
+- Refused (none occurs in the published files): control times not increasing or more than
+  1e6 s apart; scan times going back; a range <= 0 or over 1e6 m; a laser bearing outside
+  the scanner's field [0, pi] (the published ones span 0.11-3.09 rad); a negative trunk
+  diameter; a speed beyond +-1e6 m/s; a steering angle whose magnitude reaches
+  atan(L / H) = 1.31 rad, where the model's speed conversion divides by zero (the published
+  ones reach 0.59 rad); non-finite numbers; GPS times not increasing.
 """
 
 from __future__ import annotations
@@ -13,7 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from ..log import Log
-from ._common import MAX_VALUE, attach, noise, window, wrap
+from ..log import MAX_DT
+from ._common import MAX_MAGNITUDE, MAX_VALUE, attach, noise, step_times, window, wrap
+from ._mat import read_mat
 
 # Noise defaults (standard deviations). See the report in each constant's comment.
 
@@ -40,19 +56,10 @@ _VP_ENCODER_OFFSET = 0.76  # H, info.txt
 _VP_SENSOR_OFFSET = (0.95, 0.5)  # (a, b), info.txt
 
 
-def _loadmat(path: Path) -> dict:
-    try:
-        import scipy.io
-    except ImportError as exc:  # pragma: no cover - scipy is a test dependency
-        raise ImportError(
-            "load_victoria_park reads MATLAB files with scipy; install it with `pip install scipy`"
-        ) from exc
+def _loadmat(path: Path, names: set[str]) -> dict:
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such file")
-    try:
-        return scipy.io.loadmat(str(path))
-    except Exception as exc:  # scipy raises several types for a corrupt file
-        raise ValueError(f"{path}: expected a MATLAB .mat file; {exc}") from None
+    return read_mat(path, names)
 
 
 def _mat_vector(path: Path, d: dict, name: str, n: int | None = None) -> np.ndarray:
@@ -111,8 +118,10 @@ def load_victoria_park(
         applied over ``dts[k] = time[k+1] - time[k]`` (the last sample gets the median, 25 ms);
         ``times`` are relative to the first kept sample (``metadata["start_time_abs"]``).
 
-        Each laser scan is attached to the latest step ending at or before its time (scans
-        before the end of step 0 go to step 0). Observations ``[step, range, bearing, id]``:
+        Each laser scan goes to the step it was made in, the first step ending at or after
+        its time (``times[k] - dts[k] < t <= times[k]``), and its time is kept in
+        ``observation_times``; scans before the first step (the first scan precedes the first
+        control sample by 0.12 s) or after the last are dropped (module docstring). Observations ``[step, range, bearing, id]``:
         bearing in the vehicle frame (``bearing - pi/2``; the laser reports 0 = right,
         pi/2 = ahead), and ``id`` the 0-based index of the detection in the file: the trees
         carry no identity, so **run the filters with data association "ml"** (with known
@@ -126,31 +135,37 @@ def load_victoria_park(
         frame (``metadata["start_pose_source"] = "gps"``); zeros if the first fix is more than
         1 s from the log start or no fix is 2 m away.
 
-    Without ``start``/``stop``, all scans and GPS fixes are kept (the first scan and fix
-    precede the first control sample by 0.12 s and 0.97 s: the GPS times may be negative);
-    with a window, those outside it are dropped.
+    Without ``start``/``stop``, all GPS fixes are kept (the first fix precedes the first
+    control sample by 0.97 s: the GPS times may be negative); with a window, those outside it
+    are dropped.
     """
     folder = Path(folder)
     p_vp = folder / "VictoriaParkSinSincronizar.mat"
     p_gps = folder / "aa3_gpsx.mat"
-    d = _loadmat(p_vp)
-    g = _loadmat(p_gps)
+    d = _loadmat(p_vp, {"time", "u", "TLsr", "zt"})
+    g = _loadmat(p_gps, {"timeGps", "Lo_m", "La_m"})
 
     t_all = _mat_vector(p_vp, d, "time")
     n = len(t_all)
     if n == 0:
         raise ValueError(f"{p_vp}: time: expected control samples, got none")
     _mat_increasing(p_vp, "time", t_all)
+    gap = ~(np.diff(t_all) <= MAX_DT)
+    if gap.any():
+        i = int(np.argmax(gap)) + 1
+        raise ValueError(f"{p_vp}: time[{i + 1}]: expected at most {MAX_DT:g} s after the sample before, got {t_all[i]!r} after {t_all[i - 1]!r}")
     if "u" not in d:
         raise ValueError(f"{p_vp}: expected a variable 'u' (2 x N: speed; steering)")
     u = np.asarray(d["u"])
     if u.dtype.kind not in "fiu" or u.shape != (2, n):
         raise ValueError(f"{p_vp}: u: expected shape (2, {n}) [speed; steering], got {u.shape}")
     u = u.astype(float)
-    bad = ~np.isfinite(u)
-    if bad.any():
-        r, c = np.argwhere(bad)[0]
-        raise ValueError(f"{p_vp}: u[{r + 1},{c + 1}]: expected a finite number, got {u[r, c]!r}")
+    max_steer = math.atan(_VP_WHEELBASE / _VP_ENCODER_OFFSET)
+    for r, (what, limit) in enumerate((("a speed (m/s)", MAX_MAGNITUDE), ("a steering angle (rad)", max_steer))):
+        bad = ~(np.abs(u[r]) < limit)  # also NaN
+        if bad.any():
+            c = int(np.argmax(bad))
+            raise ValueError(f"{p_vp}: u[{r + 1},{c + 1}]: expected {what} within +-{limit:.3g}, got {u[r, c]!r}")
 
     scan_t = _mat_vector(p_vp, d, "TLsr")
     _mat_increasing(p_vp, "TLsr", scan_t, strict=False)
@@ -172,8 +187,14 @@ def load_victoria_park(
         z = z.astype(float)
         if not np.isfinite(z).all():
             raise ValueError(f"{p_vp}: zt[{k + 1}]: expected finite values")
-        if (z[0] < 0).any():
-            raise ValueError(f"{p_vp}: zt[{k + 1}]: expected ranges >= 0, got {z[0].min()!r}")
+        for row, (what, lo, hi) in enumerate(
+            (("ranges in (0, 1e6] m", 0.0, MAX_MAGNITUDE), ("bearings in [0, pi] rad (the laser's field)", 0.0, math.pi),
+             ("diameters in [0, 1e6] m", 0.0, MAX_MAGNITUDE))
+        ):
+            v = z[row]
+            bad = ~((v > lo) if row == 0 else (v >= lo)) | (v > hi)
+            if bad.any():
+                raise ValueError(f"{p_vp}: zt[{k + 1}]: expected {what}, got {v[int(np.argmax(bad))]!r}")
         det.append(z.T)
         det_scan.append(np.full(z.shape[1], k, dtype=np.int64))
     det = np.concatenate(det) if det else np.zeros((0, 3))
@@ -187,38 +208,34 @@ def load_victoria_park(
     _mat_increasing(p_gps, "timeGps", gps_t)
 
     # Controls and the window.
-    dt_all = np.empty(n)
-    dt_all[:-1] = np.diff(t_all)
-    median_dt = float(np.median(dt_all[:-1])) if n > 1 else 0.025
-    dt_all[-1] = median_dt
+    median_dt = float(np.median(np.diff(t_all))) if n > 1 else 0.025
     keep = window(t_all - t_all[0], start, stop, p_vp)
-    t_start = t_all[keep]
-    dts = dt_all[keep]
+    t0, times, dts = step_times(t_all, keep, median_dt)
     controls = u[:, keep].T
-    t0 = float(t_start[0])
-    ends_abs = t_start + dts
-    times = ends_abs - t0
     windowed = start is not None or stop is not None
 
     def inside(t: np.ndarray) -> np.ndarray:
         if not windowed:
             return np.ones(len(t), dtype=bool)
-        return (t >= t0) & (t <= ends_abs[-1])
+        return (t >= t0) & (t <= t0 + times[-1])
 
-    scan_in = inside(scan_t)
+    max_range = float(max_range)
+    if not 0 < max_range <= MAX_MAGNITUDE:
+        raise ValueError(f"max_range: expected a number in (0, {MAX_MAGNITUDE:g}] m, got {max_range!r}")
+    scan_rel = scan_t - t0
+    scan_step, scan_before, scan_after = attach(times, dts, scan_rel)
+    scan_in = ~scan_before & ~scan_after
     n_scans_outside = int((~scan_in).sum())
     d_in = scan_in[det_scan]
-    n_det_outside = int((~d_in).sum())
-    max_range = float(max_range)
-    if not max_range > 0:
-        raise ValueError(f"max_range: expected a positive number, got {max_range!r}")
+    n_det_before = int(scan_before[det_scan].sum())
+    n_det_after = int(scan_after[det_scan].sum())
     near = det[:, 0] <= max_range
     n_out_of_range = int((d_in & ~near).sum())
     sel = d_in & near
-    steps = attach(ends_abs, scan_t[det_scan[sel]])
+    steps = scan_step[det_scan[sel]]
     observations = np.column_stack([steps, det[sel, 0], wrap(det[sel, 1] - np.pi / 2), det_id[sel]]).astype(float)
-    if observations.size == 0:
-        observations = np.zeros((0, 4))
+    observations = observations.reshape(-1, 4)
+    observation_times = scan_rel[det_scan[sel]]
     diameters = det[sel, 2].copy()
 
     gps_in = inside(gps_t)
@@ -251,7 +268,9 @@ def load_victoria_park(
         "n_scans_with_detections": n_scans_with_detections,
         "n_scans_outside_window_dropped": n_scans_outside,
         "n_detections": int(len(det)),
-        "n_outside_window_dropped": n_det_outside,
+        "n_before_first_step_dropped": n_det_before,
+        "n_after_last_step_dropped": n_det_after,
+        "n_outside_window_dropped": n_det_before + n_det_after,
         "n_out_of_range_dropped": n_out_of_range,
         "n_observations": int(len(observations)),
         "n_gps_fixes": int(len(gps_t)),
@@ -282,4 +301,5 @@ def load_victoria_park(
         motion_model="ackermann",
         motion_params={"encoder_offset": _VP_ENCODER_OFFSET, "sensor_offset": _VP_SENSOR_OFFSET},
         reference={"name": "gps", "times": ref_t, "positions": ref_p},
+        observation_times=observation_times,
     )
