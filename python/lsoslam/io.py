@@ -8,8 +8,7 @@ package are written with ``tz = 0`` and the rotation about z by the heading:
 
 from __future__ import annotations
 
-import io
-import math
+import codecs
 import os
 from pathlib import Path
 
@@ -52,6 +51,11 @@ def write_tum(path: str | os.PathLike, times, poses, *, header: bool = True) -> 
 def read_tum(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     """Read a TUM trajectory as planar poses.
 
+    The file is read as the dataset readers read text (see :mod:`lsoslam.datasets`): lines end
+    at ``\n`` or ``\r\n`` only, a UTF-8 byte-order mark is ignored, ``#`` lines are comments,
+    and every field is an ASCII decimal number (``nan``, ``inf``, ``1_0`` and non-ASCII digits
+    are refused). Fields may be separated by spaces, tabs or commas.
+
     Returns
     -------
     times : ndarray, shape (T,)
@@ -63,42 +67,32 @@ def read_tum(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     ------
     ValueError
         ``"{path}:{line}: expected ..."`` for a line without 8 numbers or with a zero
-        quaternion, a timestamp below the one before it, or a file that is not UTF-8 text.
+        quaternion, a timestamp below the one before it, a number beyond +-1e12, or a file
+        that is not UTF-8 text.
     """
+    from .datasets._text import read_bytes, read_table
+
     path = Path(path)
-    data = path.read_bytes()
+    data, start = read_bytes(path)
     try:
-        # Decoded whole, so a binary file is refused with its path and line before any parsing.
-        text = data.decode("utf-8")
+        # Checked whole, so a binary file is refused with its path and line before any parsing.
+        codecs.decode(memoryview(data)[start:], "utf-8")
     except UnicodeDecodeError as exc:
-        line = data[: exc.start].count(b"\n") + 1
-        raise ValueError(f"{path}:{line}: expected UTF-8 text, got byte 0x{data[exc.start]:02x}") from None
-    rows = []
-    previous = None  # (timestamp, line) of the last pose
-    # newline=None splits lines as open() in text mode does (universal newlines).
-    for n, line in enumerate(io.StringIO(text, newline=None), start=1):
-        s = line.strip()
-        if not s or s.startswith("#"):
-            continue
-        fields = s.replace(",", " ").split()
-        if len(fields) != 8:
-            raise ValueError(f"{path}:{n}: expected 8 columns (timestamp tx ty tz qx qy qz qw), got {len(fields)}")
-        try:
-            row = [float(f) for f in fields]
-        except ValueError:
-            bad = next(f for f in fields if not _is_float(f))
-            raise ValueError(f"{path}:{n}: expected a number, got {bad!r}") from None
-        if not all(math.isfinite(v) for v in row):
-            raise ValueError(f"{path}:{n}: expected finite numbers, got {s!r}")
-        if row[4] == row[5] == row[6] == row[7] == 0.0:
-            raise ValueError(f"{path}:{n}: expected a non-zero quaternion")
-        if previous is not None and row[0] < previous[0]:
-            raise ValueError(
-                f"{path}:{n}: expected non-decreasing timestamps, got {row[0]!r} after {previous[0]!r} (line {previous[1]})"
-            )
-        previous = (row[0], n)
-        rows.append(row)
-    table = np.asarray(rows, dtype=float).reshape(-1, 8)
+        at = start + exc.start
+        line = data[:at].count(b"\n") + 1
+        raise ValueError(f"{path}:{line}: expected UTF-8 text, got byte 0x{data[at]:02x}") from None
+    if b"," in data:
+        data = data.replace(b",", b" ")  # same length: line numbers and offsets are kept
+    table, lines = read_table(path, _COLUMNS, data=data)
+    back = np.diff(table[:, 0]) < 0
+    if back.any():
+        i = int(np.argmax(back)) + 1
+        raise ValueError(
+            f"{path}:{lines[i]}: expected non-decreasing timestamps, got {float(table[i, 0])!r} after {float(table[i - 1, 0])!r} (line {lines[i - 1]})"
+        )
+    zero = (table[:, 4:8] == 0.0).all(axis=1)
+    if zero.any():
+        raise ValueError(f"{path}:{lines[int(np.argmax(zero))]}: expected a non-zero quaternion")
     q = table[:, 4:8] / np.linalg.norm(table[:, 4:8], axis=1, keepdims=True)
     qx, qy, qz, qw = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
     yaw = np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
@@ -106,12 +100,7 @@ def read_tum(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     return table[:, 0].copy(), np.column_stack([table[:, 1], table[:, 2], yaw])
 
 
-def _is_float(s: str) -> bool:
-    try:
-        float(s)
-    except ValueError:
-        return False
-    return True
+_COLUMNS = ("timestamp", "tx", "ty", "tz", "qx", "qy", "qz", "qw")
 
 
 def write_tum_result(path: str | os.PathLike, log, result, *, header: bool = True) -> None:

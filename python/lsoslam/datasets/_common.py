@@ -51,7 +51,7 @@ def check_integral(path: Path, values: np.ndarray, lines: np.ndarray, col: int, 
     bad = v != np.round(v)
     if bad.any():
         i = int(np.argmax(bad))
-        raise ValueError(f"{path}:{lines[i]}: expected an integer for {what}, got {v[i]!r}")
+        raise ValueError(f"{path}:{lines[i]}: expected an integer for {what}, got {float(v[i])!r}")
     return v.astype(np.int64)
 
 
@@ -60,7 +60,7 @@ def check_increasing(path: Path, t: np.ndarray, lines: np.ndarray, what: str = "
     if bad.any():
         i = int(np.argmax(bad)) + 1
         raise ValueError(
-            f"{path}:{lines[i]}: expected {what} increasing, got {t[i]!r} after {t[i - 1]!r} (line {lines[i - 1]})"
+            f"{path}:{lines[i]}: expected {what} increasing, got {float(t[i])!r} after {float(t[i - 1])!r} (line {lines[i - 1]})"
         )
 
 
@@ -69,7 +69,7 @@ def check_not_decreasing(path: Path, t: np.ndarray, lines: np.ndarray, what: str
     if bad.any():
         i = int(np.argmax(bad)) + 1
         raise ValueError(
-            f"{path}:{lines[i]}: expected {what} not decreasing, got {t[i]!r} after {t[i - 1]!r} (line {lines[i - 1]})"
+            f"{path}:{lines[i]}: expected {what} not decreasing, got {float(t[i])!r} after {float(t[i - 1])!r} (line {lines[i - 1]})"
         )
 
 
@@ -83,7 +83,7 @@ def merge_repeated_times(path: Path, t: np.ndarray, lines: np.ndarray, what: str
         i = int(np.argmax(back)) + 1
         raise ValueError(
             f"{path}:{lines[i]}: expected {what} increasing (rows with a repeated time are merged), "
-            f"got {t[i]!r} after {t[i - 1]!r} (line {lines[i - 1]})"
+            f"got {float(t[i])!r} after {float(t[i - 1])!r} (line {lines[i - 1]})"
         )
     keep = np.ones(len(t), dtype=bool)
     keep[:-1] = d != 0
@@ -97,7 +97,7 @@ def check_gaps(path: Path, t: np.ndarray, lines: np.ndarray, limit: float, what:
         i = int(np.argmax(bad)) + 1
         raise ValueError(
             f"{path}:{lines[i]}: expected {what} at most {limit:g} s after the row before, "
-            f"got {t[i]!r} after {t[i - 1]!r} (line {lines[i - 1]})"
+            f"got {float(t[i])!r} after {float(t[i - 1])!r} (line {lines[i - 1]})"
         )
 
 
@@ -107,7 +107,7 @@ def check_range(path: Path, values: np.ndarray, lines: np.ndarray, lo: float, hi
     if not ok.all():
         i = int(np.argmax(~ok))
         bracket = "(" if open_lo else "["
-        raise ValueError(f"{path}:{lines[i]}: expected {what} in {bracket}{lo:g}, {hi:g}], got {values[i]!r}")
+        raise ValueError(f"{path}:{lines[i]}: expected {what} in {bracket}{lo:g}, {hi:g}], got {float(values[i])!r}")
 
 
 def wrap(a: np.ndarray | float) -> np.ndarray:

@@ -82,7 +82,7 @@ def parse_number(path: Path, line: int, token: bytes, what: str, limit: float) -
     if _NUMBER.fullmatch(token) is None:
         if _NON_FINITE.fullmatch(token):
             raise ValueError(f"{path}:{line}: expected a finite number within +-{limit:g} for {what}, got {show(token)}")
-        raise ValueError(f"{path}:{line}: expected a number (ASCII decimal) for {what}, got {show(token)}")
+        raise ValueError(f"{path}:{line}: expected a number, got {show(token)} for {what} (ASCII decimal digits only)")
     value = float(token)
     if not (math.isfinite(value) and abs(value) <= limit):
         raise ValueError(f"{path}:{line}: expected a finite number within +-{limit:g} for {what}, got {show(token)}")
@@ -199,7 +199,7 @@ def read_table(
     if bad.any():
         i, j = np.argwhere(bad)[0]
         raise ValueError(
-            f"{path}:{numbers[i]}: expected a finite number within +-{limits[j]:g} for {columns[j]}, got {values[i, j]!r}"
+            f"{path}:{numbers[i]}: expected a finite number within +-{limits[j]:g} for {columns[j]}, got {float(values[i, j])!r}"
         )
     return values, numbers
 

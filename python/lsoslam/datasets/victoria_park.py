@@ -74,7 +74,7 @@ def _mat_vector(path: Path, d: dict, name: str, n: int | None = None) -> np.ndar
     bad = ~np.isfinite(v) | (np.abs(v) > MAX_VALUE)
     if bad.any():
         i = int(np.argmax(bad))
-        raise ValueError(f"{path}: {name}[{i + 1}]: expected a finite number within +-{MAX_VALUE:g}, got {v[i]!r}")
+        raise ValueError(f"{path}: {name}[{i + 1}]: expected a finite number within +-{MAX_VALUE:g}, got {float(v[i])!r}")
     return v
 
 
@@ -82,7 +82,7 @@ def _mat_increasing(path: Path, name: str, t: np.ndarray, strict: bool = True) -
     bad = np.diff(t) <= 0 if strict else np.diff(t) < 0
     if bad.any():
         i = int(np.argmax(bad)) + 1
-        raise ValueError(f"{path}: {name}[{i + 1}]: expected {name} increasing, got {t[i]!r} after {t[i - 1]!r}")
+        raise ValueError(f"{path}: {name}[{i + 1}]: expected {name} increasing, got {float(t[i])!r} after {float(t[i - 1])!r}")
 
 
 def load_victoria_park(
@@ -153,7 +153,7 @@ def load_victoria_park(
     gap = ~(np.diff(t_all) <= MAX_DT)
     if gap.any():
         i = int(np.argmax(gap)) + 1
-        raise ValueError(f"{p_vp}: time[{i + 1}]: expected at most {MAX_DT:g} s after the sample before, got {t_all[i]!r} after {t_all[i - 1]!r}")
+        raise ValueError(f"{p_vp}: time[{i + 1}]: expected at most {MAX_DT:g} s after the sample before, got {float(t_all[i])!r} after {float(t_all[i - 1])!r}")
     if "u" not in d:
         raise ValueError(f"{p_vp}: expected a variable 'u' (2 x N: speed; steering)")
     u = np.asarray(d["u"])
@@ -165,7 +165,7 @@ def load_victoria_park(
         bad = ~(np.abs(u[r]) < limit)  # also NaN
         if bad.any():
             c = int(np.argmax(bad))
-            raise ValueError(f"{p_vp}: u[{r + 1},{c + 1}]: expected {what} within +-{limit:.3g}, got {u[r, c]!r}")
+            raise ValueError(f"{p_vp}: u[{r + 1},{c + 1}]: expected {what} within +-{limit:.3g}, got {float(u[r, c])!r}")
 
     scan_t = _mat_vector(p_vp, d, "TLsr")
     _mat_increasing(p_vp, "TLsr", scan_t, strict=False)
@@ -194,7 +194,7 @@ def load_victoria_park(
             v = z[row]
             bad = ~((v > lo) if row == 0 else (v >= lo)) | (v > hi)
             if bad.any():
-                raise ValueError(f"{p_vp}: zt[{k + 1}]: expected {what}, got {v[int(np.argmax(bad))]!r}")
+                raise ValueError(f"{p_vp}: zt[{k + 1}]: expected {what}, got {float(v[int(np.argmax(bad))])!r}")
         det.append(z.T)
         det_scan.append(np.full(z.shape[1], k, dtype=np.int64))
     det = np.concatenate(det) if det else np.zeros((0, 3))
