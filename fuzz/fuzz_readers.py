@@ -12,7 +12,9 @@ The other files of the data set are small base copies (the first ~200 data lines
 files in /work/shared/data, or for Victoria Park the first 200 control samples re-saved as .mat)
 written once into a temporary folder. The reader is called on that folder; ``ValueError`` is
 the documented error for malformed input and must name the replaced file; anything else
-(another exception, a crash, a hang) is a finding.
+(another exception, a crash, a hang) is a finding. The Victoria Park reader no longer calls
+``scipy.io.loadmat`` (it has its own bounds-checked MAT reader), so its inputs run in-process
+like the others; scipy is only used here to write the base files.
 
 Usage::
 
@@ -28,7 +30,6 @@ import hashlib
 import io
 import os
 import shutil
-import signal
 import sys
 import tempfile
 import traceback
@@ -210,47 +211,12 @@ def check(reader: str, name: str, folder: Path) -> None:
             ) from exc
 
 
-def _mat_survives(data: bytes, path: Path) -> bool:
-    """Load ``path`` with scipy.io.loadmat in a forked child first: scipy segfaults on some
-    corrupt .mat files (see README), which would end the whole run. A child killed by a
-    signal (or stuck for 10 s) is recorded as a finding and the input is not run in-process."""
-    pid = os.fork()
-    if pid == 0:  # child
-        try:
-            for sig in (signal.SIGSEGV, signal.SIGBUS, signal.SIGABRT, signal.SIGFPE, signal.SIGILL, signal.SIGALRM):
-                signal.signal(sig, signal.SIG_DFL)  # not libFuzzer's crash handler
-            signal.alarm(10)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                scipy.io.loadmat(str(path))
-        except BaseException:  # noqa: BLE001 - Python exceptions are the parent's business
-            pass
-        os._exit(0)
-    _, status = os.waitpid(pid, 0)
-    if os.WIFSIGNALED(status):
-        sig = signal.Signals(os.WTERMSIG(status)).name
-        if f"{sig}@scipy.io.loadmat" not in SEEN:
-            try:
-                raise RuntimeError(f"scipy.io.loadmat({path.name}) killed by {sig} (forked child)")
-            except RuntimeError as exc:
-                exc.__traceback__ = None
-                SEEN_EXTRA.append(exc)
-            _record(data, SEEN_EXTRA[-1], f"{sig}@scipy.io.loadmat")
-        return False
-    return True
-
-
-SEEN_EXTRA: list[BaseException] = []
-
-
 def TestOneInput(data: bytes) -> None:
     reader, name, content = decode(data)
     folder = FOLDERS[reader]
     target = folder / name
     target.write_bytes(content)
     try:
-        if CONTINUE and reader == "victoria" and not _mat_survives(data, target):
-            return
         check(reader, name, folder)
     except Exception as exc:  # noqa: BLE001 - every other exception is a finding
         if not CONTINUE:

@@ -13,10 +13,13 @@ The rules every text reader of this package follows:
   takes ``1_0``, ``inf``, ``nan`` and non-ASCII digits; these are refused.
 - The first malformed line is a ``ValueError`` starting with ``"{path}:{line}: "`` (1-based).
 
-:func:`read_table` checks the bytes with numpy and parses with ``np.loadtxt`` (several million
-lines per second...minute, see docs/reliability.md); only when that fast path fails does the
-line-by-line reader run, to name the first bad line. The line-by-line reader is the
-definition: the fast path accepts a file only if it gives the same rows.
+:func:`read_table` checks the bytes with numpy and parses with ``np.loadtxt`` (hundreds of
+thousands of lines per second, about 3x the file's size in memory: docs/reliability.md); only
+when that fast path fails does the line-by-line reader run, to name the first bad line. The
+line-by-line reader is the definition: the fast path returns rows only where its checks
+guarantee the same rows (data lines hold only number and separator bytes, and ``np.loadtxt``
+converts each field whole with the same grammar), which tests/test_readers.py checks with
+hypothesis.
 """
 
 from __future__ import annotations
