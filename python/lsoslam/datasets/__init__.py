@@ -8,13 +8,18 @@
   ``world.dat``), odometry ``(r1, t, r2)`` as three unicycle steps, known association.
 
 Conventions shared by the readers: step ``k`` applies ``controls[k]`` for ``dts[k]`` seconds
-and ends at ``times[k]`` (seconds from the start of the log); a measurement is attached to the
-latest step that ends at or before the measurement time (earlier ones go to step 0). Every
-malformed input is a ``ValueError`` that starts with ``"{path}:{line}:"`` (text files, 1-based
-line numbers) or ``"{path}: {variable}[{index}]:"`` (MATLAB files, 1-based sample index).
+and ends at ``times[k]`` (seconds from the start of the log); a measurement goes to the step it
+was made in, the first step that ends at or after its time (``times[k] - dts[k] < t <=
+times[k]``), and keeps its time in ``Log.observation_times``; measurements before the first
+step or after the last are dropped and counted in ``metadata``. Every malformed input is a
+``ValueError`` that starts with ``"{path}:{line}:"`` (text files, 1-based line numbers) or
+``"{path}: {variable}[{index}]:"`` (MATLAB files, 1-based sample index), including values
+that load but no filter could use. Each reader's module docstring lists what the published
+files hold and what is merged, skipped and counted, or refused.
 
-Only numpy is imported here; scipy (for the ``.mat`` files) is imported by
-:func:`load_victoria_park` when it is called.
+Text files are read as bytes: lines end at ``\n`` or ``\r\n`` only, a UTF-8 byte-order mark
+is ignored, ``#`` lines are comments, numbers are ASCII decimals (see ``_text``). MATLAB files
+are read by the package's own level-5 reader (``_mat``); only numpy is needed.
 """
 
 from .freiburg import FREIBURG_MOTION_NOISE, FREIBURG_OBSERVATION_NOISE, load_freiburg

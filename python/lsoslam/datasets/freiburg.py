@@ -1,5 +1,15 @@
 """The Freiburg robot-mapping course reader (``sensor_data.dat`` and ``world.dat``): odometry
 ``(r1, t, r2)`` as three unicycle steps, known data association.
+
+What the published files hold and how each case is handled (a refusal is a ``ValueError``
+``"{path}:{line}: expected ..."``): LF or CRLF, a byte-order mark, ``#`` comments, blank lines
+(also trailing ones) and tabs are taken. A SENSOR range <= 0 occurs once in the published log
+(-0.035 m): dropped and counted (``metadata["n_nonpositive_range_dropped"]``). Refused: a
+SENSOR line before the first ODOMETRY line, an id not in ``world.dat``, a repeated or negative
+``world.dat`` id, a range over 1e6 m, a bearing or rotation beyond +-4 pi (the log's bearings
+reach 3.21 rad, so they are not wrapped), a translation or coordinate beyond +-1e6, and numbers
+that are not ASCII decimals. The log has no timestamps: its observations are made at the end
+of each odometry's third step (``observation_times`` is None).
 """
 
 from __future__ import annotations
