@@ -483,3 +483,24 @@ def test_victoria_park_refuses_what_no_filter_takes(tmp_path: Path) -> None:
         with pytest.raises(ValueError) as info:
             datasets.load_victoria_park(folder)
         assert f"VictoriaParkSinSincronizar.mat: {why}" in str(info.value), str(info.value)
+
+
+@pytest.mark.skipif(not VICTORIA.is_dir(), reason=f"no shared data at {DATA}")
+def test_victoria_park_controls_from_the_original_dr_file_or_transposed(tmp_path: Path) -> None:
+    """The published variants: the derived file without time/u beside the original
+    aa3_dr.mat (time in ms), and u saved N x 2; both give the same log."""
+    scipy_io = pytest.importorskip("scipy.io")
+    base = datasets.load_victoria_park(VICTORIA, stop=30.0)
+    raw = scipy_io.loadmat(str(VICTORIA / "VictoriaParkSinSincronizar.mat"))
+    folder = tmp_path / "dr"
+    folder.mkdir()
+    for name in ("aa3_gpsx.mat", "aa3_dr.mat"):
+        shutil.copyfile(VICTORIA / name, folder / name)
+    scipy_io.savemat(str(folder / "VictoriaParkSinSincronizar.mat"), {"TLsr": raw["TLsr"], "zt": raw["zt"]})
+    log = datasets.load_victoria_park(folder, stop=30.0)
+    assert log.metadata["controls_source"] == "aa3_dr.mat"
+    np.testing.assert_allclose(log.controls, base.controls)
+    np.testing.assert_allclose(log.times, base.times, atol=1e-9)
+    np.testing.assert_array_equal(log.observations, base.observations)
+    folder = _vp_with(tmp_path, u=raw["u"].T)
+    np.testing.assert_array_equal(datasets.load_victoria_park(folder, stop=30.0).controls, base.controls)

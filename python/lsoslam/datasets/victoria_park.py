@@ -100,7 +100,11 @@ def load_victoria_park(
     ----------
     folder : path
         Folder with ``VictoriaParkSinSincronizar.mat`` (``time``, ``u``, ``TLsr``, ``zt``) and
-        ``aa3_gpsx.mat`` (``timeGps`` in ms, ``Lo_m``, ``La_m``).
+        ``aa3_gpsx.mat`` (``timeGps`` in ms, ``Lo_m``, ``La_m``). Variables may be row or
+        column vectors, ``u`` 2 x N or N x 2. A ``VictoriaParkSinSincronizar.mat`` with only
+        the scans (``TLsr``, ``zt``) takes its controls from the original ``aa3_dr.mat``
+        (``time`` in ms, ``speed``, ``steering``; ``metadata["controls_source"]``). The raw
+        laser file ``aa3_lsr2.mat`` is not read: the tree detections are ``zt``.
     start, stop : float, optional
         Keep the control samples in ``[start, stop)`` seconds after the first control sample
         (and the scans and GPS fixes inside that window).
@@ -145,27 +149,45 @@ def load_victoria_park(
     d = _loadmat(p_vp, {"time", "u", "TLsr", "zt"})
     g = _loadmat(p_gps, {"timeGps", "Lo_m", "La_m"})
 
-    t_all = _mat_vector(p_vp, d, "time")
-    n = len(t_all)
+    p_dr = folder / "aa3_dr.mat"
+    if "time" not in d and "u" not in d and p_dr.exists():
+        # The original dead-reckoning file (time in ms, speed, steering), which the derived
+        # file copies as time (s) and u = [speed; steering].
+        dr = _loadmat(p_dr, {"time", "speed", "steering"})
+        p_ctl = p_dr
+        t_all = _mat_vector(p_dr, dr, "time") / 1000.0
+        n = len(t_all)
+        u = np.vstack([_mat_vector(p_dr, dr, "speed", n), _mat_vector(p_dr, dr, "steering", n)])
+        controls_source = "aa3_dr.mat"
+    else:
+        p_ctl = p_vp
+        t_all = _mat_vector(p_vp, d, "time")
+        n = len(t_all)
+        if "u" not in d:
+            raise ValueError(f"{p_vp}: expected a variable 'u' (2 x N: speed; steering)")
+        u = np.asarray(d["u"])
+        if u.shape == (n, 2) and n != 2:
+            u = u.T  # saved as N x 2: unambiguous
+        if u.dtype.kind not in "fiu" or u.shape != (2, n):
+            raise ValueError(f"{p_vp}: u: expected shape (2, {n}) [speed; steering], got {u.shape}")
+        u = u.astype(float)
+        controls_source = p_vp.name
     if n == 0:
-        raise ValueError(f"{p_vp}: time: expected control samples, got none")
-    _mat_increasing(p_vp, "time", t_all)
+        raise ValueError(f"{p_ctl}: time: expected control samples, got none")
+    _mat_increasing(p_ctl, "time", t_all)
     gap = ~(np.diff(t_all) <= MAX_DT)
     if gap.any():
         i = int(np.argmax(gap)) + 1
-        raise ValueError(f"{p_vp}: time[{i + 1}]: expected at most {MAX_DT:g} s after the sample before, got {float(t_all[i])!r} after {float(t_all[i - 1])!r}")
-    if "u" not in d:
-        raise ValueError(f"{p_vp}: expected a variable 'u' (2 x N: speed; steering)")
-    u = np.asarray(d["u"])
-    if u.dtype.kind not in "fiu" or u.shape != (2, n):
-        raise ValueError(f"{p_vp}: u: expected shape (2, {n}) [speed; steering], got {u.shape}")
-    u = u.astype(float)
+        raise ValueError(
+            f"{p_ctl}: time[{i + 1}]: expected at most {MAX_DT:g} s after the sample before, "
+            f"got {float(t_all[i])!r} after {float(t_all[i - 1])!r}"
+        )
     max_steer = math.atan(_VP_WHEELBASE / _VP_ENCODER_OFFSET)
     for r, (what, limit) in enumerate((("a speed (m/s)", MAX_MAGNITUDE), ("a steering angle (rad)", max_steer))):
         bad = ~(np.abs(u[r]) < limit)  # also NaN
         if bad.any():
             c = int(np.argmax(bad))
-            raise ValueError(f"{p_vp}: u[{r + 1},{c + 1}]: expected {what} within +-{limit:.3g}, got {float(u[r, c])!r}")
+            raise ValueError(f"{p_ctl}: u[{r + 1},{c + 1}]: expected {what} within +-{limit:.3g}, got {float(u[r, c])!r}")
 
     scan_t = _mat_vector(p_vp, d, "TLsr")
     _mat_increasing(p_vp, "TLsr", scan_t, strict=False)
@@ -261,6 +283,7 @@ def load_victoria_park(
         "start_time_abs": t0,
         "window": (None if start is None else float(start), None if stop is None else float(stop)),
         "n_controls": int(n),
+        "controls_source": controls_source,
         "n_steps": int(len(dts)),
         "last_step_dt": "median",
         "median_dt": median_dt,
