@@ -132,16 +132,26 @@ def _line_spans(arr: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return starts, ends, nonblank & (first != 35)
 
 
-def _fast_table(data: bytes, start: int, c: int) -> tuple[np.ndarray, np.ndarray] | None:
-    """The rows and 1-based line numbers, or None when the file needs the line-by-line reader."""
+_ALLOWED = bytes(sorted(set(b"0123456789+-.eE \t\r\n")))
+
+
+def _data_lines_clean(data: bytes, start: int, starts: np.ndarray, ends: np.ndarray, is_data: np.ndarray) -> bool:
+    """Whether every byte of every data line's content is a number or separator byte.
+
+    Quick count first (``bytes.translate`` deletes the allowed bytes, at memory speed): the
+    other bytes must all lie in comment lines, and every ``\r`` must end a line. Otherwise each
+    such byte is looked up to its line: fine in a comment, fatal in a data line.
+    """
+    rest = len(data.translate(None, _ALLOWED)) - len(data[:start].translate(None, _ALLOWED))
+    lone_cr = data.count(b"\r", start) - data.count(b"\r\n", start) - data.endswith(b"\r")
+    if lone_cr == 0:
+        other = np.flatnonzero(~is_data)
+        if len(other) <= 10_000:
+            spans = zip(starts[other].tolist(), ends[other].tolist())
+            in_comments = sum(len(data[start + a : start + b].translate(None, _ALLOWED)) for a, b in spans)
+            if rest == in_comments:
+                return True
     arr = np.frombuffer(data, dtype=np.uint8)[start:]
-    starts, ends, is_data = _line_spans(arr)
-    n_data = int(is_data.sum())
-    numbers = np.flatnonzero(is_data) + 1
-    if n_data == 0:
-        return np.zeros((0, c)), numbers
-    # Every byte of a data line's content must be a number or separator byte. A byte that is
-    # not is looked up to its line: fine in a comment, fatal in a data line.
     for lo in range(0, len(arr), _CHUNK):
         part = arr[lo : lo + _CHUNK]
         odd = np.flatnonzero(~_DATA_BYTE[part])
@@ -151,7 +161,20 @@ def _fast_table(data: bytes, start: int, c: int) -> tuple[np.ndarray, np.ndarray
         line = np.searchsorted(starts, odd, side="right") - 1
         inside = odd < ends[line]  # not the line ending
         if (is_data[line] & inside).any():
-            return None
+            return False
+    return True
+
+
+def _fast_table(data: bytes, start: int, c: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """The rows and 1-based line numbers, or None when the file needs the line-by-line reader."""
+    arr = np.frombuffer(data, dtype=np.uint8)[start:]
+    starts, ends, is_data = _line_spans(arr)
+    n_data = int(is_data.sum())
+    numbers = np.flatnonzero(is_data) + 1
+    if n_data == 0:
+        return np.zeros((0, c)), numbers
+    if not _data_lines_clean(data, start, starts, ends, is_data):
+        return None
     fh = io.BytesIO(data)
     fh.seek(start)
     try:
