@@ -504,3 +504,20 @@ def test_victoria_park_controls_from_the_original_dr_file_or_transposed(tmp_path
     np.testing.assert_array_equal(log.observations, base.observations)
     folder = _vp_with(tmp_path, u=raw["u"].T)
     np.testing.assert_array_equal(datasets.load_victoria_park(folder, stop=30.0).controls, base.controls)
+
+
+def test_many_comment_lines_and_a_lone_cr_in_a_comment(tmp_path: Path) -> None:
+    """Past 10,000 comment lines, or with a lone \\r in a comment, the byte check looks each
+    odd byte up to its line; the result is the same."""
+    body = "".join(f"# note {i} \u00e9\n{i}.5 {i} -{i}e-3\n" for i in range(12_000))
+    path = tmp_path / "c.dat"
+    path.write_text(body, encoding="utf-8")
+    values, numbers = _text.read_table(path, ("a", "b", "c"))
+    assert values.shape == (12_000, 3) and numbers[0] == 2 and numbers[-1] == 24_000
+    assert values[-1].tolist() == [11_999.5, 11_999.0, -11.999]
+    path.write_bytes(b"# a lone \r here\n1 2 3\n")
+    values, numbers = _text.read_table(path, ("a", "b", "c"))
+    assert values.tolist() == [[1.0, 2.0, 3.0]] and numbers.tolist() == [2]
+    path.write_text(body.replace("11999.5", "11999.5\u00e9"), encoding="utf-8")
+    with pytest.raises(ValueError, match=rf"^{re.escape(str(path))}:24000: expected a number, got '11999.5\u00e9' for a"):
+        _text.read_table(path, ("a", "b", "c"))
