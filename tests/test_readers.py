@@ -521,3 +521,15 @@ def test_many_comment_lines_and_a_lone_cr_in_a_comment(tmp_path: Path) -> None:
     path.write_text(body.replace("11999.5", "11999.5\u00e9"), encoding="utf-8")
     with pytest.raises(ValueError, match=rf"^{re.escape(str(path))}:24000: expected a number, got '11999.5\u00e9' for a"):
         _text.read_table(path, ("a", "b", "c"))
+
+
+@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(values=st.lists(st.floats(-1e12, 1e12, allow_nan=False), min_size=1, max_size=200))
+def test_the_fast_reader_parses_numbers_exactly_as_python(tmp_path: Path, values: list[float]) -> None:
+    path = tmp_path / "f.dat"
+    text = "".join(f"{v!r} {v:.6e} {v:.17g}\n" for v in values)
+    path.write_text(text)
+    got, _ = _text.read_table(path, ("a", "b", "c"))
+    want = [[float(x) for x in line.split()] for line in text.splitlines()]
+    np.testing.assert_array_equal(got, want)
+    assert (np.signbit(got) == np.signbit(np.asarray(want))).all()
