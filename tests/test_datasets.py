@@ -127,20 +127,31 @@ def test_mrclam_d7_steps_and_times(d7: Log) -> None:
 
 
 def test_mrclam_observations_ordered_and_unique(d7: Log) -> None:
-    o = d7.observations
+    o, at = d7.observations, d7.observation_times
+    # Ordered by step, then time, then subject; one per landmark per step.
+    order = np.lexsort((o[:, 3], at, o[:, 0]))
+    np.testing.assert_array_equal(order, np.arange(len(o)))
     key = o[:, 0] * 100 + o[:, 3]
-    assert (np.diff(key) > 0).all()  # ordered by step then subject, one per landmark per step
+    assert len(np.unique(key)) == len(key)
     assert (o[:, 0] == np.round(o[:, 0])).all() and o[:, 0].min() >= 0 and o[:, 0].max() < len(d7)
 
 
-def test_mrclam_measurements_attach_to_latest_step(d7: Log) -> None:
+def test_mrclam_measurements_attach_to_their_step(d7: Log) -> None:
+    """Issue 17.4: each measurement goes to the step it was made in (the first step ending at
+    or after it), not to the last step that ended before it, and keeps its own time."""
     meas = np.loadtxt(MRCLAM7 / "Robot1_Measurement.dat")
-    ends = d7.times + d7.metadata["start_time_abs"]
-    # The first landmark observation: its step ends at or before the measurement, the next after.
-    first = d7.observations[0]
+    t0 = d7.metadata["start_time_abs"]
+    o, at = d7.observations, d7.observation_times
+    assert at is not None and at.shape == (len(o),)
+    k = o[:, 0].astype(int)
+    assert ((d7.times[k] - d7.dts[k] < at) & (at <= d7.times[k])).all()
+    # The first landmark observation: its own time and step.
+    first = o[0]
     t_meas = meas[(meas[:, 2] == first[1]) & (meas[:, 3] == first[2]), 0][0]
-    k = int(first[0])
-    assert ends[k] <= t_meas + 1e-9 < ends[k + 1]
+    assert at[0] == pytest.approx(t_meas - t0, abs=1e-6)
+    assert d7.times[int(first[0]) - 1] < at[0] <= d7.times[int(first[0])]
+    # Nothing is more than a step old any more: the lag is below the step length.
+    assert (d7.observation_lags() < d7.dts[k] + 1e-9).all()
 
 
 def test_mrclam_d1_has_no_ground_truth(d1: Log) -> None:
@@ -273,7 +284,10 @@ def test_victoria_park_counts(vp: Log) -> None:
     assert m["n_scans"] == 7_249 and m["n_scans_with_detections"] == 7_230
     assert m["n_detections"] == 52_974
     assert m["n_gps_fixes"] == 4_466 and vp.reference["positions"].shape == (4_466, 2)
-    assert m["n_observations"] + m["n_out_of_range_dropped"] == 52_974
+    assert m["n_observations"] + m["n_out_of_range_dropped"] + m["n_outside_window_dropped"] == 52_974
+    # The first scan (21.819 s) precedes the first control sample (21.94 s): dropped.
+    assert m["n_scans_outside_window_dropped"] == 1 and m["n_after_last_step_dropped"] == 0
+    assert 0 < m["n_before_first_step_dropped"] == m["n_outside_window_dropped"] <= 18
     assert len(vp.observations) == m["n_observations"] and len(m["diameters"]) == m["n_observations"]
 
 
@@ -297,22 +311,21 @@ def test_victoria_park_observations(vp: Log) -> None:
     ids = o[:, 3]
     assert (ids >= 0).all() and (ids == np.round(ids)).all() and len(np.unique(ids)) == len(ids)
     assert (np.diff(o[:, 0]) >= 0).all()
-    # The first scan (21.819 s) precedes the first control (21.94 s): step 0.
+    # Issue 17.4: a scan goes to the step it was made in and keeps its own time.
     import scipy.io
 
     raw = scipy.io.loadmat(str(VICTORIA / "VictoriaParkSinSincronizar.mat"))
-    z0 = raw["zt"][0, 0]
-    first = o[o[:, 3] < z0.shape[1]]
-    np.testing.assert_array_equal(first[:, 0], 0)
-    np.testing.assert_allclose(first[:, 2], z0[1, first[:, 3].astype(int)] - np.pi / 2)
-    # A scan attaches to the latest step ending at or before it.
     tl = raw["TLsr"].ravel()
     counts = np.array([z.shape[1] if z.size else 0 for z in raw["zt"].ravel()])
     scan_of = np.repeat(np.arange(len(tl)), counts)[o[:, 3].astype(int)]
-    ends = vp.times + vp.metadata["start_time_abs"]
-    later = o[:, 0] > 0
-    k = o[later, 0].astype(int)
-    assert (ends[k] <= tl[scan_of[later]] + 1e-9).all() and (tl[scan_of[later]] < ends[k + 1]).all()
+    assert scan_of.min() == 1  # scan 0 is before the first step
+    at = vp.observation_times
+    np.testing.assert_allclose(at, tl[scan_of] - vp.metadata["start_time_abs"], atol=1e-9)
+    k = o[:, 0].astype(int)
+    assert ((vp.times[k] - vp.dts[k] < at) & (at <= vp.times[k])).all()
+    z1 = raw["zt"][0, 1]
+    first = o[scan_of == 1]
+    np.testing.assert_allclose(first[:, 2], z1[1, first[:, 3].astype(int) - counts[0]] - np.pi / 2)
 
 
 def test_victoria_park_start_pose_and_gps(vp: Log) -> None:
@@ -334,10 +347,13 @@ def test_victoria_park_window() -> None:
     assert len(log.observations) > 0 and log.metadata["n_outside_window_dropped"] > 0
 
 
-def test_victoria_park_requires_scipy(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_victoria_park_needs_no_scipy(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The .mat files are read by the package's own level-5 reader (scipy crashes on corrupt
+    files, issue 18.7), so scipy is no longer needed."""
     monkeypatch.setitem(sys.modules, "scipy.io", None)
-    with pytest.raises(ImportError, match="pip install scipy"):
-        datasets.load_victoria_park(VICTORIA)
+    monkeypatch.setitem(sys.modules, "scipy", None)
+    log = datasets.load_victoria_park(VICTORIA, stop=10.0)
+    assert len(log) == 400
 
 
 def _vp_copy(tmp_path: Path) -> tuple[Path, dict]:
