@@ -19,7 +19,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from lsoslam import datasets
+from lsoslam import datasets, metrics
 from lsoslam import io as lio
 from lsoslam.datasets import _mat, _text
 
@@ -533,3 +533,12 @@ def test_the_fast_reader_parses_numbers_exactly_as_python(tmp_path: Path, values
     want = [[float(x) for x in line.split()] for line in text.splitlines()]
     np.testing.assert_array_equal(got, want)
     assert (np.signbit(got) == np.signbit(np.asarray(want))).all()
+
+
+def test_mrclam_truth_that_ends_early_is_marked_and_not_scored(tmp_path: Path) -> None:
+    # Vicon stops after 100.015 s: the later steps have no reference, and the metrics score
+    # only the steps inside the recording.
+    gt = "100.00 0.0 0.0 0.0\n100.015 0.003 0.0 0.0\n"
+    log = datasets.load_mrclam(_mrclam(tmp_path, _ODO, "100.015 60 2.0 0.1\n", gt))
+    assert log.truth_valid.tolist() == [True, False, False, False]
+    assert metrics.coverage(log)["coverage"] == pytest.approx(0.25)

@@ -140,6 +140,7 @@ def load_freiburg(folder: str | os.PathLike, *, motion_noise=None, observation_n
         start_pose=np.zeros(3),
         wheelbase=float("nan"),
         motion_noise=noise(motion_noise, FREIBURG_MOTION_NOISE),
+        noise_dt=1.0,  # the course's noise is per odometry motion, one 1 s step here
         observation_noise=noise(observation_noise, FREIBURG_OBSERVATION_NOISE),
         max_range=max_range,
         landmark_ids=ids,

@@ -53,19 +53,19 @@ MRCLAM_FIELD_OF_VIEW = 0.6
 
 # Noise defaults (standard deviations). See the report in each constant's comment.
 
-# MRCLAM, per control step (odometry row, median dt 0.010 s), [v (m/s), omega (rad/s)].
-# Measured once on Dataset 7, Robot 1: the odometry commands were integrated over 1 s windows
-# and compared with the Vicon ground truth over the same windows (true forward speed = the
-# displacement projected on the mid-window heading / 1 s, true turn rate = unwrapped heading
-# change / 1 s), 893 windows. Residual std: 0.011 m/s and 0.043 rad/s (robust std from the
-# MAD: 0.010 and 0.020; mean offsets +0.005 m/s and +0.004 rad/s). The filters add the noise
-# independently at each step, so a per-second error sigma_1s corresponds to a per-step sigma of
-# sigma_1s * sqrt(1 s / 0.01 s) = 10 sigma_1s: 0.11 m/s and 0.43 rad/s. (Windows of 0.1 s give
-# 0.019 m/s and 0.156 rad/s, i.e. 0.06 and 0.49 per step: the speed error is correlated in
-# time, the turn-rate error is close to white.) Rounded: 0.1 m/s and 0.4 rad/s, near the
-# sigma_v 0.1-0.2 m/s used by public course EKF/FastSLAM code on MRCLAM and somewhat above
-# their sigma_omega 0.2-0.3 rad/s.
-MRCLAM_MOTION_NOISE = (0.1, 0.4)
+# MRCLAM, [v (m/s), omega (rad/s)] of a command held for MRCLAM_NOISE_DT = 1 s (the filters
+# treat the noise as white: a step of dt gets sigma * sqrt(1 s / dt), 10 sigma at the odometry's
+# median step of 0.010 s). Measured once on Dataset 7, Robot 1: the odometry commands were
+# integrated over 1 s windows and compared with the Vicon ground truth over the same windows
+# (true forward speed = the displacement projected on the mid-window heading / 1 s, true turn
+# rate = unwrapped heading change / 1 s), 893 windows. Residual std: 0.011 m/s and 0.043 rad/s
+# (robust std from the MAD: 0.010 and 0.020; mean offsets +0.005 m/s and +0.004 rad/s). (Windows
+# of 0.1 s give 0.019 m/s and 0.156 rad/s, i.e. 0.006 and 0.049 at 1 s: the speed error is
+# correlated in time, the turn-rate error is close to white.) Rounded: 0.01 m/s and 0.04 rad/s
+# at 1 s, i.e. 0.1 m/s and 0.4 rad/s per 10 ms step, near the sigma_v 0.1-0.2 m/s per step of
+# public course EKF/FastSLAM code on MRCLAM and somewhat above their sigma_omega 0.2-0.3 rad/s.
+MRCLAM_MOTION_NOISE = (0.01, 0.04)
+MRCLAM_NOISE_DT = 1.0
 
 # MRCLAM, [range (m), bearing (rad)]. Measured once on Dataset 7, Robot 1: the 2,578 landmark
 # measurements against the ground-truth pose (linearly interpolated at the measurement time)
@@ -86,6 +86,7 @@ def load_mrclam(
     duration: float | None = None,
     motion_noise=None,
     observation_noise=None,
+    noise_dt=None,
 ) -> Log:
     """One robot of a UTIAS MRCLAM data set as a unicycle :class:`~lsoslam.Log`.
 
@@ -105,6 +106,8 @@ def load_mrclam(
         the first odometry row (and the measurements inside that window).
     motion_noise, observation_noise : array_like (2,), optional
         Override :data:`MRCLAM_MOTION_NOISE` / :data:`MRCLAM_OBSERVATION_NOISE`.
+    noise_dt : float, optional
+        The period ``motion_noise`` refers to (s). Default :data:`MRCLAM_NOISE_DT` (1 s).
 
     Returns
     -------
@@ -240,6 +243,7 @@ def load_mrclam(
 
     # Ground truth.
     true_poses = None
+    truth_valid = None
     start_pose = np.zeros(3)
     start_pose_source = "zeros"
     n_extrapolated = 0
@@ -265,6 +269,8 @@ def load_mrclam(
             )
 
         true_poses = at_time(ends_abs)
+        # Outside the Vicon recording the interpolation holds the end pose: no reference.
+        truth_valid = (ends_abs >= gt[0, 0]) & (ends_abs <= gt[-1, 0])
         start_pose = at_time(np.array([t0]))[0]
         start_pose_source = "ground_truth"
         n_extrapolated = int(((ends_abs < gt[0, 0]) | (ends_abs > gt[-1, 0])).sum())
@@ -313,6 +319,7 @@ def load_mrclam(
         start_pose=start_pose,
         wheelbase=float("nan"),
         motion_noise=noise(motion_noise, MRCLAM_MOTION_NOISE),
+        noise_dt=MRCLAM_NOISE_DT if noise_dt is None else noise_dt,
         observation_noise=noise(observation_noise, MRCLAM_OBSERVATION_NOISE),
         max_range=max_range,
         landmark_ids=lm_ids,
@@ -323,4 +330,5 @@ def load_mrclam(
         # The camera sees about +-0.58 rad (README of the data); a little margin.
         field_of_view=MRCLAM_FIELD_OF_VIEW,
         observation_times=observation_times,
+        truth_valid=truth_valid,
     )
