@@ -45,11 +45,19 @@ __all__ = [
 ]
 
 
+# Submodules that load on first use (``lsoslam.smoother``, ``lsoslam.studies``, ...): they
+# are reachable after a plain ``import lsoslam`` but cost nothing until touched, so the
+# import stays quick and does not load what only the studies or the figures need.
+_LAZY_SUBMODULES = ("cli", "datasets", "io", "smoother", "stats", "studies", "viz")
+
+
 def __getattr__(name: str):
-    # The research harness (lsoslam.studies) loads on first use: `import lsoslam` stays
-    # quick and does not import what only the studies need.
-    if name == "studies":
+    if name in _LAZY_SUBMODULES:
         import importlib
 
-        return importlib.import_module(".studies", __name__)
+        return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY_SUBMODULES))

@@ -396,24 +396,25 @@ class ExperimentResult:
         out = []
         if self.traces.get("neff"):
             ax = plot.plot_neff({labels[a]: neff for a, (_steps, neff) in self.traces["neff"].items()}, n_particles=self.neff_particles,
-                                title=f"Figure 4: effective sample size, N = {self.neff_particles}, run 1")
+                                ax=plot.offscreen_axes((8, 4)), title=f"Figure 4: effective sample size, N = {self.neff_particles}, run 1")
             out.append(plot.save(ax, folder / "figure4_neff.png"))
         if self.traces.get("map"):
             truth = self.traces["truth"]
             estimates = {labels[a]: {"poses": m["estimates"], "landmarks": m["landmarks"], "landmark_covariances": m.get("landmark_covariances")}
                          for a, m in self.traces["map"].items()}
-            ax = plot.plot_map(truth["true_poses"], truth["landmarks"], estimates, title=f"Figure 5: trajectories and maps, N = {self.largest}, run 1")
+            ax = plot.plot_map(truth["true_poses"], truth["landmarks"], estimates, ax=plot.offscreen_axes((8, 8)),
+                               title=f"Figure 5: trajectories and maps, N = {self.largest}, run 1")
             out.append(plot.save(ax, folder / "figure5_trajectories.png"))
         if self.traces.get("error"):
             errors = {labels[a]: err for a, err in self.traces["error"].items()}
             refs = self.traces.get("reference_error", {})
             errors.update({_REFERENCE_LABELS[k]: v for k, v in refs.items() if k != "pcrb"})
-            ax = plot.plot_error(errors, bound=refs.get("pcrb"), bound_label="PCRB (RMS bound)", title=f"Figure 6: localization error, N = {self.largest}, run 1; "
+            ax = plot.plot_error(errors, bound=refs.get("pcrb"), bound_label="PCRB (RMS bound)", ax=plot.offscreen_axes((8, 4)), title=f"Figure 6: localization error, N = {self.largest}, run 1; "
                                  "dashed: PCRB, sqrt(trace) of its position block")
             out.append(plot.save(ax, folder / "figure6_error.png"))
         if len(self.particles) > 1:
             rows = [{**r, "algorithm": labels[r["algorithm"]]} for r in self.table2()]
-            ax = plot.plot_comparison(rows, ylabel="mean localization error (m)",
+            ax = plot.plot_comparison(rows, ylabel="mean localization error (m)", ax=plot.offscreen_axes((7, 4.5)),
                                       title=f"mean localization error over {self.n_runs} runs, 95% intervals")
             out.append(plot.save(ax, folder / "comparison_error.png"))
         return out

@@ -248,7 +248,7 @@ class TradeoffResult:
         Parameters
         ----------
         ax : matplotlib Axes, optional
-            Drawn into; default a new off-screen figure.
+            Drawn into; default pyplot's current Axes (``plt.gca()``).
         budgets : sequence of float
             Drawn as dotted vertical lines.
 
@@ -328,9 +328,9 @@ class TradeoffResult:
         # NaN (undefined intervals) becomes null: strict JSON, readable by any parser.
         path.write_text(json.dumps(jsonable(summary), indent=2, allow_nan=False) + "\n")
         written.append(path)
-        from ..viz.plot import save
+        from ..viz.plot import offscreen_axes, save
 
-        written.append(Path(save(self.plot(budgets=budgets), folder / "tradeoff.png")))
+        written.append(Path(save(self.plot(ax=offscreen_axes((8, 5)), budgets=budgets), folder / "tradeoff.png")))
         return written
 
 

@@ -1,7 +1,10 @@
 """Static figures with matplotlib: trajectories and maps with covariance ellipses, Neff and
 error over time, and comparisons across algorithms and particle counts (the paper's Figures
-4 to 6). Every function draws into an ``ax`` it is given (or a new figure) and returns it;
-maps are drawn with y up and equal aspect.
+4 to 6). Every ``plot_*`` function follows matplotlib's habits: it draws into the ``ax`` it is
+given, else into pyplot's current Axes (``plt.gca()``, a new figure if there is none), and
+returns that Axes; save with ``ax.figure.savefig(path)`` (or :func:`save`, which also applies
+``tight_layout``). Maps are drawn with y up and equal aspect. The studies, which write files
+and should leave pyplot's figures alone, pass an Axes from :func:`offscreen_axes`.
 
 Covariance ellipses are drawn at a stated confidence: the 2-D region holding that probability
 of a Gaussian, scale ``k = sqrt(-2 ln(1 - confidence))`` (the chi-square quantile with 2
@@ -40,16 +43,27 @@ def covariance_ellipse(mean: Any, cov: Any, confidence: float = CONFIDENCE, poin
 
 
 def ensure_axes(ax: Any = None, figsize: tuple[float, float] = (8, 5)) -> Any:
-    """``ax`` itself, or the Axes of a new ``figsize`` figure drawn off-screen (an Agg canvas,
-    without touching pyplot's global state) when ``ax`` is None. Every plotting function
-    here, and the studies' own plots, start from it."""
+    """``ax`` itself, or pyplot's current Axes when ``ax`` is None (``plt.gca()``; when no
+    figure is open, one of ``figsize`` is made first). Every ``plot_*`` function here starts
+    from it, so a call without ``ax`` shows up in a notebook or ``plt.show()``."""
     if ax is not None:
         return ax
+    import matplotlib.pyplot as plt
+
+    if not plt.get_fignums():
+        plt.figure(figsize=figsize)
+    return plt.gca()
+
+
+def offscreen_axes(figsize: tuple[float, float] = (8, 5)) -> Any:
+    """The Axes of a new ``figsize`` figure on its own Agg canvas, outside pyplot: for code
+    that only saves the figure to a file (the studies), and must not leave figures open in
+    pyplot's global state."""
     from matplotlib.figure import Figure
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     fig = Figure(figsize=figsize)
-    FigureCanvasAgg(fig)  # draw off-screen without touching pyplot's global state
+    FigureCanvasAgg(fig)
     return fig.subplots()
 
 
@@ -71,6 +85,15 @@ def plot_map(
     estimates : mapping label -> dict
         Each with ``"poses"`` (T, 3) and optionally ``"landmarks"`` (L, 2) and
         ``"landmark_covariances"`` (L, 2, 2) (ellipses at ``confidence``; None: none).
+    ax : matplotlib Axes, optional
+        Drawn into; default ``plt.gca()``.
+    confidence : float or None
+        Probability of the ellipses; None draws none.
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib Axes
     """
     ax = ensure_axes(ax, (8, 8))
     truth = np.asarray(true_poses, dtype=float)
@@ -100,16 +123,18 @@ def plot_map(
 
 def plot_run(log: Any, *results: Any, ax: Any = None, confidence: float | None = CONFIDENCE, dead_reckoning: bool = False, title: str | None = None) -> Any:
     """:func:`plot_map` of a :class:`~lsoslam.Log` and any number of its
-    :class:`~lsoslam.RunResult`s (labelled by algorithm), optionally with dead reckoning.
+    :class:`~lsoslam.RunResult`s (labelled by the registry's label, ``"FastSLAM 2.0"``), optionally with dead reckoning.
     The true trajectory is drawn only where the log has a pose reference
     (``Log.truth_valid``)."""
+    from ..algorithms import label as algorithm_label
     from ..metrics import reference_poses
 
     estimates: dict[str, dict] = {}
     if dead_reckoning:
         estimates["dead reckoning"] = {"poses": log.dead_reckoning()}
     for res in results:
-        label = res.algorithm if res.algorithm not in estimates else f"{res.algorithm} (seed {res.seed}, N {res.n_particles})"
+        name = algorithm_label(res.algorithm)
+        label = name if name not in estimates else f"{name} (seed {res.seed}, N {res.n_particles})"
         estimates[label] = {"poses": res.estimates, "landmarks": res.landmarks, "landmark_covariances": res.landmark_covariances}
     return plot_map(reference_poses(log), log.landmarks, estimates, ax=ax, confidence=confidence, title=title)
 
@@ -168,7 +193,9 @@ def plot_comparison(rows: Sequence[Mapping[str, Any]], *, metric: str = "mean_lo
 
 
 def save(ax: Any, path: Any, dpi: int = 120) -> Any:
-    """Save the figure of ``ax`` to ``path`` (PNG by extension); returns the path."""
+    """Save the figure of ``ax`` to ``path`` (format by extension) after ``tight_layout``;
+    returns the path. The same as ``ax.figure.tight_layout(); ax.figure.savefig(path,
+    dpi=dpi)``."""
     fig = ax.figure
     fig.tight_layout()
     fig.savefig(path, dpi=dpi)

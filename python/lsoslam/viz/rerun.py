@@ -30,13 +30,16 @@ from typing import Any
 
 import numpy as np
 
-try:
-    import rerun as rr
-    import rerun.blueprint as rrb
-except ImportError:  # pragma: no cover - exercised only without the extra
-    raise ImportError("lsoslam.viz.rerun needs rerun-sdk: pip install 'lsoslam[viz]'") from None
+from .. import metrics as _metrics
+from .._core import wrap_angles
 
 SUPPORTED_RERUN = ((0, 41), (0, 42))
+
+# rerun-sdk is imported on first use (`_require`), not at import: `from lsoslam.viz import
+# plot, rerun` works on a plain install, and the error names the extra only when a
+# function of this module is called. Until then `rr` and `rrb` are None.
+rr: Any = None
+rrb: Any = None
 
 
 def _check_version(version: str) -> None:
@@ -52,10 +55,26 @@ def _check_version(version: str) -> None:
         )
 
 
-_check_version(getattr(rr, "__version__", "unknown"))
+def _require() -> None:
+    """Import rerun-sdk into ``rr`` / ``rrb`` once, checking its version.
 
-from .._core import wrap_angles  # noqa: E402
-from .. import metrics as _metrics  # noqa: E402
+    Raises
+    ------
+    ImportError
+        Without rerun-sdk, or with an unsupported version; the message names the extra.
+    """
+    global rr, rrb
+    if rr is not None:
+        return
+    try:
+        import rerun as sdk
+        import rerun.blueprint as sdk_blueprint
+    except ImportError:
+        raise ImportError("lsoslam.viz.rerun needs rerun-sdk: pip install 'lsoslam[viz]'") from None
+    _check_version(getattr(sdk, "__version__", "unknown"))
+    rr, rrb = sdk, sdk_blueprint
+
+
 
 __all__ = [
     "ENTITIES",
@@ -245,6 +264,7 @@ def blueprint() -> rrb.Blueprint:
         of ``metrics/neff``, ``metrics/position_error``, ``metrics/heading_error``,
         ``metrics/nees`` and ``swarm/**``; the time panel follows the ``step`` timeline.
     """
+    _require()
     series = [
         rrb.TimeSeriesView(origin=NEFF, name="Neff"),
         rrb.TimeSeriesView(origin=POSITION_ERROR, name="position error (m)"),
@@ -318,6 +338,7 @@ def log_run(
     ValueError
         If ``result`` is not a run of ``log``, or both ``recording`` and ``path`` are given.
     """
+    _require()
     errors = _metrics.position_errors(log, result)  # also checks the pair
     rec = _open(recording, path, application_id, blueprint)
 
@@ -454,6 +475,7 @@ def log_filter(
         ``landmark_covariances`` (L, 2, 2), ``landmark_ids`` (L,), plus ``recording`` (the
         stream) and ``particle_steps`` (the steps the particle cloud was logged at).
     """
+    _require()
     if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
         raise ValueError(f"every: expected an integer >= 1, got {every!r}")
     every = int(every)
