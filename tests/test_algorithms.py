@@ -15,6 +15,7 @@ CANONICAL = {
     "lso-fastslam2": "LSO-FastSLAM 2.0",
     "gfa-fastslam2": "GFA-FastSLAM 2.0",
     "pso-fastslam2": "PSO-FastSLAM 2.0",
+    "ekf-slam": "EKF-SLAM",
 }
 
 
@@ -40,7 +41,7 @@ def test_aliases_resolve_whatever_the_case_and_separators(alias, name):
     assert algorithms.get(alias) is algorithms.get(name)
 
 
-@pytest.mark.parametrize("bad", ["ekf", "fastslam", "fastslam3", "lso-fastslam1", "", 7])
+@pytest.mark.parametrize("bad", ["ekf-slam2", "fastslam", "fastslam3", "lso-fastslam1", "", 7])
 def test_an_unknown_name_raises_value_error_listing_the_valid_names(bad):
     with pytest.raises(ValueError) as info:
         algorithms.get(bad)
@@ -48,7 +49,7 @@ def test_an_unknown_name_raises_value_error_listing_the_valid_names(bad):
 
 
 def test_label_of_a_name_outside_the_registry_is_the_name():
-    assert algorithms.label("ekf-slam") == "ekf-slam"
+    assert algorithms.label("pcrb") == "pcrb" and algorithms.label("ekf-slam") == "EKF-SLAM"
 
 
 def test_no_two_entries_share_a_name():

@@ -12,9 +12,9 @@ def test_run_prints_the_metrics_of_a_fastslam2_run(capsys):
     out = capsys.readouterr().out
     log = lsoslam.Simulator(seed=2).run()
     expected = lsoslam.metrics.evaluate(log, lsoslam.FastSlam2(20, seed=2).run(log))
-    assert "fastslam2, 20 particles" in out
+    assert "FastSLAM 2.0 (fastslam2), 20 particles" in out
     line = next(l for l in out.splitlines() if l.strip().startswith("mean_localization_error"))
-    assert float(line.split()[-1]) == round(expected["mean_localization_error"], 4)
+    assert line.split()[-1] == "m" and float(line.split()[-2]) == round(expected["mean_localization_error"], 4)
 
 
 def test_run_over_seeds_prints_intervals(capsys):
@@ -28,11 +28,11 @@ def test_run_takes_any_registry_algorithm_by_alias(capsys):
     out = capsys.readouterr().out
     log = lsoslam.Simulator(seed=1).run()
     expected = lsoslam.metrics.evaluate(log, lsoslam.FastSlam2(5, seed=1, optimizer=lsoslam.GfaOptimizer(seed=1)).run(log))
-    assert out.startswith("gfa-fastslam2, 5 particles")
+    assert out.startswith("GFA-FastSLAM 2.0 (gfa-fastslam2), 5 particles")
     line = next(l for l in out.splitlines() if l.strip().startswith("mean_localization_error"))
-    assert float(line.split()[-1]) == round(expected["mean_localization_error"], 4)
+    assert float(line.split()[-2]) == round(expected["mean_localization_error"], 4)
     with pytest.raises(SystemExit) as exc:
-        cli.main(["run", "--algorithm", "ekf"])
+        cli.main(["run", "--algorithm", "ekf-slam2"])
     assert exc.value.code == 2 and "lso-fastslam2" in capsys.readouterr().err
 
 
@@ -42,7 +42,7 @@ def test_bench_prints_a_table(capsys):
     assert cli.main(args) == 0
     out = capsys.readouterr().out
     assert "ns/particle-step" in out and "peak RSS MiB" in out
-    rows = [l.split() for l in out.splitlines() if l.startswith("fastslam2")]
+    rows = [l.split()[1:] for l in out.splitlines() if l.startswith("FastSLAM 2.0 ")]  # the label is two words
     assert [(r[1], r[2]) for r in rows] == [("10", "1"), ("10", "2"), ("20", "1"), ("20", "2")]
     # Two-thread rows carry a speed-up and the check that the bits did not change.
     assert all(r[-1] == "yes" and r[-2].endswith("x") for r in rows if r[2] == "2")

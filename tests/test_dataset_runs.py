@@ -45,7 +45,7 @@ def test_victoria_park_with_unknown_association_follows_gps(tmp_path):
 
 
 def _dead_reckoning_result(log):
-    res = lsoslam.FastSlam2(1, seed=0).run(log)
+    res = lsoslam.FastSlam2(1, seed=0, data_association="ml").run(log)
     return lsoslam.RunResult(**{**{f: getattr(res, f) for f in res.__dataclass_fields__}, "estimates": log.dead_reckoning()})
 
 

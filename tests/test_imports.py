@@ -2,7 +2,6 @@
 light ``import lsoslam``."""
 
 import ast
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -36,6 +35,10 @@ def _is_extension(dotted: str) -> bool:
     return any(p.suffix in (".so", ".pyd") for p in folder.glob(parts[-1] + ".*"))
 
 
+# The names under which a package lists the submodules its module __getattr__ loads lazily.
+_LAZY_NAMES = {"_LAZY_SUBMODULES", "_SUBMODULES"}
+
+
 def _imports(name: str, path: Path) -> set[str]:
     """The package modules ``name`` imports anywhere in its file, functions included (an
     import deferred into a function still ties the two modules together)."""
@@ -48,6 +51,10 @@ def _imports(name: str, path: Path) -> set[str]:
             target = node.args[0].value
             level = len(target) - len(target.lstrip("."))
             found.add(".".join(package.split(".")[: len(package.split(".")) - level + 1] + [target.lstrip(".")]) if level else target)
+        elif (isinstance(node, ast.Assign) and path.name == "__init__.py" and isinstance(node.value, ast.Tuple)
+              and any(isinstance(t, ast.Name) and t.id in _LAZY_NAMES for t in node.targets)):
+            # A package's tuple of submodules its __getattr__ imports on first use.
+            found |= {f"{package}.{e.value}" for e in node.value.elts if isinstance(e, ast.Constant)}
         elif isinstance(node, ast.Import):
             found |= {a.name for a in node.names}
         elif isinstance(node, ast.ImportFrom):
@@ -71,8 +78,10 @@ def test_the_walk_sees_the_package_and_its_imports():
             "lsoslam.studies.experiments", "lsoslam.viz.plot"} <= set(MODULES)
     assert "lsoslam.studies.report" in GRAPH["lsoslam.studies.tradeoff"]
     assert "lsoslam.algorithms" in GRAPH["lsoslam.cli"]
-    # The package's lazy attribute counts: lsoslam -> lsoslam.studies.
-    assert "lsoslam.studies" in GRAPH["lsoslam"]
+    # The package's lazy attributes count: lsoslam -> lsoslam.studies, lsoslam.viz -> plot.
+    assert {"lsoslam.studies", "lsoslam.smoother", "lsoslam.datasets", "lsoslam.io", "lsoslam.viz"} <= GRAPH["lsoslam"]
+    assert {"lsoslam.viz.plot", "lsoslam.viz.rerun"} <= GRAPH["lsoslam.viz"]
+    assert "lsoslam.studies.tradeoff" in GRAPH["lsoslam.studies"]
 
 
 def test_the_import_graph_has_no_cycle():
@@ -114,8 +123,6 @@ def test_no_module_imports_a_private_name_from_another():
 
 @pytest.mark.parametrize("name", sorted(set(MODULES) - {"lsoslam.__main__"}))  # importing __main__ runs the command
 def test_every_module_imports_in_a_fresh_interpreter(name):
-    if name == "lsoslam.viz.rerun" and importlib.util.find_spec("rerun") is None:
-        pytest.skip("rerun-sdk is not installed")
     done = subprocess.run([sys.executable, "-c", f"import {name}"], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
 
@@ -126,3 +133,30 @@ def test_import_lsoslam_loads_neither_the_studies_nor_matplotlib():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split("\n")[:2] == ["[]", "True"]
+
+
+def test_every_submodule_is_reachable_from_a_plain_import():
+    # What the README and docs use after `import lsoslam` alone, in a fresh interpreter;
+    # matplotlib and rerun load only when a figure or a recording is made.
+    code = ("import sys, lsoslam\n"
+            "for name in ('smoother', 'datasets', 'io', 'studies', 'viz', 'metrics', 'bounds', 'kernels', 'algorithms'):\n"
+            "    getattr(lsoslam, name)\n"
+            "lsoslam.studies.experiments, lsoslam.viz.plot, lsoslam.viz.rerun, lsoslam.datasets.load_mrclam\n"
+            "print('rerun' in sys.modules, 'matplotlib.pyplot' in sys.modules)\n"
+            "assert 'smoother' in dir(lsoslam)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["False", "False"]
+
+
+def test_viz_rerun_imports_without_rerun_and_names_the_extra_when_used():
+    # rerun-sdk hidden: the module imports, its functions raise an ImportError naming the extra.
+    code = ("import sys; sys.modules['rerun'] = None\n"
+            "from lsoslam.viz import plot, rerun\n"
+            "try:\n"
+            "    rerun.blueprint()\n"
+            "except ImportError as exc:\n"
+            "    print(exc)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "pip install 'lsoslam[viz]'" in done.stdout

@@ -23,7 +23,7 @@ def test_text_table_aligns_algorithm_left_and_the_rest_right():
 
 
 def test_labels_come_from_the_registry():
-    assert report.label("lso") == "LSO-FastSLAM 2.0" and report.label("ekf-slam") == "ekf-slam"
+    assert report.label("lso") == "LSO-FastSLAM 2.0" and report.label("ekf-slam") == "EKF-SLAM" and report.label("pcrb") == "pcrb"
 
 
 def test_jsonable_writes_strict_json():

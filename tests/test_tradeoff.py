@@ -179,7 +179,7 @@ def test_filters_are_single_threaded_and_aliases_resolve():
 
 @pytest.mark.parametrize(
     "kwargs,word",
-    [({"algorithms": ("ekf",)}, "algorithm"), ({"algorithms": ("lso", "lso-fastslam2")}, "algorithms"),
+    [({"algorithms": ("ekf-slam2",)}, "algorithm"), ({"algorithms": ("lso", "lso-fastslam2")}, "algorithms"),
      ({"particles": (0, 10)}, "particles"), ({"particles": (10, 10)}, "particles"), ({"seeds": 0}, "seeds"),
      ({"max_seconds": 0.0}, "max_seconds"), ({"params": {"lso": {"iterations": -1}}}, "iterations")],
 )

@@ -216,20 +216,23 @@ def test_blueprint():
 
 
 def test_version_check_message(monkeypatch):
+    # The version is checked when a function first needs rerun-sdk.
+    fresh = importlib.reload(lviz)
     monkeypatch.setattr(rr, "__version__", "0.40.2")
     with pytest.raises(ImportError, match=r"rerun-sdk >=0\.41,<0\.42, found 0\.40\.2"):
-        importlib.reload(lviz)
+        fresh.blueprint()
     monkeypatch.setattr(rr, "__version__", "0.42.0")
     with pytest.raises(ImportError, match="found 0.42.0"):
-        importlib.reload(lviz)
+        fresh.blueprint()
     monkeypatch.undo()
-    importlib.reload(lviz)  # back to a working module for any later test
+    assert isinstance(fresh.blueprint(), rr.blueprint.Blueprint)  # back to a working module
 
 
 def test_missing_rerun_message(monkeypatch):
     monkeypatch.setitem(sys.modules, "rerun", None)
     monkeypatch.delitem(sys.modules, "lsoslam.viz.rerun")
+    bare = importlib.import_module("lsoslam.viz.rerun")  # importing needs no rerun-sdk
     with pytest.raises(ImportError, match=r"needs rerun-sdk: pip install 'lsoslam\[viz\]'"):
-        importlib.import_module("lsoslam.viz.rerun")
+        bare.log_run(None, None)
     monkeypatch.undo()
     assert sys.modules["lsoslam.viz.rerun"] is lviz

@@ -56,6 +56,9 @@ class Algorithm:
     cost : float
         Time per particle relative to FastSLAM 2.0, as ``lsoslam bench`` measures it; the
         studies schedule long tasks first with it. Only an ordering hint.
+    particle_filter : bool
+        Whether the filter is a particle filter. EKF-SLAM is not: :meth:`make` builds it
+        without a particle count, seed or thread count (it is deterministic and serial).
     """
 
     name: str
@@ -66,10 +69,11 @@ class Algorithm:
     optimizer_name: str | None = None
     minimize_only: tuple[str, ...] = ()
     cost: float = 1.0
+    particle_filter: bool = True
 
     @property
     def filter_class(self) -> type:
-        """The filter class (``lsoslam.FastSlam1`` or ``lsoslam.FastSlam2``)."""
+        """The filter class (``lsoslam.FastSlam1``, ``lsoslam.FastSlam2`` or ``lsoslam.EkfSlam``)."""
         return _resolve_class(self.filter_name, self.name)
 
     @property
@@ -112,16 +116,17 @@ class Algorithm:
         Parameters
         ----------
         n_particles : int
-            Number of particles.
+            Number of particles (ignored by EKF-SLAM).
         seed : int
-            Seed of the filter and of its optimiser.
+            Seed of the filter and of its optimiser (ignored by EKF-SLAM).
         **params
             Optimiser parameters (keys of :attr:`parameters`; the others keep the
             optimiser's defaults) and filter arguments (:attr:`filter_parameters`).
+            EKF-SLAM ignores ``n_threads``.
 
         Returns
         -------
-        FastSlam1 or FastSlam2
+        FastSlam1, FastSlam2 or EkfSlam
 
         Raises
         ------
@@ -131,6 +136,8 @@ class Algorithm:
         """
         swept = self.parameters
         accepted = self.filter_parameters
+        if not self.particle_filter:
+            params = {k: v for k, v in params.items() if k != "n_threads"}
         optimizer_params = {k: v for k, v in params.items() if k in swept}
         filter_params = {k: v for k, v in params.items() if k not in optimizer_params}
         unknown = sorted(set(filter_params) - set(accepted))
@@ -139,6 +146,8 @@ class Algorithm:
                 f"{self.name}: unknown parameter(s) {', '.join(unknown)}; optimiser parameters: "
                 f"{', '.join(swept) or '(none)'}; filter parameters: {', '.join(accepted)}"
             )
+        if not self.particle_filter:
+            return self.filter_class(**filter_params)
         cls = self.optimizer_class
         if cls is not None:
             filter_params["optimizer"] = cls(**optimizer_params, seed=seed)
@@ -157,6 +166,10 @@ _ENTRIES: tuple[Algorithm, ...] = (
               minimize_only=("population",), cost=3.0),
     Algorithm("pso-fastslam2", "PSO-FastSLAM 2.0", "pso", aliases=("pso-fs2",), optimizer_name="PsoOptimizer",
               minimize_only=("swarm_size",), cost=4.0),
+    # The joint-Gaussian reference: one state whatever the particle count, so the studies
+    # that vary N (bench, tradeoff) leave it out of their defaults (names(particles=True)).
+    Algorithm("ekf-slam", "EKF-SLAM", "ekf", aliases=("ekfslam",), filter_name="EkfSlam", cost=0.1,
+              particle_filter=False),
 )
 
 
@@ -228,9 +241,10 @@ def label(name: str) -> str:
         return name
 
 
-def names() -> tuple[str, ...]:
-    """The canonical names, in registry order."""
-    return tuple(e.name for e in _ENTRIES)
+def names(particles: bool = False) -> tuple[str, ...]:
+    """The canonical names, in registry order; with ``particles``, the particle filters'
+    only (what a study over particle counts runs by default)."""
+    return tuple(e.name for e in _ENTRIES if e.particle_filter or not particles)
 
 
 def entries() -> tuple[Algorithm, ...]:

@@ -13,31 +13,40 @@ import sys
 import numpy as np
 
 from . import algorithms, metrics
+from ._core import __version__
+from ._progress import bar
 from .simulator import PRESETS, Simulator
 from .studies import bench, checks
 from .stats import mean_ci
 
-_SHOWN = (
-    "mean_localization_error",
-    "localization_error_variance",
-    "rmse_x",
-    "rmse_y",
-    "rmse_landmarks",
-    "neff_mean",
-    "nees_mean",
-    "n_landmarks_mapped",
-    "elapsed",
-)
+# The metrics `lsoslam run` prints, each with its unit ("" for a pure number).
+_SHOWN = {
+    "mean_localization_error": "m",
+    "localization_error_variance": "m^2",
+    "rmse_x": "m",
+    "rmse_y": "m",
+    "rmse_landmarks": "m",
+    "neff_mean": "",
+    "nees_mean": "",
+    "n_landmarks_mapped": "",
+    "elapsed": "s",
+}
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse's parser with a one-line usage error (argparse prints the usage first)."""
+    """argparse's parser with a one-line usage error (argparse prints the usage first), and
+    every option's default in ``--help``. Subcommand parsers are of this class too."""
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        kwargs.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def _run(args: argparse.Namespace) -> int:
+    checks.feature_management(args.association, args.feature_management)
     overrides = {} if args.loops is None else {"loops": args.loops}
     if args.clutter_rate:
         overrides["clutter_rate"] = args.clutter_rate
@@ -53,21 +62,33 @@ def _run(args: argparse.Namespace) -> int:
         Simulator(preset=args.preset, seed=seed, **overrides)
     checks.filters([args.algorithm], [args.particles], [seeds[0], seeds[-1]], **filter_kwargs)
     per_seed = []
-    for seed in seeds:
+    for seed in bar(seeds, desc=entry.label, unit="seed", enabled=not args.quiet):
         log = Simulator(preset=args.preset, seed=seed, **overrides).run()
         res = entry.make(args.particles, seed, **filter_kwargs).run(log)
         per_seed.append(metrics.evaluate(log, res))
-    print(f"{args.algorithm}, {args.particles} particles, preset {args.preset!r}, {len(log)} steps, seeds {args.seed}..{args.seed + args.seeds - 1}")
+    size = f"{args.particles} particles" if entry.particle_filter else "one Gaussian"
+    print(f"{entry.label} ({entry.name}), {size}, preset {args.preset!r}, {len(log)} steps, "
+          f"seeds {args.seed}..{args.seed + args.seeds - 1}")
     if args.seeds == 1:
-        for key in _SHOWN:
-            print(f"  {key:<28} {per_seed[0][key]:.4f}")
+        for key, unit in _SHOWN.items():
+            print(f"  {key:<28} {_number(key, per_seed[0][key])} {unit}".rstrip())
     else:
-        print(f"  {'metric':<28} {'mean':>9} {'95% CI +-':>10}   per seed")
-        for key in _SHOWN:
+        print(f"  {'metric':<28} {'mean':>9} {'95% CI +-':>10} {'unit':<4}  per seed")
+        for key, unit in _SHOWN.items():
             values = np.array([m[key] for m in per_seed])
             mean, half = mean_ci(values)
-            print(f"  {key:<28} {mean:>9.4f} {half:>10.4f}   " + " ".join(f"{v:.3f}" for v in values))
+            print(f"  {key:<28} {mean:>9.4f} {half:>10.4f} {unit:<4}  " + " ".join(f"{v:.3f}" for v in values))
     return 0
+
+
+def _number(key: str, value: float) -> str:
+    """A metric as ``lsoslam run`` prints it: the time in hundredths of a second, the map
+    size as a count, the rest with four decimals."""
+    if key == "elapsed":
+        return f"{value:.2f}"
+    if key == "n_landmarks_mapped":
+        return f"{value:.0f}"
+    return f"{value:.4f}"
 
 
 def _compare(args: argparse.Namespace) -> int:
@@ -144,23 +165,26 @@ def _iterations_dest(entry: algorithms.Algorithm) -> str:
     return f"{entry.short.replace('-', '_')}_iterations"
 
 
-def _names_help(default: str) -> str:
-    return f"any of {', '.join(algorithms.names())} or an alias (default {default})"
+def _names_help() -> str:
+    return f"any of {', '.join(algorithms.names())} or an alias (case, spaces, '-' and '_' ignored)"
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The ``lsoslam`` parser with every subcommand (the tests read its names from it)."""
     parser = _Parser(prog="lsoslam", description="Landmark SLAM with particle filters.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="simulate the paper's scenario and print a filter's errors")
-    run.add_argument("--algorithm", type=algorithms.cli_name, metavar="NAME", default="fastslam2", help=_names_help("fastslam2"))
-    run.add_argument("--particles", type=int, default=100)
-    run.add_argument("--preset", choices=PRESETS, default="paper")
+    run.add_argument("--algorithm", type=algorithms.cli_name, metavar="NAME", default="fastslam2", help=_names_help())
+    run.add_argument("--particles", type=int, default=100, help="particles (EKF-SLAM: ignored)")
+    run.add_argument("--preset", choices=PRESETS, default="paper", help="simulator preset")
     run.add_argument("--loops", type=int, default=None, help="override the preset's number of loops")
     run.add_argument("--seed", type=int, default=1, help="first seed (simulator and filter)")
     run.add_argument("--seeds", type=int, default=1, help="number of seeds; > 1 prints mean and 95%% CI")
     run.add_argument("--association", choices=("known", "ml"), default="known", help="data association")
-    run.add_argument("--feature-management", action="store_true", help="with --association ml")
+    run.add_argument("--feature-management", action="store_true", help="delete landmarks not seen when expected (needs --association ml)")
     run.add_argument("--clutter-rate", type=float, default=0.0, help="spurious detections per observation instant")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_run)
     b = sub.add_parser("bench", help="time full runs and print a table")
     bench.add_arguments(b)
@@ -168,30 +192,30 @@ def main(argv: list[str] | None = None) -> int:
     from .studies.experiments import ALGORITHMS
 
     c = sub.add_parser("compare", help="the paper's experiment: FastSLAM 2.0, GFA- and LSO-FastSLAM 2.0 over particle counts and runs")
-    c.add_argument("--particles", type=int, nargs="+", default=[20, 50, 80, 100])
+    c.add_argument("--particles", type=int, nargs="+", default=[20, 50, 80, 100], help="particle counts")
     c.add_argument("--runs", type=int, default=20, help="Monte Carlo runs per algorithm and particle count")
     c.add_argument("--algorithms", nargs="+", type=algorithms.cli_name, metavar="NAME", default=list(ALGORITHMS),
-                   help=_names_help("the paper's: " + " ".join(ALGORITHMS)))
-    c.add_argument("--workers", type=int, default=None, help="worker threads (default: all cores)")
-    c.add_argument("--out", default="runs/compare", help="output folder (default runs/compare)")
+                   help=_names_help() + "; default the paper's")
+    c.add_argument("--workers", type=int, default=None, help="worker threads (None: all cores)")
+    c.add_argument("--out", default="runs/compare", help="output folder")
     for e in _swarm_entries():
         c.add_argument(f"--{e.short}-iterations", dest=_iterations_dest(e), type=int, default=None,
-                       help=f"iterations of {e.label}'s swarm step (default: {e.optimizer_name}'s)")
-    c.add_argument("--preset", choices=PRESETS, default="paper")
+                       help=f"iterations of {e.label}'s swarm step (None: {e.optimizer_name}'s default)")
+    c.add_argument("--preset", choices=PRESETS, default="paper", help="simulator preset")
     c.add_argument("--seed", type=int, default=1, help="seed of the first run (run r uses seed + r)")
-    c.add_argument("--quiet", action="store_true", help="no progress line")
+    c.add_argument("--quiet", action="store_true", help="no progress bar")
     c.set_defaults(func=_compare)
     w = sub.add_parser("sweep", help="vary one swarm parameter; paired differences against FastSLAM 2.0")
     w.add_argument("--algorithm", type=algorithms.cli_name, metavar="NAME", default="lso-fastslam2",
-                   help="an algorithm with an optimiser: " + ", ".join(e.name for e in _swarm_entries()) + " (default lso-fastslam2)")
+                   help="an algorithm with an optimiser: " + ", ".join(e.name for e in _swarm_entries()) + ", or an alias")
     w.add_argument("--parameter", required=True, help="e.g. iterations, adult_fraction, step_fraction, variant")
-    w.add_argument("--values", nargs="+", required=True)
-    w.add_argument("--particles", type=int, nargs="+", default=[20, 100])
-    w.add_argument("--runs", type=int, default=20)
-    w.add_argument("--workers", type=int, default=None)
-    w.add_argument("--preset", choices=PRESETS, default="paper")
-    w.add_argument("--seed", type=int, default=1)
-    w.add_argument("--quiet", action="store_true", help="no progress line")
+    w.add_argument("--values", nargs="+", required=True, help="the values to run")
+    w.add_argument("--particles", type=int, nargs="+", default=[20, 100], help="particle counts")
+    w.add_argument("--runs", type=int, default=20, help="Monte Carlo runs per value and particle count")
+    w.add_argument("--workers", type=int, default=None, help="worker threads (None: all cores)")
+    w.add_argument("--preset", choices=PRESETS, default="paper", help="simulator preset")
+    w.add_argument("--seed", type=int, default=1, help="seed of the first run")
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.set_defaults(func=_sweep)
     from .studies import tradeoff
 
@@ -203,7 +227,13 @@ def main(argv: list[str] | None = None) -> int:
     d = sub.add_parser("dataset", help="run a filter on real data (MRCLAM, Victoria Park, Freiburg) and print its errors")
     dataset_runs.add_arguments(d)
     d.set_defaults(func=dataset_runs.run)
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the ``lsoslam`` command with ``argv`` (default ``sys.argv[1:]``); returns the exit
+    status."""
+    args = build_parser().parse_args(argv)
     try:
         return args.func(args)
     except ValueError as exc:

@@ -9,8 +9,9 @@ import numpy as np
 
 from . import _core
 from ._validate import as_array, as_float, as_observations
+from .filters import check_association
 from .log import Log
-from .result import RunResult
+from .result import RunResult, UpdateReport
 
 # Models assumed when the filter is stepped without a log: the paper preset's.
 _PAPER = _core.sim_config("paper", None)
@@ -111,10 +112,12 @@ class EkfSlam:
 
         ``neff`` and its companions are empty (there are no particles); ``stats`` holds the
         update totals (``n_updated``, ``n_new``, ``n_discarded``, ``n_skipped``) and the NIS
-        of every update (``nis``, ``nis_steps``).
+        of every update (``nis``, ``nis_steps``). Known association on a log without landmark
+        identities is refused (:func:`lsoslam.filters.check_association`).
         """
         if not isinstance(log, Log):
             raise ValueError(f"log: expected an lsoslam.Log, got {type(log).__name__}")
+        check_association(log, self.data_association)
         previous = self._models_in_force
         core = self._build(log)
         start = time.perf_counter()
@@ -153,8 +156,9 @@ class EkfSlam:
         self._core.predict(as_array(control, "control", (2,)), as_float(dt, "dt", low=0.0, low_open=True))
 
     def update(self, observations: Any) -> dict:
-        """Incorporate rows ``[range, bearing, landmark_id]``; returns the update's counts."""
-        return self._core.update(as_observations(observations))
+        """Incorporate rows ``[range, bearing, landmark_id]``; returns the update's counts (an
+        :class:`~lsoslam.result.UpdateReport`, a dict with a one-line repr)."""
+        return UpdateReport(self._core.update(as_observations(observations)))
 
     def set_state(self, state: Any, cov: Any, landmark_ids: Any) -> None:
         """Replace the joint belief: ``state (3 + 2L,)``, ``cov (3 + 2L, 3 + 2L)``, ids (L,)."""

@@ -1,4 +1,4 @@
-"""FastSLAM 1.0 and FastSLAM 2.0 with known data association."""
+"""FastSLAM 1.0 and FastSLAM 2.0, with known or maximum-likelihood data association."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from . import _core
 from ._validate import as_array, as_float, as_observations
 from .log import Log
 from .optimizer import SwarmOptimizer
-from .result import RunResult
+from .result import RunResult, UpdateReport
 
 #: The core's defaults of the filters' parameters (the sensor-dependent ones aside).
 _DEFAULTS = _core.filter_defaults("fastslam2")
@@ -166,7 +166,14 @@ class _ParticleFilter:
         the log. Observations with ``log.observation_times`` are applied at their own time:
         the filter predicts to it, updates, and predicts the rest of the step. The filter is reset first and holds the final state afterwards, so
         :meth:`predict` and :meth:`update` can continue from it. Runs in Rust without the
-        GIL, parallel over particles for large particle counts.
+        GIL, parallel over particles for large particle counts, as one call: there is no
+        progress bar (a study over many runs shows one; see :mod:`lsoslam.studies`).
+
+        Raises
+        ------
+        ValueError
+            With ``data_association="known"`` on a log whose observations carry no landmark
+            identity (:func:`check_association`).
 
         Parameters
         ----------
@@ -178,6 +185,7 @@ class _ParticleFilter:
         """
         if not isinstance(log, Log):
             raise ValueError(f"log: expected an lsoslam.Log, got {type(log).__name__}")
+        check_association(log, self.data_association)
         core = self._build(log)
         start = time.perf_counter()
         lags = None if log.observation_times is None else log.observation_lags()
@@ -237,15 +245,15 @@ class _ParticleFilter:
 
         Returns
         -------
-        dict
-            ``n_known``, ``n_new``, ``neff`` (None when weights did not change),
-            ``resampled``, ``degenerate``.
+        UpdateReport
+            A dict with a one-line repr: ``n_known``, ``n_new``, ``neff`` (None when weights
+            did not change), ``resampled``, ``degenerate``.
         """
         if type(observations) is np.ndarray and observations.dtype == np.float64 and observations.ndim == 2 and observations.shape[1] == 3:
             # Fast path: the core checks the shape, finiteness and ids and names the argument.
-            return self._core.update(observations)
+            return UpdateReport(self._core.update(observations))
         z = as_observations(observations)
-        return self._core.update(z)
+        return UpdateReport(self._core.update(z))
 
     # -- state ------------------------------------------------------------------------
 
@@ -307,9 +315,22 @@ class _ParticleFilter:
     def __repr__(self) -> str:
         return f"{type(self).__name__}(n_particles={self.n_particles}, seed={self.seed}, resampling={self.resampling!r})"
 
+    def __new__(cls, *args: Any, **kwargs: Any) -> Any:
+        # Unknown keywords are refused here, naming the public class (Python's own message
+        # would name the private base whose __init__ takes them), with the nearest valid name.
+        accepted = _keywords(cls)
+        unknown = [k for k in kwargs if k not in accepted]
+        if unknown:
+            import difflib
+
+            close = difflib.get_close_matches(unknown[0], sorted(accepted), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise TypeError(f"{cls.__name__}() got an unexpected keyword argument {unknown[0]!r}{hint}")
+        return super().__new__(cls)
+
 
 class FastSlam2(_ParticleFilter):
-    """FastSLAM 2.0 (Montemerlo et al. 2003) with known data association.
+    """FastSLAM 2.0 (Montemerlo et al. 2003), with known or maximum-likelihood data association.
 
     Between observations each particle predicts its pose mean and accumulates its pose
     covariance. At an observation, per particle: sequential EKF updates of the pose by the
@@ -406,7 +427,7 @@ class FastSlam2(_ParticleFilter):
 
 
 class FastSlam1(_ParticleFilter):
-    """FastSLAM 1.0 (Montemerlo et al. 2002) with known data association.
+    """FastSLAM 1.0 (Montemerlo et al. 2002), with known or maximum-likelihood data association.
 
     Each particle samples its own noisy control from the motion model at every step; at an
     observation its weight is the product of ``N(z - h(x, m); 0, Hf Pf Hf' + R)`` over the
@@ -425,3 +446,42 @@ class FastSlam1(_ParticleFilter):
 
 #: The filters by the name the command line and benchmarks use.
 FILTERS = {"fastslam2": FastSlam2, "fastslam1": FastSlam1}
+
+
+def check_association(log: Log, data_association: str) -> None:
+    """Refuse known association on a log whose ids are not landmark identities.
+
+    A reader of data without landmark identities (Victoria Park) says so in
+    ``log.metadata["data_association"]``, a string that starts with ``"unknown"``; its ids
+    then number the detections, so known association would make every detection a new
+    landmark (tens of thousands) without any error. Logs without that key (simulated, MRCLAM,
+    Freiburg) have true ids and pass.
+
+    Raises
+    ------
+    ValueError
+        With ``data_association="known"`` on such a log; the message names the fix.
+    """
+    said = log.metadata.get("data_association") if isinstance(log.metadata, dict) else None
+    if data_association == "known" and isinstance(said, str) and said.lower().startswith("unknown"):
+        raise ValueError(
+            f"data_association: this log's ids are not landmark identities (metadata: {said!r}); "
+            "expected data_association=\"ml\" (on the command line --association ml), got \"known\""
+        )
+
+
+def _keywords(cls: type) -> frozenset[str]:
+    """The keyword arguments a filter class's constructor takes, following ``**kwargs`` up
+    the MRO (FastSlam1 passes them on to its base)."""
+    import inspect
+
+    out: set[str] = set()
+    for klass in cls.__mro__:
+        init = klass.__dict__.get("__init__")
+        if init is None:
+            continue
+        params = inspect.signature(init).parameters.values()
+        out |= {p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "self"}
+        if not any(p.kind is p.VAR_KEYWORD for p in params):
+            break
+    return frozenset(out)

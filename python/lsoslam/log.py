@@ -189,6 +189,14 @@ class Log:
     def __len__(self) -> int:
         return int(self.dts.shape[0])
 
+    def __repr__(self) -> str:
+        # A summary, not the arrays (a REPL or a notebook shows it in two lines).
+        source = self.metadata.get("source", "simulated") if isinstance(self.metadata, dict) else "?"
+        span = float(self.times[-1] - self.times[0]) + float(self.dts[-1]) if len(self) else 0.0
+        return (f"Log({source!r}, steps={len(self)}, {span:.1f} s, observations={len(self.observations)}, "
+                f"landmarks={len(self.landmarks)}, motion_model={self.motion_model!r},\n"
+                f"    truth={'yes' if self.true_poses is not None else 'no'}, reference={None if self.reference is None else self.reference.get('name')!r})")
+
     @property
     def n_steps(self) -> int:
         """Number of control steps ``T``."""

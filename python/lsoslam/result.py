@@ -1,10 +1,14 @@
-"""`RunResult`: what a filter recorded over a whole log."""
+"""`RunResult`: what a filter recorded over a whole log; `UpdateReport`: what one update did."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from typing import Any
+
 import numpy as np
+
+__all__ = ["RunResult", "UpdateReport"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,3 +73,30 @@ class RunResult:
 
     def __len__(self) -> int:
         return int(self.estimates.shape[0])
+
+    def __repr__(self) -> str:
+        # A summary, not the arrays: a REPL shows it on one line.
+        return (f"RunResult({self.algorithm!r}, n_particles={self.n_particles}, seed={self.seed}, "
+                f"steps={len(self)}, landmarks={len(self.landmarks)}, updates={len(self.neff)}, "
+                f"data_association={self.data_association!r}, elapsed={self.elapsed:.3g} s)")
+
+
+class UpdateReport(dict):
+    """What one :meth:`FastSlam2.update` did: a dict with a one-line repr.
+
+    Keys (read as ``report["neff"]``, as any dict): ``n_known``, ``n_new``, ``neff`` (None
+    when the weights did not change), ``resampled``, ``degenerate``; EKF-SLAM's have its own
+    counts. The repr is one line, so a step loop typed at a REPL prints one short line per
+    update (assign it, ``_ = slam.update(z)``, to print nothing).
+    """
+
+    def __repr__(self) -> str:
+        return f"UpdateReport({', '.join(f'{k}={_short(v)}' for k, v in self.items())})"
+
+
+def _short(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, np.ndarray):
+        return f"<array {value.shape}>"
+    return repr(value)

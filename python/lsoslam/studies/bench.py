@@ -28,6 +28,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .. import algorithms as registry
+from .._progress import bar
 from ..filters import FastSlam2
 from ..simulator import Simulator
 from .report import machine
@@ -94,6 +95,7 @@ def run_benchmark(
     preset: str = "paper",
     rounds: int = 1,
     extra: Sequence[tuple[str, int, int]] = (),
+    progress: bool = True,
 ) -> list[dict]:
     """Time whole runs of the paper scenario; one row per (algorithm, N, threads).
 
@@ -132,6 +134,9 @@ def run_benchmark(
     extra : sequence of (algorithm, N, threads)
         Further configurations, timed in the same rounds (``lsoslam bench`` times the swarm
         filters at their own N this way), after the ones above.
+    progress : bool
+        A progress bar on stderr over the configurations timed (only when stderr is a
+        terminal). Default True.
 
     Returns
     -------
@@ -144,8 +149,10 @@ def run_benchmark(
     grid = [(registry.resolve(name), n, t) for name in algorithms for n in particles for t in threads]
     configs = list(dict.fromkeys([*grid, *((registry.resolve(a), n, t) for a, n, t in extra)]))
     outs: dict[tuple, dict] = {}
+    shown = bar(total=rounds * len(configs), desc="bench", unit="config", enabled=progress)
     for _ in range(rounds):
         for name, n, t in configs:
+            shown.set_postfix_str(f"{registry.label(name)} N={n} threads={t}")
             args = (name, n, t, loops, repeats, seed, max_seconds, preset)
             if isolate:
                 import multiprocessing as mp
@@ -160,6 +167,8 @@ def run_benchmark(
                                                   "steps": out["steps"], "estimates": out["estimates"]})
             kept["times"] += out["times"]
             kept["peak_rss_mib"] = max(kept["peak_rss_mib"], out["peak_rss_mib"])
+            shown.update(1)
+    shown.close()
     # Rows grouped by (algorithm, N) in first-timed order, by threads within a group; the
     # first row of a group (the fewest threads) is the reference of the group's speed-ups.
     group = {}
@@ -280,14 +289,15 @@ def map_size_benchmark(sizes: Sequence[int] = (35, 10000), n_particles: int = 10
 
 def format_table(rows: list[dict]) -> str:
     """The whole-run rows as an aligned text table."""
-    head = (f"{'algorithm':<10} {'particles':>9} {'threads':>7} {'steps':>6} {'median s':>9} {'best s':>8} "
+    # Rows keep the registry's short name (as the saved reports do); the table shows its label.
+    head = (f"{'algorithm':<16} {'particles':>9} {'threads':>7} {'steps':>6} {'median s':>9} {'best s':>8} "
             f"{'ns/particle-step':>17} {'peak RSS MiB':>13} {'speed-up':>9} {'same bits':>9}")
     lines = [head, "-" * len(head)]
     for r in rows:
         speed = "" if r["speedup"] is None else f"{r['speedup']:.2f}x"
         same = "" if r["identical"] is None else ("yes" if r["identical"] else "NO")
         lines.append(
-            f"{r['algorithm']:<10} {r['particles']:>9} {r['threads']:>7} {r['steps']:>6} {r['time_s']:>9.4f} "
+            f"{registry.label(r['algorithm']):<16} {r['particles']:>9} {r['threads']:>7} {r['steps']:>6} {r['time_s']:>9.4f} "
             f"{r['best_s']:>8.4f} {r['ns_per_particle_step']:>17.1f} {r['peak_rss_mib']:>13.1f} {speed:>9} {same:>9}"
         )
     return "\n".join(lines)
@@ -300,7 +310,7 @@ def format_ratios(rows: list[dict]) -> str:
     out = []
     for r in rows:
         if r["algorithm"] != ref and r["threads"] == 1 and r["particles"] in base:
-            out.append(f"{r['algorithm']} / {ref} at N={r['particles']}: {r['time_s'] / base[r['particles']]:.2f}x")
+            out.append(f"{registry.label(r['algorithm'])} / {registry.label(ref)} at N={r['particles']}: {r['time_s'] / base[r['particles']]:.2f}x")
     return "\n".join(out)
 
 
@@ -313,9 +323,9 @@ def main(argv: list[str] | None = None) -> int:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--particles", type=int, nargs="+", default=[100, 1000, 10000])
     # Default: every algorithm, the baseline of the ratios first.
-    default = [BASELINE, *(n for n in registry.names() if n != BASELINE)]
+    default = [BASELINE, *(n for n in registry.names(particles=True) if n != BASELINE)]
     parser.add_argument("--algorithms", nargs="+", type=registry.cli_name, metavar="NAME", default=default,
-                        help=f"any of {', '.join(registry.names())} or an alias (default all)")
+                        help=f"any of {', '.join(registry.names())} or an alias (default: the particle filters)")
     parser.add_argument("--swarm-particles", type=int, nargs="+", default=[100],
                         help="particle counts for the algorithms with an optimiser (default 100)")
     parser.add_argument("--loops", type=int, default=2)
@@ -329,6 +339,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-seconds", type=float, default=30.0, help="do not repeat a run longer than this")
     parser.add_argument("--map-sizes", type=int, nargs="+", default=[35, 10000])
     parser.add_argument("--skip-extras", action="store_true", help="whole runs only (no Python loop, no map size)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--in-process", action="store_true",
                         help="run every configuration in this process (faster to start; peak RSS less precise)")
 
@@ -358,7 +369,7 @@ def run(args: argparse.Namespace) -> int:
     plain = [a for a in args.algorithms if registry.get(a).optimizer_name is None]
     swarm = [a for a in args.algorithms if registry.get(a).optimizer_name is not None]
     iso = not args.in_process
-    common = dict(max_seconds=args.max_seconds, isolate=iso, preset=args.preset, rounds=args.rounds)
+    common = dict(max_seconds=args.max_seconds, isolate=iso, preset=args.preset, rounds=args.rounds, progress=not args.quiet)
     # The swarm filters and their FastSLAM 2.0 reference at the swarm's N, one thread, in the
     # same rounds as the rest.
     extra = [(name, n, 1) for name in [BASELINE, *swarm] for n in args.swarm_particles] if swarm else []

@@ -86,6 +86,13 @@ def at_least(value: int | float, option: str, minimum: int | float) -> None:
         raise ValueError(f"{option}: expected {kind} >= {minimum}, got {value!r}")
 
 
+def feature_management(association: str, enabled: bool) -> None:
+    """``--feature-management`` only with ``--association ml`` (with known association the
+    filters keep every landmark they are told of, so the option would do nothing)."""
+    if enabled and association != "ml":
+        raise ValueError(f"--feature-management: needs --association ml, got --association {association}")
+
+
 def filters(
     algorithms: Sequence[str],
     particles: Iterable[int],

@@ -27,22 +27,25 @@ import numpy as np
 
 from .. import algorithms as registry
 from .. import datasets, io, metrics
+from .._progress import bar
 from ..log import Log
 from ..stats import mean_ci
 from . import checks
 from .report import num, pm, text_table
 
 
-def run_dataset(log: Log, algorithm: str = "fastslam2", n_particles: int = 100, seeds: int = 1, first_seed: int = 1, **filter_kwargs: Any) -> list[dict]:
+def run_dataset(log: Log, algorithm: str = "fastslam2", n_particles: int = 100, seeds: int = 1, first_seed: int = 1, *,
+                progress: bool = True, **filter_kwargs: Any) -> list[dict]:
     """One row of figures per seed (see the module docstring), with the run's result.
 
     ``algorithm`` is any name :func:`lsoslam.algorithms.get` accepts; ``filter_kwargs`` go
     to :meth:`~lsoslam.algorithms.Algorithm.make` (filter arguments such as
-    ``data_association``, or optimiser parameters).
+    ``data_association``, or optimiser parameters). ``progress``: a bar on stderr over the
+    seeds (only when stderr is a terminal).
     """
     entry = registry.get(algorithm)
     rows = []
-    for seed in range(first_seed, first_seed + seeds):
+    for seed in bar(range(first_seed, first_seed + seeds), desc=f"{entry.name} seeds", unit="seed", enabled=progress):
         start = time.perf_counter()
         res = entry.make(n_particles, seed, **filter_kwargs).run(log)
         wall = time.perf_counter() - start
@@ -71,7 +74,7 @@ def run_dataset(log: Log, algorithm: str = "fastslam2", n_particles: int = 100, 
 def format_rows(rows: list[dict]) -> str:
     """Per-seed figures, and their mean and 95% interval when there are several seeds."""
     keys = [k for k in rows[0] if k not in ("seed", "result")]
-    lines = [f"  {'figure':<22} " + " ".join(f"{'seed ' + str(r['seed']):>10}" for r in rows) + ("   mean +- 95% CI" if len(rows) > 1 else "")]
+    lines = [f"  {'metric':<22} " + " ".join(f"{'seed ' + str(r['seed']):>10}" for r in rows) + ("   mean +- 95% CI" if len(rows) > 1 else "")]
     for k in keys:
         values = np.array([float(r[k]) for r in rows])
         line = f"  {k:<22} " + " ".join(f"{v:>10.3f}" for v in values)
@@ -92,13 +95,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         p = sub.add_parser(name, help=help_text)
         p.add_argument("path")
         p.add_argument("--algorithm", type=registry.cli_name, metavar="NAME", default="fastslam2",
-                       help=f"any of {', '.join(registry.names())} or an alias (default fastslam2)")
+                       help=f"any of {', '.join(registry.names())} or an alias")
         p.add_argument("--particles", type=int, default=100)
         p.add_argument("--seeds", type=int, default=1)
         p.add_argument("--seed", type=int, default=1, help="first seed")
         default_association = "ml" if name == "victoria-park" else "known"
         p.add_argument("--association", choices=("known", "ml"), default=default_association)
         p.add_argument("--feature-management", action="store_true", help="with --association ml: delete landmarks not seen when expected")
+        p.add_argument("--quiet", action="store_true", help="no progress bar")
         p.add_argument("--tum", help="write the first seed's trajectory to this TUM file (with --robot all: "
                                      "one file per robot-run, NAME_DatasetN_robotR.tum)")
         if name == "mrclam":
@@ -244,13 +248,15 @@ def format_summary(summaries: list[dict]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``lsoslam dataset``: check everything, load every log, run, print."""
-    kwargs: dict[str, Any] = {"data_association": args.association}
+    checks.feature_management(args.association, args.feature_management)
+    kwargs: dict[str, Any] = {"data_association": args.association, "progress": not args.quiet}
     if args.feature_management:
         kwargs["feature_management"] = True
     # Arguments and outputs first (no file touched), then every log (loading checks the
     # data), then the runs.
     checks.at_least(args.seeds, "--seeds", 1)
-    checks.filters([args.algorithm], [args.particles], [args.seed, args.seed + args.seeds - 1], **kwargs)
+    checks.filters([args.algorithm], [args.particles], [args.seed, args.seed + args.seeds - 1],
+                   **{k: v for k, v in kwargs.items() if k != "progress"})
     pairs = mrclam_runs(args.path, args.robot) if args.dataset == "mrclam" else []
     multi = args.dataset == "mrclam" and (args.robot == "all" or len(pairs) > 1)
     if args.tum and not multi:
@@ -272,7 +278,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"{args.dataset} {args.path}: {len(logs)} robot-runs; {setting}")
     summaries = []
-    for name, log in logs:
+    for name, log in bar(logs, desc="robot-runs", unit="log", enabled=not args.quiet):
         rows = run_dataset(log, args.algorithm, args.particles, args.seeds, args.seed, **kwargs)
         summaries.append(summary_row(name, log, rows))
         if args.tum:

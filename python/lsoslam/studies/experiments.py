@@ -19,7 +19,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +28,7 @@ import numpy as np
 
 from .. import algorithms as registry
 from .. import metrics
+from .._progress import bar
 from ..metrics import nees_band
 from ..simulator import Simulator
 from ..stats import mean_ci
@@ -312,7 +312,8 @@ class ExperimentResult:
 
     def format_tables(self) -> str:
         """All tables as aligned text, with the paper's numbers beside ours where it has them."""
-        parts = [f"{len(self.runs)} runs: {self.n_runs} per cell, preset {self.preset!r}, seeds "
+        refs = f" and {len(self.references)} reference runs" if self.references else ""
+        parts = [f"{len(self.runs)} filter runs{refs}: {self.n_runs} per cell, preset {self.preset!r}, seeds "
                  f"{self.first_seed}..{self.first_seed + self.n_runs - 1} (common random numbers); "
                  f"'+-' is the 95% CI half-width over runs"]
         parts.append(text_table(
@@ -458,7 +459,8 @@ def run_experiment(
         optimiser's parameters (e.g. ``{"lso": {"iterations": 5}}``) or filter arguments;
         ``seed`` is set per run. The rest keep their defaults.
     progress : bool
-        Print ``done/total runs`` to stderr.
+        A progress bar on stderr over the filter and reference runs (only when stderr is a
+        terminal). Default True.
     references : sequence of str
         Among ``"pcrb"``, ``"ekf-slam"``, ``"smoother"``: run on each run's log beside the
         algorithms (once per run, not per N). Default all; ``()`` for none.
@@ -510,17 +512,15 @@ def run_experiment(
     try:
         futures = [(i, executor.submit(run_task, *tasks[i])) for i in order]
         reference_futures = [executor.submit(run_reference, *t) for t in reference_tasks]
-        for done, (i, fut) in enumerate(futures, 1):
-            outputs[i] = fut.result()
-            if progress:
-                print(f"\r  {done}/{total} runs", end="", file=sys.stderr, flush=True)
-        reference_outputs = []
-        for done, fut in enumerate(reference_futures, len(tasks) + 1):
-            reference_outputs.append(fut.result())
-            if progress:
-                print(f"\r  {done}/{total} runs", end="", file=sys.stderr, flush=True)
-        if progress:
-            print(file=sys.stderr, flush=True)
+        # One bar over filter and reference runs alike: the summary counts both the same way.
+        with bar(total=total, desc="compare", unit="run", enabled=progress) as shown:
+            for i, fut in futures:
+                outputs[i] = fut.result()
+                shown.update(1)
+            reference_outputs = []
+            for fut in reference_futures:
+                reference_outputs.append(fut.result())
+                shown.update(1)
     finally:
         if own:
             executor.shutdown(wait=True, cancel_futures=True)

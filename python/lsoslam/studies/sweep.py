@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from .. import algorithms as registry
+from .._progress import bar
 from .experiments import ExperimentResult, run_experiment
 from .report import label, pm, text_table
 
@@ -77,11 +78,16 @@ def run_sweep(
     for value in values:
         registry.check_params({algorithm: {**(base_kwargs or {}), parameter: value}})
     common = dict(particles=particles, runs=runs, preset=preset, first_seed=first_seed, workers=workers, executor=executor, progress=progress)
+    # An outer bar over the settings (the baseline, then each value), each experiment's own
+    # bar beneath it.
+    settings = bar(total=1 + len(values), desc=f"sweep {parameter}", unit="setting", enabled=progress)
     baseline = run_experiment(algorithms=("fastslam2",), **common)
+    settings.update(1)
     rows = []
     for value in values:
         kwargs = {**(base_kwargs or {}), parameter: value}
         swept = run_experiment(algorithms=(algorithm,), params={algorithm: kwargs}, **common)
+        settings.update(1)
         merged = ExperimentResult(runs=baseline.runs + swept.runs, particles=baseline.particles, algorithms=("fastslam2", algorithm))
         diffs = {d["particles"]: d for d in merged.paired_differences()}
         for n in merged.particles:
@@ -95,6 +101,7 @@ def run_sweep(
                 "difference_vs_fastslam2": d["mean_difference"], "difference_ci95": d["ci95"],
                 "significant": d["significant"], "neff_mean": neff, "time_s": statistics.median(times),
             })
+    settings.close()
     return rows
 
 

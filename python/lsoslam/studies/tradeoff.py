@@ -23,7 +23,6 @@ import json
 import math
 import os
 import statistics
-import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -34,6 +33,7 @@ import numpy as np
 
 from .. import algorithms as registry
 from .. import metrics
+from .._progress import bar
 from ..simulator import Simulator
 from ..stats import mean_ci
 from .checks import filters as check_filters
@@ -343,14 +343,14 @@ def run_tradeoff(
     first_seed: int = 1,
     max_seconds: float = 60.0,
     params: Mapping[str, dict] | None = None,
-    progress: Callable[[dict], None] | None = None,
+    progress: bool | Callable[[dict], None] = True,
 ) -> TradeoffResult:
     """Run every algorithm at every particle count on every seed's log and time the filter.
 
     Parameters
     ----------
     algorithms : sequence of str, optional
-        Names or aliases of :mod:`lsoslam.algorithms`, distinct; default every algorithm
+        Names or aliases of :mod:`lsoslam.algorithms`, distinct; default every particle filter
         of the registry.
     particles : sequence of int
         Particle counts, distinct, >= 1; run in ascending order.
@@ -367,8 +367,10 @@ def run_tradeoff(
     params : mapping, optional
         Algorithm -> optimiser parameters (see :func:`make_filter`); the rest keep their
         defaults.
-    progress : callable, optional
-        Called with each run's row (as in :attr:`TradeoffResult.runs`) when it finishes.
+    progress : bool or callable
+        True (default): a progress bar on stderr over the runs, showing the last run's time
+        and error (only when stderr is a terminal); False: none; a callable: called with
+        each run's row (as in :attr:`TradeoffResult.runs`) when it finishes, and no bar.
 
     Returns
     -------
@@ -382,6 +384,9 @@ def run_tradeoff(
 
     runs: list[dict] = []
     skipped: dict[str, list[int]] = {a: [] for a in algorithms}
+    # The total assumes no count is skipped; a skipped count leaves the bar short of it.
+    shown = bar(total=len(algorithms) * len(particles) * len(seed_list), desc="tradeoff", unit="run",
+                enabled=progress is True)
     for alg in algorithms:
         too_slow = False
         for n in particles:
@@ -396,9 +401,12 @@ def run_tradeoff(
                 row = {"algorithm": alg, "particles": n, "seed": s, "time_s": elapsed,
                        "mean_localization_error": metrics.evaluate(logs[s], res)["mean_localization_error"]}
                 runs.append(row)
-                if progress is not None:
+                if callable(progress):
                     progress(row)
+                shown.set_postfix_str(f"{label(alg)} N={n} seed {s}: {elapsed:.3g} s, error {row['mean_localization_error']:.3f} m", refresh=False)
+                shown.update(1)
                 too_slow = too_slow or elapsed > max_seconds
+    shown.close()
     settings = {"preset": "paper", "loops": int(loops), "steps": len(logs[seed_list[0]]), "threads": 1,
                 "max_seconds": float(max_seconds), "params": {a: {**registry.get(a).parameters, **params.get(a, {})} for a in algorithms},
                 "machine": machine()}
@@ -412,7 +420,7 @@ def _check_arguments(algorithms: Sequence[str] | None, particles: Sequence[int],
                      max_seconds: float, params: Mapping[str, dict] | None) -> tuple[tuple, tuple, dict]:
     """:func:`run_tradeoff`'s arguments checked (before minutes of runs): the canonical
     algorithms, the sorted particle counts and the checked parameters."""
-    algorithms = tuple(registry.resolve(a) for a in (registry.names() if algorithms is None else algorithms))
+    algorithms = tuple(registry.resolve(a) for a in (registry.names(particles=True) if algorithms is None else algorithms))
     if not algorithms or len(set(algorithms)) != len(algorithms):
         raise ValueError(f"algorithms: expected distinct names, got {algorithms}")
     particles = tuple(sorted(int(n) for n in particles))
@@ -456,8 +464,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     ----------
     parser : argparse.ArgumentParser
     """
-    parser.add_argument("--algorithms", nargs="+", type=registry.cli_name, metavar="NAME", default=list(registry.names()),
-                        help=f"any of {', '.join(registry.names())} or an alias (default all)")
+    parser.add_argument("--algorithms", nargs="+", type=registry.cli_name, metavar="NAME", default=list(registry.names(particles=True)),
+                        help=f"any of {', '.join(registry.names())} or an alias (default: the particle filters)")
     parser.add_argument("--particles", type=int, nargs="+", default=list(DEFAULT_PARTICLES))
     parser.add_argument("--seeds", type=int, default=5, help="number of seeds (simulated logs) per cell")
     parser.add_argument("--seed", type=int, default=1, help="first seed")
@@ -466,7 +474,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="runs/tradeoff", help="output folder (default runs/tradeoff)")
     parser.add_argument("--max-seconds", type=float, default=60.0,
                         help="skip an algorithm's larger N once one of its runs takes longer (s; default 60)")
-    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -487,12 +495,8 @@ def run(args: argparse.Namespace) -> int:
     _check_arguments(args.algorithms, args.particles, args.seeds, args.loops, args.seed, args.max_seconds, None)
     output_folder(args.out)
 
-    def report(row: dict) -> None:
-        print(f"  {row['algorithm']} N={row['particles']} seed {row['seed']}: {row['time_s']:.3g} s, "
-              f"error {row['mean_localization_error']:.3f} m", file=sys.stderr, flush=True)
-
     res = run_tradeoff(args.algorithms, args.particles, args.seeds, loops=args.loops, first_seed=args.seed,
-                       max_seconds=args.max_seconds, progress=None if args.quiet else report)
+                       max_seconds=args.max_seconds, progress=not args.quiet)
     print(f"machine: {res.settings['machine']}")
     print(res.format_tables(budgets))
     paths = res.save(args.out, budgets)

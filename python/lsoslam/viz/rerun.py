@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 import uuid
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -78,6 +79,7 @@ def _require() -> None:
 
 __all__ = [
     "ENTITIES",
+    "FilterRecording",
     "blueprint",
     "log_filter",
     "log_run",
@@ -469,11 +471,12 @@ def log_filter(
 
     Returns
     -------
-    dict
+    FilterRecording
         What the run recorded, as :class:`~lsoslam.RunResult` names it: ``estimates``
         (T, 3), ``neff`` (U,), ``neff_steps`` (U,), ``landmarks`` (L, 2),
         ``landmark_covariances`` (L, 2, 2), ``landmark_ids`` (L,), plus ``recording`` (the
-        stream) and ``particle_steps`` (the steps the particle cloud was logged at).
+        stream) and ``particle_steps`` (the steps the particle cloud was logged at); as
+        attributes or keys (``out["neff"]``), with a one-line repr.
     """
     _require()
     if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
@@ -525,13 +528,39 @@ def log_filter(
 
     rec.log(ESTIMATED_TRAJECTORY, rr.LineStrips2D([_to_view(estimates)], colors=[_COLOURS["estimate"]], radii=[0.12]), static=True)
     _close(rec, path)
-    return {
-        "estimates": estimates,
-        "neff": np.asarray(neff, dtype=float),
-        "neff_steps": np.asarray(neff_steps, dtype=np.int64),
-        "landmarks": np.asarray(slam.landmarks, dtype=float).reshape(-1, 2),
-        "landmark_covariances": np.asarray(slam.landmark_covariances, dtype=float).reshape(-1, 2, 2),
-        "landmark_ids": np.asarray(slam.landmark_ids, dtype=np.int64),
-        "recording": rec,
-        "particle_steps": np.asarray(particle_steps, dtype=np.int64),
-    }
+    return FilterRecording(
+        estimates=estimates,
+        neff=np.asarray(neff, dtype=float),
+        neff_steps=np.asarray(neff_steps, dtype=np.int64),
+        landmarks=np.asarray(slam.landmarks, dtype=float).reshape(-1, 2),
+        landmark_covariances=np.asarray(slam.landmark_covariances, dtype=float).reshape(-1, 2, 2),
+        landmark_ids=np.asarray(slam.landmark_ids, dtype=np.int64),
+        recording=rec,
+        particle_steps=np.asarray(particle_steps, dtype=np.int64),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class FilterRecording:
+    """What :func:`log_filter` recorded (see there); fields read as attributes or keys."""
+
+    estimates: np.ndarray
+    neff: np.ndarray
+    neff_steps: np.ndarray
+    landmarks: np.ndarray
+    landmark_covariances: np.ndarray
+    landmark_ids: np.ndarray
+    recording: Any
+    particle_steps: np.ndarray
+
+    def __getitem__(self, key: str) -> Any:
+        if key not in self.keys():
+            raise KeyError(key)
+        return getattr(self, key)
+
+    def keys(self) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(self))
+
+    def __repr__(self) -> str:
+        return (f"FilterRecording(steps={len(self.estimates)}, updates={len(self.neff)}, landmarks={len(self.landmarks)}, "
+                f"particle clouds={len(self.particle_steps)})")
