@@ -1,7 +1,8 @@
 """Every ```python block of README.md and docs/*.md runs as written.
 
-The blocks of one file run in order in one namespace, in a fresh temporary working directory,
-so a snippet may use what an earlier snippet of the same file defined but nothing else. Blocks
+The blocks of one file run in order in one namespace, in a fresh interpreter and a fresh
+temporary working directory, so a snippet may use what an earlier snippet of the same file
+defined but nothing else, not even a module another page imported. Blocks
 that show output or are not meant to run are fenced as something else (``text``, ``bash``,
 ``pycon``, ``rust``). A file whose snippets read the shared real data names it through
 ``LSOSLAM_DATA``; it is skipped when that folder is absent, as is a file that records with
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import os
 import re
+import subprocess
 import sys
 import traceback
 from pathlib import Path
@@ -106,26 +108,48 @@ def test_readme_is_one_screen():
 RUNNABLE = [p for p in PAGES if python_blocks(p)]
 
 
+def run_page(path: Path) -> None:
+    """Execute the python blocks of ``path`` in order in one namespace (the current working
+    directory is the caller's); a failing block exits with its traceback and status 1."""
+    namespace: dict = {"__name__": f"docs:{path.name}"}
+    for line, src in python_blocks(path):
+        # Padding keeps the file's own line numbers in a traceback.
+        code = compile("\n" * (line - 1) + src, str(path), "exec")
+        try:
+            exec(code, namespace)
+        except Exception:
+            sys.stderr.write(f"{path.name}, the block starting at line {line}:\n{traceback.format_exc()}")
+            raise SystemExit(1) from None
+
+
 @pytest.mark.parametrize("path", RUNNABLE, ids=[p.name for p in RUNNABLE])
-def test_snippets_run(path, tmp_path, monkeypatch):
+def test_snippets_run(path, tmp_path):
+    # Each page in a fresh interpreter, as a reader would run it: nothing an earlier page
+    # imported or defined (a loaded submodule, a variable) can make a later page pass.
     blocks = python_blocks(path)
+    env = {**os.environ, "MPLBACKEND": "Agg"}
     if any("LSOSLAM_DATA" in src for _, src in blocks):
         if not DATA.is_dir():
             pytest.skip(f"{path.name} reads the shared data, not found at {DATA} (set LSOSLAM_DATA)")
-        monkeypatch.setenv("LSOSLAM_DATA", str(DATA))
+        env["LSOSLAM_DATA"] = str(DATA)
     if any("from lsoslam.viz import rerun" in src for _, src in blocks):
         pytest.importorskip("rerun", reason="the rerun snippets need the viz extra")
-    monkeypatch.setenv("MPLBACKEND", "Agg")
-    monkeypatch.chdir(tmp_path)
-    namespace: dict = {"__name__": f"docs:{path.name}"}
-    try:
-        for line, src in blocks:
-            # Padding keeps the file's own line numbers in a traceback.
-            code = compile("\n" * (line - 1) + src, str(path), "exec")
-            try:
-                exec(code, namespace)
-            except Exception:
-                pytest.fail(f"{path.name}, the block starting at line {line}:\n{traceback.format_exc()}", pytrace=False)
-    finally:
-        if "matplotlib.pyplot" in sys.modules:
-            sys.modules["matplotlib.pyplot"].close("all")
+    done = subprocess.run([sys.executable, __file__, str(path)], cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=1800)
+    if done.returncode != 0:
+        pytest.fail(done.stderr[-6000:], pytrace=False)
+
+
+def test_a_page_does_not_see_what_another_defined(tmp_path):
+    (tmp_path / "a.md").write_text("```python\nimport lsoslam.smoother\nshared = 1\n```\n")
+    (tmp_path / "b.md").write_text("```python\nprint(shared)\n```\n")
+    (tmp_path / "c.md").write_text("```python\nimport lsoslam\nlsoslam.smoother.smooth\n```\n")
+    runs = [subprocess.run([sys.executable, __file__, str(tmp_path / n)], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+            for n in ("a.md", "b.md", "c.md")]
+    assert [r.returncode for r in runs] == [0, 1, 0], [r.stderr for r in runs]
+    assert "NameError" in runs[1].stderr and "b.md, the block starting at line 2" in runs[1].stderr
+
+
+if __name__ == "__main__":
+    # `python tests/test_docs.py PAGE`: what test_snippets_run runs in a fresh interpreter.
+    run_page(Path(sys.argv[1]))
