@@ -247,3 +247,21 @@ def test_no_notebook_writes_a_recording_into_the_tree():
     for path in sorted((ROOT / "notebooks").glob("*.ipynb")):
         source = "".join("".join(c["source"]) for c in json.loads(path.read_text())["cells"] if c["cell_type"] == "code")
         assert not re.search(r"""path\s*=\s*["'][^"'/]*\.rrd""", source), path.name
+
+
+# -- 6: the printed tables -------------------------------------------------------------------
+
+
+def test_the_dataset_table_heads_its_first_column():
+    from lsoslam.studies.dataset_runs import format_rows
+
+    rows = [{"seed": 1, "time_s": 0.5, "landmarks_mapped": 3, "result": None}, {"seed": 2, "time_s": 0.7, "landmarks_mapped": 4, "result": None}]
+    header = format_rows(rows).splitlines()[0].split()
+    assert header[:3] == ["metric", "seed", "1"]
+
+
+def test_compare_counts_runs_as_its_bar_does():
+    from lsoslam.studies.experiments import run_experiment
+
+    res = run_experiment(particles=(5,), runs=2, algorithms=("fastslam2",), references=("pcrb",), progress=False)
+    assert res.format_tables().startswith("2 filter runs and 2 reference runs: 2 per cell")

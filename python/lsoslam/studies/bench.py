@@ -383,11 +383,11 @@ def run(args: argparse.Namespace) -> int:
         print(ratios)
     if not args.skip_extras:
         loop = python_loop_benchmark(repeats=args.repeats)
-        print(f"\nPython step loop, fastslam2, {loop['particles']} particles, {loop['steps']} steps: "
+        print(f"\nPython step loop, {registry.label(BASELINE)}, {loop['particles']} particles, {loop['steps']} steps: "
               f"{loop['python_s']:.4f} s stepped from Python, {loop['rust_s']:.4f} s run() "
               f"({loop['ratio']:.2f}x; same estimate: {'yes' if loop['identical'] else 'NO'})")
         maps = map_size_benchmark(args.map_sizes)
-        print("\nobservation update against a map of M landmarks (fastslam2, 100 particles, resampling every update):")
+        print(f"\nobservation update against a map of M landmarks ({registry.label(BASELINE)}, 100 particles, resampling every update):")
         for m in maps:
             print(f"  M = {m['landmarks']:>6}: {m['us_per_update']:8.1f} us per update ({m['ratio']:.2f}x)")
     return 0

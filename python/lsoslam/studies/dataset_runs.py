@@ -265,7 +265,7 @@ def run(args: argparse.Namespace) -> int:
         for folder, r in pairs:
             checks.output_file(_tum_path(args.tum, _run_name(folder, r)), "--tum")
     logs = _load(args, pairs)
-    setting = (f"{args.algorithm}, {args.particles} particles, association {args.association}"
+    setting = (f"{registry.label(args.algorithm)}, {args.particles} particles, association {args.association}"
                f"{', feature management' if args.feature_management else ''}")
     if not multi:
         (_, log), = logs
