@@ -169,12 +169,6 @@ class _ParticleFilter:
         GIL, parallel over particles for large particle counts, as one call: there is no
         progress bar (a study over many runs shows one; see :mod:`lsoslam.studies`).
 
-        Raises
-        ------
-        ValueError
-            With ``data_association="known"`` on a log whose observations carry no landmark
-            identity (:func:`check_association`).
-
         Parameters
         ----------
         log : Log
@@ -182,6 +176,12 @@ class _ParticleFilter:
         Returns
         -------
         RunResult
+
+        Raises
+        ------
+        ValueError
+            With ``data_association="known"`` on a log whose observations carry no landmark
+            identity (:func:`check_association`).
         """
         if not isinstance(log, Log):
             raise ValueError(f"log: expected an lsoslam.Log, got {type(log).__name__}")
