@@ -33,12 +33,22 @@ _SHOWN = {
 }
 
 
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
+    """argparse's defaults-in-help formatter, without the uninformative ones: a flag's
+    ``False`` and an unset ``None`` (whose help says what applies instead)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        if action.default is None or isinstance(action, (argparse._StoreTrueAction, argparse._StoreFalseAction)):
+            return action.help or ""
+        return super()._get_help_string(action) or ""
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse's parser with a one-line usage error (argparse prints the usage first), and
     every option's default in ``--help``. Subcommand parsers are of this class too."""
 
     def __init__(self, *args: object, **kwargs: object) -> None:
-        kwargs.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        kwargs.setdefault("formatter_class", _Formatter)
         super().__init__(*args, **kwargs)  # type: ignore[arg-type]
 
     def error(self, message: str) -> None:  # type: ignore[override]

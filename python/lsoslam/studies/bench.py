@@ -321,23 +321,23 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--particles", type=int, nargs="+", default=[100, 1000, 10000])
+    parser.add_argument("--particles", type=int, nargs="+", default=[100, 1000, 10000], help="particle counts of the plain filters")
     # Default: every algorithm, the baseline of the ratios first.
     default = [BASELINE, *(n for n in registry.names(particles=True) if n != BASELINE)]
     parser.add_argument("--algorithms", nargs="+", type=registry.cli_name, metavar="NAME", default=default,
-                        help=f"any of {', '.join(registry.names())} or an alias (default: the particle filters)")
+                        help=f"any of {', '.join(registry.names())} or an alias")
     parser.add_argument("--swarm-particles", type=int, nargs="+", default=[100],
-                        help="particle counts for the algorithms with an optimiser (default 100)")
-    parser.add_argument("--loops", type=int, default=2)
+                        help="particle counts for the algorithms with an optimiser")
+    parser.add_argument("--loops", type=int, default=2, help="loops of the webmap per run")
     parser.add_argument("--preset", choices=["paper", "bailey"], default="paper",
                         help="simulator preset; 'bailey' is the configuration of benchmarks/thirdparty")
-    parser.add_argument("--repeats", type=int, default=3, help="runs of a configuration in a row (default 3)")
+    parser.add_argument("--repeats", type=int, default=3, help="runs of a configuration in a row")
     parser.add_argument("--rounds", type=int, default=1,
                         help="run the whole set of configurations this many times, interleaved; each row "
-                             "reports the median of all its runs (default 1)")
-    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+                             "reports the median of all its runs")
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="thread counts")
     parser.add_argument("--max-seconds", type=float, default=30.0, help="do not repeat a run longer than this")
-    parser.add_argument("--map-sizes", type=int, nargs="+", default=[35, 10000])
+    parser.add_argument("--map-sizes", type=int, nargs="+", default=[35, 10000], help="landmark counts of the map-size case")
     parser.add_argument("--skip-extras", action="store_true", help="whole runs only (no Python loop, no map size)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--in-process", action="store_true",

@@ -93,14 +93,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         ("freiburg", "Freiburg robot-mapping course: the folder with sensor_data.dat and world.dat"),
     ]:
         p = sub.add_parser(name, help=help_text)
-        p.add_argument("path")
+        p.add_argument("path", help="the data folder")
         p.add_argument("--algorithm", type=registry.cli_name, metavar="NAME", default="fastslam2",
                        help=f"any of {', '.join(registry.names())} or an alias")
-        p.add_argument("--particles", type=int, default=100)
-        p.add_argument("--seeds", type=int, default=1)
+        p.add_argument("--particles", type=int, default=100, help="particles (EKF-SLAM: ignored)")
+        p.add_argument("--seeds", type=int, default=1, help="number of seeds")
         p.add_argument("--seed", type=int, default=1, help="first seed")
         default_association = "ml" if name == "victoria-park" else "known"
-        p.add_argument("--association", choices=("known", "ml"), default=default_association)
+        p.add_argument("--association", choices=("known", "ml"), default=default_association, help="data association")
         p.add_argument("--feature-management", action="store_true", help="with --association ml: delete landmarks not seen when expected")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
         p.add_argument("--tum", help="write the first seed's trajectory to this TUM file (with --robot all: "
@@ -108,7 +108,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         if name == "mrclam":
             p.add_argument("--robot", type=_robot, default=1,
                            help="robot number, or 'all' for every robot of the folder; with a folder of MRCLAM_DatasetN "
-                                "folders, that robot of each (default 1)")
+                                "folders, that robot of each")
             p.add_argument("--start", type=float, default=None, help="seconds after the first odometry row")
             p.add_argument("--duration", type=float, default=None, help="seconds")
         if name == "victoria-park":

@@ -465,15 +465,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser : argparse.ArgumentParser
     """
     parser.add_argument("--algorithms", nargs="+", type=registry.cli_name, metavar="NAME", default=list(registry.names(particles=True)),
-                        help=f"any of {', '.join(registry.names())} or an alias (default: the particle filters)")
-    parser.add_argument("--particles", type=int, nargs="+", default=list(DEFAULT_PARTICLES))
+                        help=f"any of {', '.join(registry.names())} or an alias")
+    parser.add_argument("--particles", type=int, nargs="+", default=list(DEFAULT_PARTICLES), help="particle counts")
     parser.add_argument("--seeds", type=int, default=5, help="number of seeds (simulated logs) per cell")
     parser.add_argument("--seed", type=int, default=1, help="first seed")
     parser.add_argument("--loops", type=int, default=1, help="loops of the webmap per run")
     parser.add_argument("--budgets", type=float, nargs="+", default=list(DEFAULT_BUDGETS), help="time budgets per run (s)")
-    parser.add_argument("--out", default="runs/tradeoff", help="output folder (default runs/tradeoff)")
+    parser.add_argument("--out", default="runs/tradeoff", help="output folder")
     parser.add_argument("--max-seconds", type=float, default=60.0,
-                        help="skip an algorithm's larger N once one of its runs takes longer (s; default 60)")
+                        help="skip an algorithm's larger N once one of its runs takes longer (s)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
