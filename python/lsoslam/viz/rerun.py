@@ -26,17 +26,21 @@ from __future__ import annotations
 
 import math
 import uuid
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 
-try:
-    import rerun as rr
-    import rerun.blueprint as rrb
-except ImportError:  # pragma: no cover - exercised only without the extra
-    raise ImportError("lsoslam.viz.rerun needs rerun-sdk: pip install 'lsoslam[viz]'") from None
+from .. import metrics as _metrics
+from .._core import wrap_angles
 
 SUPPORTED_RERUN = ((0, 41), (0, 42))
+
+# rerun-sdk is imported on first use (`_require`), not at import: `from lsoslam.viz import
+# plot, rerun` works on a plain install, and the error names the extra only when a
+# function of this module is called. Until then `rr` and `rrb` are None.
+rr: Any = None
+rrb: Any = None
 
 
 def _check_version(version: str) -> None:
@@ -52,13 +56,30 @@ def _check_version(version: str) -> None:
         )
 
 
-_check_version(getattr(rr, "__version__", "unknown"))
+def _require() -> None:
+    """Import rerun-sdk into ``rr`` / ``rrb`` once, checking its version.
 
-from .._core import wrap_angles  # noqa: E402
-from .. import metrics as _metrics  # noqa: E402
+    Raises
+    ------
+    ImportError
+        Without rerun-sdk, or with an unsupported version; the message names the extra.
+    """
+    global rr, rrb
+    if rr is not None:
+        return
+    try:
+        import rerun as sdk
+        import rerun.blueprint as sdk_blueprint
+    except ImportError:
+        raise ImportError("lsoslam.viz.rerun needs rerun-sdk: pip install 'lsoslam[viz]'") from None
+    _check_version(getattr(sdk, "__version__", "unknown"))
+    rr, rrb = sdk, sdk_blueprint
+
+
 
 __all__ = [
     "ENTITIES",
+    "FilterRecording",
     "blueprint",
     "log_filter",
     "log_run",
@@ -245,6 +266,7 @@ def blueprint() -> rrb.Blueprint:
         of ``metrics/neff``, ``metrics/position_error``, ``metrics/heading_error``,
         ``metrics/nees`` and ``swarm/**``; the time panel follows the ``step`` timeline.
     """
+    _require()
     series = [
         rrb.TimeSeriesView(origin=NEFF, name="Neff"),
         rrb.TimeSeriesView(origin=POSITION_ERROR, name="position error (m)"),
@@ -318,6 +340,7 @@ def log_run(
     ValueError
         If ``result`` is not a run of ``log``, or both ``recording`` and ``path`` are given.
     """
+    _require()
     errors = _metrics.position_errors(log, result)  # also checks the pair
     rec = _open(recording, path, application_id, blueprint)
 
@@ -448,12 +471,14 @@ def log_filter(
 
     Returns
     -------
-    dict
+    FilterRecording
         What the run recorded, as :class:`~lsoslam.RunResult` names it: ``estimates``
         (T, 3), ``neff`` (U,), ``neff_steps`` (U,), ``landmarks`` (L, 2),
         ``landmark_covariances`` (L, 2, 2), ``landmark_ids`` (L,), plus ``recording`` (the
-        stream) and ``particle_steps`` (the steps the particle cloud was logged at).
+        stream) and ``particle_steps`` (the steps the particle cloud was logged at); as
+        attributes or keys (``out["neff"]``), with a one-line repr.
     """
+    _require()
     if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
         raise ValueError(f"every: expected an integer >= 1, got {every!r}")
     every = int(every)
@@ -503,13 +528,39 @@ def log_filter(
 
     rec.log(ESTIMATED_TRAJECTORY, rr.LineStrips2D([_to_view(estimates)], colors=[_COLOURS["estimate"]], radii=[0.12]), static=True)
     _close(rec, path)
-    return {
-        "estimates": estimates,
-        "neff": np.asarray(neff, dtype=float),
-        "neff_steps": np.asarray(neff_steps, dtype=np.int64),
-        "landmarks": np.asarray(slam.landmarks, dtype=float).reshape(-1, 2),
-        "landmark_covariances": np.asarray(slam.landmark_covariances, dtype=float).reshape(-1, 2, 2),
-        "landmark_ids": np.asarray(slam.landmark_ids, dtype=np.int64),
-        "recording": rec,
-        "particle_steps": np.asarray(particle_steps, dtype=np.int64),
-    }
+    return FilterRecording(
+        estimates=estimates,
+        neff=np.asarray(neff, dtype=float),
+        neff_steps=np.asarray(neff_steps, dtype=np.int64),
+        landmarks=np.asarray(slam.landmarks, dtype=float).reshape(-1, 2),
+        landmark_covariances=np.asarray(slam.landmark_covariances, dtype=float).reshape(-1, 2, 2),
+        landmark_ids=np.asarray(slam.landmark_ids, dtype=np.int64),
+        recording=rec,
+        particle_steps=np.asarray(particle_steps, dtype=np.int64),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class FilterRecording:
+    """What :func:`log_filter` recorded (see there); fields read as attributes or keys."""
+
+    estimates: np.ndarray
+    neff: np.ndarray
+    neff_steps: np.ndarray
+    landmarks: np.ndarray
+    landmark_covariances: np.ndarray
+    landmark_ids: np.ndarray
+    recording: Any
+    particle_steps: np.ndarray
+
+    def __getitem__(self, key: str) -> Any:
+        if key not in self.keys():
+            raise KeyError(key)
+        return getattr(self, key)
+
+    def keys(self) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(self))
+
+    def __repr__(self) -> str:
+        return (f"FilterRecording(steps={len(self.estimates)}, updates={len(self.neff)}, landmarks={len(self.landmarks)}, "
+                f"particle clouds={len(self.particle_steps)})")
