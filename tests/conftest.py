@@ -26,3 +26,14 @@ def short_log() -> lsoslam.Log:
 def medium_log() -> lsoslam.Log:
     """The first 2000 steps of the paper preset with seed 2."""
     return _ref.truncate_log(lsoslam.Simulator(preset="paper", seed=2).run(), 2000)
+
+
+@pytest.fixture(autouse=True)
+def _no_figures_left_open():
+    """Plots drawn without ``ax`` land on pyplot's current figure: close every figure after
+    each test, so no test draws on another's."""
+    yield
+    import sys
+
+    if "matplotlib.pyplot" in sys.modules:
+        sys.modules["matplotlib.pyplot"].close("all")
