@@ -178,6 +178,10 @@ def main(argv: list[str] | None = None) -> int:
         # The reader (e.g. `head`) closed the pipe; nothing left to say.
         sys.stderr.close()
         return 0
+    except KeyboardInterrupt:
+        # Ctrl-C: one line and the shell's code for SIGINT (128 + 2), no traceback.
+        print("lsoslam: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

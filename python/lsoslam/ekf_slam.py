@@ -108,16 +108,20 @@ class EkfSlam:
         """
         if not isinstance(log, Log):
             raise ValueError(f"log: expected an lsoslam.Log, got {type(log).__name__}")
-        previous = self._models_in_force
+        self._core.check_idle()
+        previous = self._core, self._models_in_force
         core = self._build(log)
+        # The running core is the filter's from the start, so a call from another thread
+        # meets the busy error instead of a core about to be replaced; a failed or
+        # interrupted run puts the previous one back.
+        self._core = core
         start = time.perf_counter()
         try:
             out = core.run(log.controls, log.dts, log.observations)
         except BaseException:
-            self._models_in_force = previous
+            self._core, self._models_in_force = previous
             raise
         elapsed = time.perf_counter() - start
-        self._core = core
         stats = dict(out.pop("totals"))
         stats["nis"] = out.pop("nis")
         stats["nis_steps"] = out.pop("nis_steps")
@@ -138,6 +142,7 @@ class EkfSlam:
         """Back to the start pose with an empty map (adopting ``log``'s models if given)."""
         if log is not None and not isinstance(log, Log):
             raise ValueError(f"log: expected an lsoslam.Log or None, got {type(log).__name__}")
+        self._core.check_idle()
         self._core = self._build(log)
 
     def predict(self, control: Any, dt: float) -> None:

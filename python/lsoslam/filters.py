@@ -173,11 +173,20 @@ class _ParticleFilter:
         """
         if not isinstance(log, Log):
             raise ValueError(f"log: expected an lsoslam.Log, got {type(log).__name__}")
+        self._core.check_idle()
+        previous = self._core, self._models_in_force
         core = self._build(log)
-        start = time.perf_counter()
-        out = core.run(log.controls, log.dts, log.observations)
-        elapsed = time.perf_counter() - start
+        # The running core is the filter's from the start, so a call from another thread
+        # meets the busy error instead of a core about to be replaced; a failed or
+        # interrupted run puts the previous one back.
         self._core = core
+        start = time.perf_counter()
+        try:
+            out = core.run(log.controls, log.dts, log.observations)
+        except BaseException:
+            self._core, self._models_in_force = previous
+            raise
+        elapsed = time.perf_counter() - start
         stats = {k: out.pop(k) for k in ("resamples", "degenerate_resets", "skipped_ekf_steps")}
         return RunResult(**out, data_association=self.data_association, algorithm=self.algorithm, n_particles=self.n_particles, seed=self.seed, elapsed=elapsed, stats=stats)
 
@@ -199,6 +208,7 @@ class _ParticleFilter:
         """
         if log is not None and not isinstance(log, Log):
             raise ValueError(f"log: expected an lsoslam.Log or None, got {type(log).__name__}")
+        self._core.check_idle()
         self._core = self._build(log)
 
     def predict(self, control: Any, dt: float) -> None:

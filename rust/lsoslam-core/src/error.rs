@@ -49,12 +49,25 @@ pub enum Error {
         /// The budget that ran out.
         steps: usize,
     },
+    /// The caller's [`crate::cancel::Cancel`] asked a long call to stop. What state the
+    /// object is left in is documented by each call (a filter is reset, a simulator and an
+    /// optimiser hold no run state).
+    #[error("{call} was interrupted")]
+    Interrupted {
+        /// The call that stopped, e.g. `"ParticleFilter::run"`.
+        call: &'static str,
+    },
 }
 
 impl Error {
     /// True for [`Error::DegenerateWeights`].
     pub fn is_degenerate(&self) -> bool {
         matches!(self, Self::DegenerateWeights { .. })
+    }
+
+    /// True for [`Error::Interrupted`].
+    pub fn is_interrupted(&self) -> bool {
+        matches!(self, Self::Interrupted { .. })
     }
 }
 

@@ -16,6 +16,7 @@
 //! - [`models`]: the vehicle (motion) models and the range-bearing sensor;
 //! - [`simulator`], [`scenario`], [`log`]: the paper's simulated runs and their data;
 //! - [`math`]: angle wrapping, deterministic trigonometry, robust Gaussian densities;
+//! - [`cancel`]: stopping a long call (a run, a minimisation) from outside;
 //! - [`resampling`], [`rng`], [`nees`]: resampling schemes, keyed random streams, consistency;
 //! - `parallel` (private): the chunked fork-join passes that keep results bit-identical on
 //!   any number of threads, and the tuning constants of the filters.
@@ -32,6 +33,7 @@
 #![deny(unsafe_code)]
 
 pub mod bounds;
+pub mod cancel;
 pub mod ekf_slam;
 pub mod error;
 pub mod fastslam;
@@ -48,6 +50,7 @@ pub mod simulator;
 pub mod swarm;
 mod validate;
 
+pub use cancel::Cancel;
 pub use error::{Error, Result};
 pub use fastslam::{FilterConfig, ParticleFilter, Proposal, RunOutput};
 pub use log::{Log, Observation};

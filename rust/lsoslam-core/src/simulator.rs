@@ -9,6 +9,7 @@
 use rand::RngExt;
 use rand_distr::StandardNormal;
 
+use crate::cancel::{check, Cancel, Never};
 use crate::error::{positive, Error, Result};
 use crate::log::{Log, Observation};
 use crate::math::angle::wrap_angle;
@@ -26,6 +27,10 @@ pub const MAX_STEPS: usize = 10_000_000;
 
 /// The most observations a simulated [`Log`] may hold (32 bytes each, about 0.8 GB).
 pub const MAX_OBSERVATIONS: usize = 25_000_000;
+
+/// Steps between two polls of the cancel request in [`Simulator::run_interruptible`]: a
+/// step costs well under a microsecond, so this is far below a millisecond between polls.
+pub const CANCEL_EVERY: usize = 1024;
 
 /// When observations are made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -343,12 +348,24 @@ impl Simulator {
     /// Fails with [`Error::WaypointUnreachable`] when a waypoint is not reached within
     /// `max_steps_per_waypoint` steps.
     pub fn run(&self) -> Result<Log> {
-        self.run_within(MAX_STEPS, MAX_OBSERVATIONS)
+        self.run_within(MAX_STEPS, MAX_OBSERVATIONS, &Never)
+    }
+
+    /// [`Simulator::run`], polling `cancel` every [`CANCEL_EVERY`] steps; a request to stop
+    /// returns [`Error::Interrupted`] (the simulator holds no run state, so nothing is
+    /// left behind).
+    pub fn run_interruptible(&self, cancel: &dyn Cancel) -> Result<Log> {
+        self.run_within(MAX_STEPS, MAX_OBSERVATIONS, cancel)
     }
 
     /// [`Simulator::run`] with a log of at most `max_steps` steps and about
     /// `max_observations` observations (checked after every observation instant).
-    fn run_within(&self, max_steps: usize, max_observations: usize) -> Result<Log> {
+    fn run_within(
+        &self,
+        max_steps: usize,
+        max_observations: usize,
+        cancel: &dyn Cancel,
+    ) -> Result<Log> {
         let cfg = &self.config;
         let too_long = |what: String| too_long(what, max_steps, max_observations);
         let fewest = fewest_steps(cfg, &self.scenario);
@@ -400,6 +417,9 @@ impl Simulator {
         let mut steps_on_leg = 0usize;
         let mut step = 0usize;
         loop {
+            if step % CANCEL_EVERY == 0 {
+                check(cancel, "Simulator::run")?;
+            }
             if step == max_steps {
                 return Err(too_long(format!(
                     "the run reached {max_steps} steps at waypoint {target} with {loops_left} \
@@ -677,7 +697,9 @@ mod tests {
             .with_dt(1e3)?
             .with_max_steps_per_waypoint(MAX_STEPS)?;
         let sim = Simulator::new(cfg, Scenario::webmap(), 1)?;
-        let err = sim.run_within(5_000, MAX_OBSERVATIONS).expect_err("limit");
+        let err = sim
+            .run_within(5_000, MAX_OBSERVATIONS, &Never)
+            .expect_err("limit");
         let text = err.to_string();
         assert!(
             text.contains("reached 5000 steps") && text.contains("max_steps_per_waypoint"),
@@ -686,9 +708,11 @@ mod tests {
         // The default run is within both limits, and an observation limit below its count
         // stops it.
         let sim = Simulator::new(SimConfig::paper(), Scenario::webmap(), 1)?;
-        assert_eq!(sim.run_within(8779, MAX_OBSERVATIONS)?.len(), 8779);
-        assert!(sim.run_within(8778, MAX_OBSERVATIONS).is_err());
-        let err = sim.run_within(MAX_STEPS, 100).expect_err("observations");
+        assert_eq!(sim.run_within(8779, MAX_OBSERVATIONS, &Never)?.len(), 8779);
+        assert!(sim.run_within(8778, MAX_OBSERVATIONS, &Never).is_err());
+        let err = sim
+            .run_within(MAX_STEPS, 100, &Never)
+            .expect_err("observations");
         assert!(err.to_string().contains("observations at step"), "{err}");
         Ok(())
     }

@@ -10,11 +10,13 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReado
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::busy::Exclusive;
 use crate::convert::{
     array1, controls, cov2_array, cov3_array, matrix, observation_log, observation_set,
     point_array, points, pose_array, rows, vector,
 };
 use crate::errors::{value_error, IntoPyResult};
+use crate::interrupt::detach_interruptible;
 use crate::params::Params;
 
 /// The association, its parameters read through `p` with the core's defaults (Bailey's
@@ -84,9 +86,10 @@ fn parse_ids(a: &PyReadonlyArray1<'_, i64>, name: &str) -> PyResult<Vec<u64>> {
 }
 
 /// Joint-state EKF-SLAM. Every method validates all its input before changing any state.
-#[pyclass(name = "EkfSlam", module = "lsoslam._core")]
+#[pyclass(name = "EkfSlam", module = "lsoslam._core", frozen)]
 pub struct PyEkfSlam {
-    inner: EkfSlam<VehicleModel>,
+    /// Held by `run` for the whole call; every other method refuses while it is.
+    inner: Exclusive<EkfSlam<VehicleModel>>,
 }
 
 #[pymethods]
@@ -117,30 +120,33 @@ impl PyEkfSlam {
             association,
         )
         .py_err()?;
-        Ok(Self { inner })
+        Ok(Self {
+            inner: Exclusive::new("EkfSlam", inner),
+        })
     }
 
     /// Predicts through one control step of `dt` seconds.
-    fn predict(&mut self, control: PyReadonlyArray1<'_, f64>, dt: f64) -> PyResult<()> {
+    fn predict(&self, control: PyReadonlyArray1<'_, f64>, dt: f64) -> PyResult<()> {
         let [v, g] = vector::<2>(&control, "control")?;
-        self.inner.predict(&Control::new(v, g), dt).py_err()
+        self.inner.lock()?.predict(&Control::new(v, g), dt).py_err()
     }
 
     /// Incorporates observations `(K, 3)` rows `[range, bearing, id]`; returns a report.
     fn update<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         observations: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let set = observation_set(&observations, "observations")?;
-        let report = self.inner.update(&set).py_err()?;
+        let report = self.inner.lock()?.update(&set).py_err()?;
         report_dict(py, &report)
     }
 
     /// Runs a whole log (resets first); returns the per-step outputs as a dict. Runs without
-    /// the GIL.
+    /// the GIL; a signal whose handler raises (Ctrl-C) stops it between steps and leaves the
+    /// filter reset. Meanwhile every other method refuses (the filter is busy).
     fn run<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         controls_: PyReadonlyArray2<'py, f64>,
         dts: PyReadonlyArray1<'py, f64>,
@@ -149,10 +155,11 @@ impl PyEkfSlam {
         let controls = controls(&controls_, "controls")?;
         let dts: Vec<f64> = dts.as_array().to_vec();
         let observations = observation_log(&observations, "observations")?;
-        let inner = &mut self.inner;
-        let out = py
-            .detach(|| inner.run(&controls, &dts, &observations))
-            .py_err()?;
+        let mut inner = self.inner.lock()?;
+        let inner = &mut *inner;
+        let out = detach_interruptible(py, |cancel| {
+            inner.run_interruptible(&controls, &dts, &observations, cancel)
+        })?;
         let d = PyDict::new(py);
         d.set_item("estimates", pose_array(py, &out.estimates)?)?;
         d.set_item("covariances", cov3_array(py, &out.covariances)?)?;
@@ -172,13 +179,20 @@ impl PyEkfSlam {
     }
 
     /// Back to the start pose with zero covariance and an empty map.
-    fn reset(&mut self) {
-        self.inner.reset();
+    fn reset(&self) -> PyResult<()> {
+        self.inner.lock()?.reset();
+        Ok(())
+    }
+
+    /// Raises the busy error if a `run()` on another thread holds the filter (for the
+    /// Python wrapper's calls that replace the core object rather than mutate it).
+    fn check_idle(&self) -> PyResult<()> {
+        self.inner.lock().map(drop)
     }
 
     /// Replaces the joint state: `state (3 + 2L,)`, `cov (3 + 2L, 3 + 2L)`, `ids (L,)`.
     fn set_state(
-        &mut self,
+        &self,
         state: PyReadonlyArray1<'_, f64>,
         cov: PyReadonlyArray2<'_, f64>,
         ids: PyReadonlyArray1<'_, i64>,
@@ -187,31 +201,31 @@ impl PyEkfSlam {
         let c = cov.as_array();
         let p = DMatrix::from_fn(c.nrows(), c.ncols(), |i, j| c[(i, j)]);
         let ids = parse_ids(&ids, "ids")?;
-        self.inner.set_state(x, p, ids).py_err()
+        self.inner.lock()?.set_state(x, p, ids).py_err()
     }
 
     /// The pose estimate (3,).
     #[getter]
-    fn estimate<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        array1(py, self.inner.pose().as_slice().to_vec())
+    fn estimate<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(array1(py, self.inner.lock()?.pose().as_slice().to_vec()))
     }
 
     /// The pose covariance (3, 3).
     #[getter]
     fn covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        matrix(py, &self.inner.pose_covariance())
+        matrix(py, &self.inner.lock()?.pose_covariance())
     }
 
     /// The joint state (3 + 2L,).
     #[getter]
-    fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        array1(py, self.inner.state().as_slice().to_vec())
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(array1(py, self.inner.lock()?.state().as_slice().to_vec()))
     }
 
     /// The joint covariance (3 + 2L, 3 + 2L).
     #[getter]
-    fn state_covariance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        dmatrix_array(py, self.inner.covariance())
+    fn state_covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        Ok(dmatrix_array(py, self.inner.lock()?.covariance()))
     }
 
     /// The map as `(ids (L,), means (L, 2), covariances (L, 2, 2))`.
@@ -224,7 +238,7 @@ impl PyEkfSlam {
         Bound<'py, PyArray2<f64>>,
         Bound<'py, PyArray3<f64>>,
     )> {
-        let m = self.inner.map();
+        let m = self.inner.lock()?.map();
         Ok((
             ids_array(py, &m.ids),
             point_array(py, &m.means)?,

@@ -11,11 +11,13 @@ use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::busy::Exclusive;
 use crate::convert::{
     array1, controls, cov2_array, cov3_array, matrix, observation_log, observation_set,
     point_array, pose_array, vector,
 };
 use crate::errors::{value_error, IntoPyResult};
+use crate::interrupt::detach_interruptible;
 use crate::params::{Params, Recorded};
 
 fn proposal(name: &str) -> PyResult<Proposal> {
@@ -29,9 +31,10 @@ fn proposal(name: &str) -> PyResult<Proposal> {
 }
 
 /// A particle filter. Every method validates all its input before changing any state.
-#[pyclass(name = "ParticleFilter", module = "lsoslam._core")]
+#[pyclass(name = "ParticleFilter", module = "lsoslam._core", frozen)]
 pub struct PyParticleFilter {
-    inner: ParticleFilter<VehicleModel>,
+    /// Held by `run` for the whole call; every other method refuses while it is.
+    inner: Exclusive<ParticleFilter<VehicleModel>>,
     parameters: Recorded,
 }
 
@@ -187,7 +190,7 @@ impl PyParticleFilter {
         let model = crate::models::vehicle_model(motion_model, wheelbase, motion_params)?;
         let inner = ParticleFilter::new(config, model).py_err()?;
         Ok(Self {
-            inner,
+            inner: Exclusive::new("ParticleFilter", inner),
             parameters: Recorded::of(&p),
         })
     }
@@ -199,26 +202,27 @@ impl PyParticleFilter {
     }
 
     /// Predicts through one control step `[speed, steer]` of `dt` seconds.
-    fn predict(&mut self, control: PyReadonlyArray1<'_, f64>, dt: f64) -> PyResult<()> {
+    fn predict(&self, control: PyReadonlyArray1<'_, f64>, dt: f64) -> PyResult<()> {
         let [v, g] = vector::<2>(&control, "control")?;
-        self.inner.predict(&Control::new(v, g), dt).py_err()
+        self.inner.lock()?.predict(&Control::new(v, g), dt).py_err()
     }
 
     /// Incorporates observations `(K, 3)` rows `[range, bearing, id]`; returns a report.
     fn update<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         observations: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let set = observation_set(&observations, "observations")?;
-        let report = self.inner.update(&set).py_err()?;
+        let report = self.inner.lock()?.update(&set).py_err()?;
         report_dict(py, &report)
     }
 
     /// Runs a whole log (resets first); returns the per-step outputs as a dict. Runs without
-    /// the GIL.
+    /// the GIL; a signal whose handler raises (Ctrl-C) stops it between steps and leaves the
+    /// filter reset. Meanwhile every other method refuses (the filter is busy).
     fn run<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         controls_: PyReadonlyArray2<'py, f64>,
         dts: PyReadonlyArray1<'py, f64>,
@@ -227,10 +231,11 @@ impl PyParticleFilter {
         let controls = controls(&controls_, "controls")?;
         let dts: Vec<f64> = dts.as_array().to_vec();
         let observations = observation_log(&observations, "observations")?;
-        let inner = &mut self.inner;
-        let out = py
-            .detach(|| inner.run(&controls, &dts, &observations))
-            .py_err()?;
+        let mut inner = self.inner.lock()?;
+        let inner = &mut *inner;
+        let out = detach_interruptible(py, |cancel| {
+            inner.run_interruptible(&controls, &dts, &observations, cancel)
+        })?;
         let d = PyDict::new(py);
         d.set_item("estimates", pose_array(py, &out.estimates)?)?;
         d.set_item("covariances", cov3_array(py, &out.covariances)?)?;
@@ -274,8 +279,8 @@ impl PyParticleFilter {
     /// The filter's mutable state as a dict of arrays (for pickling), with its format
     /// `version`. FastSLAM 2.0 applies its pending prediction first (see the core's
     /// `ParticleFilter::state`).
-    fn get_state<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let st = self.inner.state();
+    fn get_state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let st = self.inner.lock()?.state();
         let d = PyDict::new(py);
         d.set_item("version", st.version)?;
         let poses: Vec<Pose> = st.particles.iter().map(|p| p.pose).collect();
@@ -333,7 +338,8 @@ impl PyParticleFilter {
     /// (the configuration's) and the shapes, before any allocation; the core checks the
     /// values (finite, covariances symmetric positive semi-definite, finite evidence) and
     /// names the field and particle of the first bad one.
-    fn set_state(&mut self, state: &Bound<'_, PyDict>) -> PyResult<()> {
+    fn set_state(&self, state: &Bound<'_, PyDict>) -> PyResult<()> {
+        let mut inner = self.inner.lock()?;
         let version: u32 = match state.get_item("version")? {
             Some(v) => v.extract()?,
             None => 1,
@@ -358,7 +364,7 @@ impl PyParticleFilter {
         // Sizes first, from the arrays' shapes and before any allocation: a tampered state
         // (a broadcast array of 1e9 rows, map sizes summing past 2**63) must fail here, not
         // abort the process in an allocation.
-        let configured = self.inner.config().n_particles();
+        let configured = inner.config().n_particles();
         let n = poses.as_array().nrows();
         if n != configured || n > lsoslam_core::fastslam::MAX_PARTICLES {
             return Err(value_error(format!(
@@ -421,49 +427,65 @@ impl PyParticleFilter {
                 skipped_ekf_steps: stats.3,
             },
         };
-        self.inner.set_state(state).py_err()
+        inner.set_state(state).py_err()
     }
 
     /// Back to the start pose with empty maps and restarted random streams.
-    fn reset(&mut self) {
-        self.inner.reset();
+    fn reset(&self) -> PyResult<()> {
+        self.inner.lock()?.reset();
+        Ok(())
+    }
+
+    /// Raises the busy error if a `run()` on another thread holds the filter (for the
+    /// Python wrapper's calls that replace the core object rather than mutate it).
+    fn check_idle(&self) -> PyResult<()> {
+        self.inner.lock().map(drop)
     }
 
     /// The pose estimate (3,).
     #[getter]
-    fn estimate<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        array1(py, self.inner.estimate().as_slice().to_vec())
+    fn estimate<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(array1(
+            py,
+            self.inner.lock()?.estimate().as_slice().to_vec(),
+        ))
     }
 
     /// The estimate's covariance (3, 3).
     #[getter]
     fn covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        matrix(py, &self.inner.covariance())
+        matrix(py, &self.inner.lock()?.covariance())
     }
 
     /// Particle poses (N, 3).
     #[getter]
     fn particles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let poses: Vec<Pose> = self.inner.particles().iter().map(|p| p.pose).collect();
+        let poses: Vec<Pose> = self
+            .inner
+            .lock()?
+            .particles()
+            .iter()
+            .map(|p| p.pose)
+            .collect();
         pose_array(py, &poses)
     }
 
     /// Normalised weights (N,).
     #[getter]
-    fn weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        array1(py, self.inner.weights().to_vec())
+    fn weights<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(array1(py, self.inner.lock()?.weights().to_vec()))
     }
 
     /// Log weights (N,), up to a constant.
     #[getter]
-    fn log_weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        array1(py, self.inner.log_weights().to_vec())
+    fn log_weights<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(array1(py, self.inner.lock()?.log_weights().to_vec()))
     }
 
     /// Effective sample size.
     #[getter]
-    fn neff(&self) -> f64 {
-        self.inner.neff()
+    fn neff(&self) -> PyResult<f64> {
+        Ok(self.inner.lock()?.neff())
     }
 
     /// The map estimate as `(ids (L,), means (L, 2), covariances (L, 2, 2))`.
@@ -476,7 +498,7 @@ impl PyParticleFilter {
         Bound<'py, PyArray2<f64>>,
         Bound<'py, PyArray3<f64>>,
     )> {
-        let m = self.inner.map();
+        let m = self.inner.lock()?.map();
         Ok((
             PyArray1::from_vec(py, m.ids.iter().map(|&i| i as i64).collect()),
             point_array(py, &m.means)?,
@@ -486,7 +508,7 @@ impl PyParticleFilter {
 
     /// Counters since the last reset.
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let s = self.inner.stats();
+        let s = self.inner.lock()?.stats();
         let d = PyDict::new(py);
         d.set_item("weighted_updates", s.weighted_updates)?;
         d.set_item("resamples", s.resamples)?;

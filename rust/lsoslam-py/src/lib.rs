@@ -1,10 +1,12 @@
 //! Python bindings of `lsoslam-core`, compiled as the private module `lsoslam._core`.
 //! This crate only converts arrays and maps errors; every algorithm lives in the core.
 
+mod busy;
 mod convert;
 mod ekf_slam;
 mod errors;
 mod filter;
+mod interrupt;
 mod kernels;
 mod models;
 mod optimizer;

@@ -3,11 +3,13 @@
 //! name from a dict of parameters. Each optimiser is described once, in [`build`]: the
 //! same description reads the parameters and reports the core's defaults.
 
+use std::cell::RefCell;
+
 use lsoslam_core::fastslam::SwarmStep;
 use lsoslam_core::swarm::gfa::{GfaConfig, GfaOptimizer};
 use lsoslam_core::swarm::lso::{LsoConfig, LsoOptimizer};
 use lsoslam_core::swarm::pso::{PsoConfig, PsoOptimizer};
-use lsoslam_core::swarm::{objectives, IterationState, Minimum, Observer};
+use lsoslam_core::swarm::{minimize_interruptible, objectives, IterationState, Minimum, Observer};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyReadonlyArray1, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -15,6 +17,7 @@ use pyo3::types::PyDict;
 
 use crate::convert::array1;
 use crate::errors::{value_error, IntoPyResult};
+use crate::interrupt::detach_interruptible;
 use crate::params::{Params, Recorded};
 
 /// The optimisers by name: the core's, in the order the docs list them.
@@ -105,13 +108,25 @@ pub fn optimizer_names() -> Vec<&'static str> {
     OPTIMIZERS.to_vec()
 }
 
-/// Calls a Python observer with each iteration's state; remembers the first exception.
-struct PyObserver<'py> {
+/// Calls a Python observer with each iteration's state; remembers the first exception
+/// (its own, the objective's in `failure`, or a signal handler's) and then asks the
+/// optimiser to stop.
+struct PyObserver<'py, 'a> {
+    py: Python<'py>,
     callback: Option<Bound<'py, PyAny>>,
     error: Option<PyErr>,
+    failure: &'a RefCell<Option<PyErr>>,
 }
 
-impl Observer for PyObserver<'_> {
+impl Observer for PyObserver<'_, '_> {
+    fn should_stop(&mut self) -> bool {
+        if self.error.is_none() {
+            // Cheap when no signal is pending (one flag read in CPython).
+            self.error = self.py.check_signals().err();
+        }
+        self.error.is_some() || self.failure.borrow().is_some()
+    }
+
     fn observe(&mut self, s: &IterationState) {
         if self.error.is_some() {
             return;
@@ -189,16 +204,14 @@ impl PySwarmOptimizer {
         let (lower, upper) = (lower.as_array().to_vec(), upper.as_array().to_vec());
         let dims = lower.len();
         let inner = self.step.optimizer();
-        let m = py
-            .detach(|| {
-                let mut eval = |c: &[f64], out: &mut [f64]| {
-                    for (k, v) in out.iter_mut().enumerate() {
-                        *v = f(&c[k * dims..(k + 1) * dims]);
-                    }
-                };
-                inner.minimize(&mut eval, &lower, &upper, None)
-            })
-            .py_err()?;
+        let m = detach_interruptible(py, |cancel| {
+            let mut eval = |c: &[f64], out: &mut [f64]| {
+                for (k, v) in out.iter_mut().enumerate() {
+                    *v = f(&c[k * dims..(k + 1) * dims]);
+                }
+            };
+            minimize_interruptible(inner, &mut eval, &lower, &upper, None, cancel)
+        })?;
         minimum_dict(py, m)
     }
 
@@ -214,9 +227,9 @@ impl PySwarmOptimizer {
     ) -> PyResult<Bound<'py, PyDict>> {
         let (lower, upper) = (lower.as_array().to_vec(), upper.as_array().to_vec());
         let dims = lower.len();
-        let mut failure: Option<PyErr> = None;
+        let failure: RefCell<Option<PyErr>> = RefCell::new(None);
         let mut eval = |c: &[f64], out: &mut [f64]| {
-            if failure.is_some() {
+            if failure.borrow().is_some() {
                 out.fill(f64::NAN);
                 return;
             }
@@ -242,22 +255,24 @@ impl PySwarmOptimizer {
                 Ok(())
             })();
             if let Err(e) = result {
-                failure = Some(e);
+                *failure.borrow_mut() = Some(e);
                 out.fill(f64::NAN);
             }
         };
         let mut obs = PyObserver {
+            py,
             callback: observer,
             error: None,
+            failure: &failure,
         };
         let m = self
             .step
             .optimizer()
-            .minimize(&mut eval, &lower, &upper, Some(&mut obs))
-            .py_err()?;
-        if let Some(e) = failure.or(obs.error) {
+            .minimize(&mut eval, &lower, &upper, Some(&mut obs));
+        // The first exception wins over the `Interrupted` it caused.
+        if let Some(e) = failure.take().or(obs.error) {
             return Err(e);
         }
-        minimum_dict(py, m)
+        minimum_dict(py, m.py_err()?)
     }
 }

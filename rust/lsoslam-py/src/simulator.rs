@@ -95,7 +95,8 @@ pub fn sim_config<'py>(
     Ok(d)
 }
 
-/// Simulates a run; returns the log as a dict of arrays. Runs without the GIL.
+/// Simulates a run; returns the log as a dict of arrays. Runs without the GIL; a signal
+/// whose handler raises (Ctrl-C) stops it within a few milliseconds.
 #[pyfunction]
 #[pyo3(signature = (preset, seed, landmarks, waypoints, start_pose, overrides=None))]
 pub fn simulate<'py>(
@@ -116,7 +117,7 @@ pub fn simulate<'py>(
     )
     .py_err()?;
     let sim = Simulator::new(cfg, scenario, seed).py_err()?;
-    let log = py.detach(|| sim.run()).py_err()?;
+    let log = crate::interrupt::detach_interruptible(py, |cancel| sim.run_interruptible(cancel))?;
     log_dict(py, &log)
 }
 

@@ -25,6 +25,7 @@
 //!   are then updated and new ones augmented.
 
 mod covariance;
+mod run;
 
 use std::collections::HashMap;
 
@@ -32,13 +33,13 @@ use nalgebra::{DMatrix, DVector, Matrix2, Matrix3};
 
 use crate::error::{finite, Error, Result};
 use crate::fastslam::MapEstimate;
-use crate::log::Observation;
 use crate::math::angle::wrap_angle;
 use crate::models::{MotionModel, Noise2, ObservationModel, RangeBearing};
-use crate::validate::{validate_control, validate_observations, validate_run};
+use crate::validate::{validate_control, validate_observations};
 use crate::{Control, Measurement, Point, Pose};
 pub(crate) use covariance::{augment_covariance, predict_covariance, update_covariance};
 use covariance::{innovation_covariance, symmetrised_dyn};
+pub use run::EkfRunOutput;
 
 /// How EKF-SLAM decides which landmark an observation belongs to.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,24 +66,6 @@ pub struct EkfUpdateReport {
     pub n_discarded: usize,
     /// Updates skipped because the innovation covariance was not invertible.
     pub n_skipped: usize,
-}
-
-/// Everything [`EkfSlam::run`] records.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EkfRunOutput {
-    /// The pose estimate after each control step.
-    pub estimates: Vec<Pose>,
-    /// Its covariance (the pose block of the joint covariance) after each step.
-    pub covariances: Vec<Matrix3<f64>>,
-    /// The final map: ids (the log's ids with known association, slot numbers with ML),
-    /// means and the 2x2 diagonal blocks of the joint covariance.
-    pub map: MapEstimate,
-    /// The normalised innovation squared of every update, in order.
-    pub nis: Vec<f64>,
-    /// The control step of each `nis` entry.
-    pub nis_steps: Vec<usize>,
-    /// Totals over the run.
-    pub totals: EkfUpdateReport,
 }
 
 /// Joint-state EKF-SLAM over a motion model `M` and the range-bearing sensor.
@@ -427,63 +410,6 @@ impl<M: MotionModel> EkfSlam<M> {
         self.slot_of.insert(id, self.ids.len());
         self.ids.push(id);
     }
-
-    /// Runs a whole log from the start pose: `controls[k]` for `dts[k]`, then the
-    /// observations whose `step` is `k`. Resets first; on return the filter holds the final
-    /// state.
-    ///
-    /// Errors (state untouched): as [`crate::ParticleFilter::run`].
-    pub fn run(
-        &mut self,
-        controls: &[Control],
-        dts: &[f64],
-        observations: &[Observation],
-    ) -> Result<EkfRunOutput> {
-        validate_run(controls, dts, observations)?;
-        validate_model_controls(&self.motion, controls)?;
-        self.reset();
-        let steps = controls.len();
-        let mut out = EkfRunOutput {
-            estimates: Vec::with_capacity(steps),
-            covariances: Vec::with_capacity(steps),
-            map: MapEstimate {
-                ids: Vec::new(),
-                means: Vec::new(),
-                covariances: Vec::new(),
-            },
-            nis: Vec::new(),
-            nis_steps: Vec::new(),
-            totals: EkfUpdateReport::default(),
-        };
-        let mut cursor = 0;
-        let mut batch: Vec<(Measurement, u64)> = Vec::new();
-        for (k, (control, &dt)) in controls.iter().zip(dts).enumerate() {
-            self.predict_unchecked(control, dt);
-            batch.clear();
-            while cursor < observations.len() && observations[cursor].step == k {
-                let o = &observations[cursor];
-                batch.push((
-                    Measurement::new(o.measurement[0], wrap_angle(o.measurement[1])),
-                    o.id,
-                ));
-                cursor += 1;
-            }
-            if !batch.is_empty() {
-                let before = out.nis.len();
-                let r = self.update_unchecked(&batch, &mut out.nis);
-                out.nis_steps
-                    .extend(std::iter::repeat_n(k, out.nis.len() - before));
-                out.totals.n_updated += r.n_updated;
-                out.totals.n_new += r.n_new;
-                out.totals.n_discarded += r.n_discarded;
-                out.totals.n_skipped += r.n_skipped;
-            }
-            out.estimates.push(self.pose());
-            out.covariances.push(self.pose_covariance());
-        }
-        out.map = self.map();
-        Ok(out)
-    }
 }
 
 enum MlDecision {
@@ -522,6 +448,7 @@ pub(crate) fn validate_model_controls<M: MotionModel>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::log::Observation;
     use crate::models::Bicycle;
     use crate::scenario::Scenario;
     use crate::simulator::{SimConfig, Simulator};

@@ -5,6 +5,7 @@
 use super::config::Proposal;
 use super::filter::ParticleFilter;
 use super::results::{FilterStats, MapEstimate, RunOutput};
+use crate::cancel::{check, Cancel, Never};
 use crate::error::{Error, Result};
 use crate::log::Observation;
 use crate::math::angle::wrap_angle;
@@ -26,6 +27,20 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         dts: &[f64],
         observations: &[Observation],
     ) -> Result<RunOutput> {
+        self.run_interruptible(controls, dts, observations, &Never)
+    }
+
+    /// [`ParticleFilter::run`], polling `cancel` before every step (FastSLAM 1.0: before
+    /// every stretch of at most `MAX_SEGMENT` predicted steps), from the driving thread.
+    /// When it asks to stop, the filter is reset (as at the start of a run) and the call
+    /// returns [`Error::Interrupted`].
+    pub fn run_interruptible(
+        &mut self,
+        controls: &[Control],
+        dts: &[f64],
+        observations: &[Observation],
+        cancel: &dyn Cancel,
+    ) -> Result<RunOutput> {
         validate_run(controls, dts, observations)?;
         for (k, c) in controls.iter().enumerate() {
             self.motion.validate_control(c).map_err(|e| match e {
@@ -40,13 +55,17 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         // then start from a pool thread, a fork to a worker that is awake rather than a
         // hand-off to sleeping workers at every step (see `fork`).
         let poll = self.parallel(PARALLEL_MIN_UPDATE.min(PARALLEL_MIN_PREDICT));
-        match self.pool.clone() {
+        let out = match self.pool.clone() {
             Some(pool) if pool.current_num_threads() > 1 => pool.install(|| {
                 let _polling = poll.then(|| fork::Polling::start(&pool));
-                self.run_steps(controls, dts, observations)
+                self.run_steps(controls, dts, observations, cancel)
             }),
-            _ => self.run_steps(controls, dts, observations),
+            _ => self.run_steps(controls, dts, observations, cancel),
+        };
+        if out.as_ref().is_err_and(Error::is_interrupted) {
+            self.reset();
         }
+        out
     }
 
     fn run_steps(
@@ -54,6 +73,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         controls: &[Control],
         dts: &[f64],
         observations: &[Observation],
+        cancel: &dyn Cancel,
     ) -> Result<RunOutput> {
         let steps = controls.len();
         let mut out = RunOutput {
@@ -74,6 +94,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         let mut batch: Vec<(Measurement, u64)> = Vec::new();
         let mut k = 0;
         while k < steps {
+            check(cancel, "ParticleFilter::run")?;
             // FastSLAM 1.0 predicts the steps up to the next update in one go (bounded, so
             // the per-step moments stay small); FastSLAM 2.0's prediction is O(1) per step.
             let (last, mut ahead) = match self.config.proposal() {

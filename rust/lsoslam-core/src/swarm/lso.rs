@@ -432,6 +432,9 @@ impl LsoOptimizer {
             }
             if let Some(obs) = observer.as_deref_mut() {
                 obs.observe(&summarise(space, positions, fitness, t, evaluations));
+                if obs.should_stop() {
+                    break;
+                }
             }
         }
         evaluations

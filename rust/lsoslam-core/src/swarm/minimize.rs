@@ -4,6 +4,7 @@
 use rand::RngExt;
 
 use super::{argmax, IterationState, Objective, Observer, Population, PopulationOptimizer, Space};
+use crate::cancel::{check, Cancel, Never};
 use crate::error::{Error, Result};
 use crate::rng::{stream, Domain};
 
@@ -36,6 +37,20 @@ pub fn minimize<O: PopulationOptimizer + ?Sized>(
     lower: &[f64],
     upper: &[f64],
     observer: Option<&mut dyn Observer>,
+) -> Result<Minimum> {
+    minimize_interruptible(optimizer, f, lower, upper, observer, &Never)
+}
+
+/// [`minimize`], polling `cancel` (and the observer's [`Observer::should_stop`]) after
+/// every iteration; a request to stop returns [`Error::Interrupted`]. The optimiser holds
+/// no state between calls, so nothing is left behind.
+pub fn minimize_interruptible<O: PopulationOptimizer + ?Sized>(
+    optimizer: &O,
+    f: &mut dyn FnMut(&[f64], &mut [f64]),
+    lower: &[f64],
+    upper: &[f64],
+    observer: Option<&mut dyn Observer>,
+    cancel: &dyn Cancel,
 ) -> Result<Minimum> {
     let dims = lower.len();
     if dims == 0 || upper.len() != dims {
@@ -76,9 +91,12 @@ pub fn minimize<O: PopulationOptimizer + ?Sized>(
     objective.evaluate(&positions, &owners, &mut fitness);
     let space = Space::euclidean(dims);
     let mut history = Vec::with_capacity(optimizer.iterations());
+    check(cancel, "minimize")?;
     let mut recorder = Recorder {
         inner: observer,
         history: &mut history,
+        cancel,
+        stopped: false,
     };
     let population = Population {
         space: &space,
@@ -89,6 +107,9 @@ pub fn minimize<O: PopulationOptimizer + ?Sized>(
     };
     let evaluations =
         n + optimizer.optimize(population, &mut objective, &mut rng, Some(&mut recorder));
+    if recorder.stopped {
+        return Err(Error::Interrupted { call: "minimize" });
+    }
     let best = argmax(&fitness);
     Ok(Minimum {
         x: positions[best * dims..(best + 1) * dims].to_vec(),
@@ -112,10 +133,13 @@ impl Objective for Minimising<'_> {
     }
 }
 
-/// Keeps the history and forwards to the caller's observer.
+/// Keeps the history, forwards to the caller's observer and asks to stop when the cancel
+/// request or the caller's observer does (remembering that it did).
 struct Recorder<'a, 'b> {
     inner: Option<&'b mut dyn Observer>,
     history: &'a mut Vec<IterationState>,
+    cancel: &'a dyn Cancel,
+    stopped: bool,
 }
 
 impl Observer for Recorder<'_, '_> {
@@ -124,5 +148,11 @@ impl Observer for Recorder<'_, '_> {
         if let Some(inner) = self.inner.as_deref_mut() {
             inner.observe(state);
         }
+    }
+
+    fn should_stop(&mut self) -> bool {
+        let inner = self.inner.as_deref_mut().is_some_and(|o| o.should_stop());
+        self.stopped = self.stopped || inner || self.cancel.requested();
+        self.stopped
     }
 }

@@ -17,7 +17,7 @@ mod minimize;
 pub mod objectives;
 pub mod pso;
 
-pub use minimize::{minimize, Minimum};
+pub use minimize::{minimize, minimize_interruptible, Minimum};
 
 use std::fmt::Debug;
 
@@ -160,6 +160,13 @@ pub struct IterationState {
 pub trait Observer {
     /// Called after every iteration.
     fn observe(&mut self, state: &IterationState);
+
+    /// Polled after every [`Observer::observe`]: true ends the optimisation there, with
+    /// the population as that iteration left it (how [`minimize_interruptible`] stops).
+    /// Default: never.
+    fn should_stop(&mut self) -> bool {
+        false
+    }
 }
 
 /// An observer that keeps every iteration's state.

@@ -190,6 +190,9 @@ impl PopulationOptimizer for PsoOptimizer {
                     t,
                     evaluations,
                 ));
+                if obs.should_stop() {
+                    break;
+                }
             }
         }
         evaluations
