@@ -155,7 +155,11 @@ class EkfSlam:
 
     def set_state(self, state: Any, cov: Any, landmark_ids: Any) -> None:
         """Replace the joint belief: ``state (3 + 2L,)``, ``cov (3 + 2L, 3 + 2L)``, ids (L,)."""
-        ids = np.asarray(landmark_ids, dtype=np.int64).reshape(-1)
+        raw = np.asarray(landmark_ids)
+        if raw.size > np.size(state):
+            # Before converting: a broadcast of 1e9 ids must not be materialised.
+            raise ValueError(f"landmark_ids: expected (len(state) - 3) / 2 ids, got {raw.size} for a state of {np.size(state)} values")
+        ids = raw.astype(np.int64).reshape(-1)
         n = 3 + 2 * len(ids)
         self._core.set_state(as_array(state, "state", (n,)), as_array(cov, "cov", (n, n)), ids)
 

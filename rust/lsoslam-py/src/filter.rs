@@ -158,6 +158,44 @@ pub fn filter_defaults<'py>(py: Python<'py>, algorithm: &str) -> PyResult<Bound<
     Ok(p.values())
 }
 
+/// `state[key]` as a `T`; a missing key or another type is a one-line `ValueError` naming
+/// the key, what was expected and what was got.
+fn field<'py, T: pyo3::conversion::FromPyObjectOwned<'py>>(
+    state: &Bound<'py, PyDict>,
+    key: &str,
+    expected: &str,
+) -> PyResult<T> {
+    let value = state
+        .get_item(key)?
+        .ok_or_else(|| value_error(format!("state: missing {key:?}")))?;
+    value.extract().map_err(|_| {
+        value_error(format!(
+            "state.{key}: expected {expected}, got {}",
+            shown(&value)
+        ))
+    })
+}
+
+/// A value as a state error shows it: an array's dtype and shape, else its type and (short)
+/// repr.
+fn shown(value: &Bound<'_, PyAny>) -> String {
+    if let Ok(a) = value.cast::<numpy::PyUntypedArray>() {
+        use numpy::PyUntypedArrayMethods;
+        let dtype = a.dtype().str().map(|s| s.to_string()).unwrap_or_default();
+        return format!("an array of dtype {dtype} and shape {:?}", a.shape());
+    }
+    let repr = value.repr().map(|r| r.to_string()).unwrap_or_default();
+    let repr: String = repr.chars().take(60).collect();
+    format!(
+        "{} {repr}",
+        value
+            .get_type()
+            .name()
+            .map(|n| n.to_string())
+            .unwrap_or_default()
+    )
+}
+
 fn report_dict<'py>(py: Python<'py>, report: &UpdateReport) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("n_known", report.n_known)?;
@@ -341,26 +379,33 @@ impl PyParticleFilter {
     fn set_state(&self, state: &Bound<'_, PyDict>) -> PyResult<()> {
         let mut inner = self.inner.lock()?;
         let version: u32 = match state.get_item("version")? {
-            Some(v) => v.extract()?,
+            Some(v) => v.extract().map_err(|_| {
+                value_error(format!(
+                    "state.version: expected an integer >= 1, got {}",
+                    shown(&v)
+                ))
+            })?,
             None => 1,
         };
         FilterState::check_version(version).py_err()?;
-        let item = |key: &str| -> PyResult<Bound<'_, PyAny>> {
-            state
-                .get_item(key)?
-                .ok_or_else(|| value_error(format!("state: missing {key:?}")))
-        };
-        let poses: PyReadonlyArray2<'_, f64> = item("poses")?.extract()?;
-        let pose_covs: numpy::PyReadonlyArray3<'_, f64> = item("pose_covs")?.extract()?;
-        let map_sizes: PyReadonlyArray1<'_, i64> = item("map_sizes")?.extract()?;
-        let landmark_means: PyReadonlyArray2<'_, f64> = item("landmark_means")?.extract()?;
-        let landmark_covs: numpy::PyReadonlyArray3<'_, f64> = item("landmark_covs")?.extract()?;
-        let landmark_evidence: PyReadonlyArray1<'_, f64> = item("landmark_evidence")?.extract()?;
-        let log_weights: PyReadonlyArray1<'_, f64> = item("log_weights")?.extract()?;
-        let association_ids: PyReadonlyArray1<'_, u64> = item("association_ids")?.extract()?;
-        let draws: u64 = item("draws")?.extract()?;
-        let resample_draws: u64 = item("resample_draws")?.extract()?;
-        let stats: (u64, u64, u64, u64) = item("stats")?.extract()?;
+        let poses: PyReadonlyArray2<'_, f64> = field(state, "poses", "a float64 array (N, 3)")?;
+        let pose_covs: numpy::PyReadonlyArray3<'_, f64> =
+            field(state, "pose_covs", "a float64 array (N, 3, 3)")?;
+        let map_sizes: PyReadonlyArray1<'_, i64> =
+            field(state, "map_sizes", "an int64 array (N,)")?;
+        let landmark_means: PyReadonlyArray2<'_, f64> =
+            field(state, "landmark_means", "a float64 array (L, 2)")?;
+        let landmark_covs: numpy::PyReadonlyArray3<'_, f64> =
+            field(state, "landmark_covs", "a float64 array (L, 2, 2)")?;
+        let landmark_evidence: PyReadonlyArray1<'_, f64> =
+            field(state, "landmark_evidence", "a float64 array (L,)")?;
+        let log_weights: PyReadonlyArray1<'_, f64> =
+            field(state, "log_weights", "a float64 array (N,)")?;
+        let association_ids: PyReadonlyArray1<'_, u64> =
+            field(state, "association_ids", "a uint64 array")?;
+        let draws: u64 = field(state, "draws", "an integer in [0, 2**64)")?;
+        let resample_draws: u64 = field(state, "resample_draws", "an integer in [0, 2**64)")?;
+        let stats: (u64, u64, u64, u64) = field(state, "stats", "four integers in [0, 2**64)")?;
         // Sizes first, from the arrays' shapes and before any allocation: a tampered state
         // (a broadcast array of 1e9 rows, map sizes summing past 2**63) must fail here, not
         // abort the process in an allocation.
@@ -382,6 +427,16 @@ impl PyParticleFilter {
             return Err(value_error(format!(
                 "state: expected non-negative map_sizes summing to the {rows} rows of \
                  landmark_means"
+            )));
+        }
+        let (weights, ids) = (
+            log_weights.as_array().len(),
+            association_ids.as_array().len(),
+        );
+        if weights != n || ids > rows {
+            return Err(value_error(format!(
+                "state: expected {n} log_weights and at most {rows} association_ids, got \
+                 {weights} and {ids}"
             )));
         }
         let poses = crate::convert::rows::<3>(&poses, "poses")?;
