@@ -156,11 +156,12 @@ class EkfSlam:
     def set_state(self, state: Any, cov: Any, landmark_ids: Any) -> None:
         """Replace the joint belief: ``state (3 + 2L,)``, ``cov (3 + 2L, 3 + 2L)``, ids (L,)."""
         raw = np.asarray(landmark_ids)
-        if raw.size > np.size(state):
-            # Before converting: a broadcast of 1e9 ids must not be materialised.
-            raise ValueError(f"landmark_ids: expected (len(state) - 3) / 2 ids, got {raw.size} for a state of {np.size(state)} values")
+        n = 3 + 2 * raw.size
+        if n * n * 8 > 2**40:
+            # Before any conversion: the dense joint covariance alone would exceed 1 TiB (a
+            # broadcast of 1e9 ids must not be materialised).
+            raise MemoryError(f"landmark_ids: {raw.size} landmarks need a {n} x {n} joint covariance, over 1 TiB")
         ids = raw.astype(np.int64).reshape(-1)
-        n = 3 + 2 * len(ids)
         self._core.set_state(as_array(state, "state", (n,)), as_array(cov, "cov", (n, n)), ids)
 
     @property

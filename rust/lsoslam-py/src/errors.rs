@@ -48,3 +48,16 @@ impl<T> IntoPyResult<T> for Result<T, Error> {
         self.map_err(to_py)
     }
 }
+
+/// A Python value's repr for a one-line message: whitespace runs (a numpy array's line
+/// breaks) become one space, and a long repr is cut at 80 characters.
+pub fn shown_repr(value: &pyo3::Bound<'_, pyo3::PyAny>) -> String {
+    use pyo3::types::PyAnyMethods;
+    let repr = value.repr().map(|r| r.to_string()).unwrap_or_default();
+    let line = repr.split_whitespace().collect::<Vec<_>>().join(" ");
+    if line.chars().count() > 80 {
+        format!("{}...", line.chars().take(80).collect::<String>())
+    } else {
+        line
+    }
+}

@@ -130,7 +130,7 @@ fn feature_management(
     let dict = value.cast::<PyDict>().map_err(|_| {
         value_error(format!(
             "{expected}, got {}",
-            value.repr().map(|r| r.to_string()).unwrap_or_default()
+            crate::errors::shown_repr(&value)
         ))
     })?;
     let mut q = Params::reading(dict.clone());
@@ -184,8 +184,7 @@ fn shown(value: &Bound<'_, PyAny>) -> String {
         let dtype = a.dtype().str().map(|s| s.to_string()).unwrap_or_default();
         return format!("an array of dtype {dtype} and shape {:?}", a.shape());
     }
-    let repr = value.repr().map(|r| r.to_string()).unwrap_or_default();
-    let repr: String = repr.chars().take(60).collect();
+    let repr = crate::errors::shown_repr(value);
     format!(
         "{} {repr}",
         value

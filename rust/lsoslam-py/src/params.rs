@@ -67,7 +67,7 @@ impl<'py> Params<'py> {
         let value = match self.raw(name, expected, true)? {
             None => default,
             Some(v) => v.extract::<T>().map_err(|_| {
-                let shown = v.repr().map(|r| r.to_string()).unwrap_or_default();
+                let shown = crate::errors::shown_repr(&v);
                 value_error(format!("{name}: expected {expected}, got {shown}"))
             })?,
         };
