@@ -31,7 +31,7 @@ where
         return Ok(None);
     };
     let refuse = |v: &Bound<'py, PyAny>| {
-        let shown = crate::errors::shown_repr(&v);
+        let shown = crate::errors::shown_repr(v);
         value_error(format!(
             "motion_params[{key:?}]: expected {expected}, got {shown}"
         ))
