@@ -118,17 +118,21 @@ class EkfSlam:
         if not isinstance(log, Log):
             raise ValueError(f"log: expected an lsoslam.Log, got {type(log).__name__}")
         check_association(log, self.data_association)
-        previous = self._models_in_force
+        self._core.check_idle()
+        previous = self._core, self._models_in_force
         core = self._build(log)
+        # The running core is the filter's from the start, so a call from another thread
+        # meets the busy error instead of a core about to be replaced; a failed or
+        # interrupted run puts the previous one back.
+        self._core = core
         start = time.perf_counter()
         try:
             lags = None if log.observation_times is None else log.observation_lags()
             out = core.run(log.controls, log.dts, log.observations, lags)
         except BaseException:
-            self._models_in_force = previous
+            self._core, self._models_in_force = previous
             raise
         elapsed = time.perf_counter() - start
-        self._core = core
         stats = dict(out.pop("totals"))
         stats["nis"] = out.pop("nis")
         stats["nis_steps"] = out.pop("nis_steps")
@@ -149,6 +153,7 @@ class EkfSlam:
         """Back to the start pose with an empty map (adopting ``log``'s models if given)."""
         if log is not None and not isinstance(log, Log):
             raise ValueError(f"log: expected an lsoslam.Log or None, got {type(log).__name__}")
+        self._core.check_idle()
         self._core = self._build(log)
 
     def predict(self, control: Any, dt: float) -> None:
@@ -162,8 +167,13 @@ class EkfSlam:
 
     def set_state(self, state: Any, cov: Any, landmark_ids: Any) -> None:
         """Replace the joint belief: ``state (3 + 2L,)``, ``cov (3 + 2L, 3 + 2L)``, ids (L,)."""
-        ids = np.asarray(landmark_ids, dtype=np.int64).reshape(-1)
-        n = 3 + 2 * len(ids)
+        raw = np.asarray(landmark_ids)
+        n = 3 + 2 * raw.size
+        if n * n * 8 > 2**40:
+            # Before any conversion: the dense joint covariance alone would exceed 1 TiB (a
+            # broadcast of 1e9 ids must not be materialised).
+            raise MemoryError(f"landmark_ids: {raw.size} landmarks need a {n} x {n} joint covariance, over 1 TiB")
+        ids = raw.astype(np.int64).reshape(-1)
         self._core.set_state(as_array(state, "state", (n,)), as_array(cov, "cov", (n, n)), ids)
 
     @property
