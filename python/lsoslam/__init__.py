@@ -11,7 +11,7 @@ Quick start::
     print(lsoslam.metrics.evaluate(log, res))
 """
 
-from . import kernels, metrics, scenarios
+from . import calibration, kernels, metrics, scenarios
 from . import bounds
 from . import algorithms
 from ._core import DegenerateWeightsError, WaypointUnreachableError, __version__
@@ -26,6 +26,7 @@ __all__ = [
     "algorithms",
     "EkfSlam",
     "bounds",
+    "calibration",
     "DegenerateWeightsError",
     "FastSlam1",
     "FastSlam2",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numbers
 import time
 from typing import Any
 
@@ -54,6 +55,8 @@ class _ParticleFilter:
         feature_management: bool | dict = False,
         search_radius: float = _DEFAULTS["search_radius"],
         on_degenerate: str = _DEFAULTS["on_degenerate"],
+        landmark_map: Any = None,
+        landmark_map_covariance: Any = _DEFAULTS["landmark_map_covariance"],
     ) -> None:
         if optimizer is not None and not isinstance(optimizer, SwarmOptimizer):
             raise ValueError(f"optimizer: expected an lsoslam.SwarmOptimizer (LsoOptimizer, PsoOptimizer, ...) or None, got {type(optimizer).__name__}")
@@ -63,6 +66,7 @@ class _ParticleFilter:
         self.wheelbase = None if wheelbase is None else as_float(wheelbase, "wheelbase")
         self.start_pose = None if start_pose is None else as_array(start_pose, "start_pose", (3,))
         self.optimizer = optimizer
+        landmark_map, landmark_map_covariance = _given_map(landmark_map, landmark_map_covariance)
         self._params = {
             "n_particles": n_particles,
             "seed": seed,
@@ -78,12 +82,16 @@ class _ParticleFilter:
             "feature_management": feature_management,
             "search_radius": search_radius,
             "on_degenerate": on_degenerate,
+            "landmark_map": landmark_map,
+            "landmark_map_covariance": landmark_map_covariance,
         }
         self._core = self._build(None)
         # The parameters as the core read them (plain Python types, defaults filled in).
         for key, value in self._core.parameters.items():
             if key in self._params:
                 setattr(self, key, value)
+        self.landmark_map = landmark_map
+        self.landmark_map_covariance = landmark_map_covariance
 
     def _models(self, log: Log | None) -> dict:
         """The models in force: explicit arguments, else the log's, else the paper preset's."""
@@ -377,6 +385,21 @@ class FastSlam2(_ParticleFilter):
         (the log's sensor) and not seen; deleted below ``delete_below`` (0). ``True`` for the
         defaults, a dict to override some. Default off.
 
+    landmark_map : tuple (ids, positions), optional
+        Localisation mode: ``ids`` (M,) distinct integers >= 0 and ``positions`` (M, 2) (m)
+        of landmarks known before the run (e.g. ``(log.landmark_ids, log.landmarks)``, or a
+        surveyed map). Every particle's map starts with them, so the filter localises against
+        them from the first observation; landmarks whose ids are not in the map are still
+        mapped as they are seen (SLAM of the rest). With ``"ml"`` association they are
+        candidates like any mapped landmark and the ids are not used. The map must be in the
+        frame of ``start_pose`` (the log's start pose by default). Default None: SLAM from an
+        empty map. See ``docs/localisation.md``.
+    landmark_map_covariance : float or array_like, shape (M, 2, 2)
+        Uncertainty of ``landmark_map``: one variance (m^2) for every landmark and both axes,
+        or a covariance per landmark. Default 0: the given landmarks are fixed (their EKF
+        gain is zero, so they never move, and they weigh the particles by the sensor noise
+        alone). A small positive value lets observations refine them.
+
     Without a log (stepping from the start with :meth:`predict` and :meth:`update`), the
     models default to the paper preset's: wheelbase 4 m, noise (0.3 m/s, 1.5 deg) and
     (0.1 m, 1 deg), start at the origin.
@@ -409,6 +432,31 @@ class FastSlam1(_ParticleFilter):
             if key in kwargs:
                 raise ValueError(f"{key}: applies to FastSlam2 only")
         super().__init__(n_particles, **kwargs)
+
+
+def _given_map(landmark_map: Any, covariance: Any) -> tuple[tuple[np.ndarray, np.ndarray] | None, float | np.ndarray]:
+    """``landmark_map`` as ``(ids int64 (M,), positions float64 (M, 2))`` and its covariance
+    as a float or an ``(M, 2, 2)`` array; the core checks the values (finite, distinct ids,
+    positive semi-definite covariances)."""
+    if isinstance(covariance, numbers.Real) and not isinstance(covariance, bool):
+        cov: float | np.ndarray = as_float(covariance, "landmark_map_covariance", low=0.0)
+    else:
+        cov = as_array(covariance, "landmark_map_covariance", (None, 2, 2))
+    if landmark_map is None:
+        return None, cov
+    expected = "landmark_map: expected (ids (M,), positions (M, 2))"
+    if isinstance(landmark_map, (str, bytes)) or not hasattr(landmark_map, "__len__") or len(landmark_map) != 2:
+        raise ValueError(f"{expected}, got {type(landmark_map).__name__}")
+    ids_in, positions_in = landmark_map
+    positions = as_array(positions_in, "landmark_map positions", (None, 2))
+    ids_f = as_array(ids_in, "landmark_map ids", (positions.shape[0],))
+    bad = (ids_f < 0) | (ids_f != np.floor(ids_f)) | (ids_f > 2.0**53)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise ValueError(f"landmark_map ids: row {k}: expected an integer >= 0, got {ids_f[k]}")
+    if isinstance(cov, np.ndarray) and cov.shape[0] != positions.shape[0]:
+        raise ValueError(f"landmark_map_covariance: expected shape ({positions.shape[0]}, 2, 2), got {cov.shape}")
+    return (ids_f.astype(np.int64), positions), cov
 
 
 #: The filters by the name the command line and benchmarks use.

@@ -1,5 +1,6 @@
 //! `ParticleFilter`: FastSLAM 1.0 / 2.0 over the bicycle model.
 
+use lsoslam_core::fastslam::map::GivenMap;
 use lsoslam_core::fastslam::{
     FeatureManagement, FilterState, FilterStats, Landmark, MaximumLikelihood, OnDegenerate,
     Particle, UpdateReport, Weighting,
@@ -71,6 +72,7 @@ fn filter_config(
     let search_radius = p.number("search_radius", ml.search_radius)?;
     let management = feature_management(p, max_range, field_of_view)?;
     let on_degenerate: OnDegenerate = p.choice("on_degenerate", d.on_degenerate())?;
+    let landmark_map = given_map(p)?;
     let config = d
         .with_n_particles(n_particles)
         .and_then(|c| c.with_neff_threshold(neff_threshold))
@@ -84,7 +86,8 @@ fn filter_config(
         .with_weighting(weighting)
         .with_optimizer(optimizer)
         .with_swarm_fitness(swarm_fitness)
-        .with_on_degenerate(on_degenerate);
+        .with_on_degenerate(on_degenerate)
+        .with_landmark_map(landmark_map);
     // The association's parameters are checked whichever association is chosen, so a wrong
     // value is never silently ignored.
     let ml = MaximumLikelihood {
@@ -103,6 +106,74 @@ fn filter_config(
         }
     };
     config.with_feature_management(management).py_err()
+}
+
+/// `landmark_map`: None, or `(ids (M,) int64, positions (M, 2))`; `landmark_map_covariance`:
+/// a variance (m^2) for every landmark (default 0: fixed) or `(M, 2, 2)` covariances. The
+/// core validates the values ([`GivenMap::new`]); shapes are checked here.
+fn given_map(p: &mut Params<'_>) -> PyResult<Option<GivenMap>> {
+    let map = p.object("landmark_map")?;
+    let cov = p.object("landmark_map_covariance")?;
+    if cov.is_none() {
+        p.record("landmark_map_covariance", 0.0)?;
+    }
+    let Some(map) = map else {
+        let zero = cov.as_ref().map_or(Ok(true), |c| {
+            c.extract::<f64>()
+                .map(|v| v == 0.0)
+                .or(Ok::<bool, PyErr>(false))
+        })?;
+        if !zero {
+            return Err(value_error(
+                "landmark_map_covariance: applies only with a landmark_map, got one without",
+            ));
+        }
+        return Ok(None);
+    };
+    let expected = "landmark_map: expected (ids (M,) of integers >= 0, positions (M, 2))";
+    let shown = || map.repr().map(|r| r.to_string()).unwrap_or_default();
+    let (ids, positions): (PyReadonlyArray1<'_, i64>, PyReadonlyArray2<'_, f64>) = map
+        .extract()
+        .map_err(|_| value_error(format!("{expected}, got {}", shown())))?;
+    let ids = ids
+        .as_array()
+        .iter()
+        .enumerate()
+        .map(|(k, &id)| {
+            u64::try_from(id).map_err(|_| {
+                value_error(format!(
+                    "landmark_map: row {k}: expected an id >= 0, got {id}"
+                ))
+            })
+        })
+        .collect::<PyResult<Vec<u64>>>()?;
+    let means = crate::convert::points(&positions, "landmark_map positions")?;
+    let given = match cov {
+        None => GivenMap::isotropic(ids, means, 0.0),
+        Some(c) => match c.extract::<f64>() {
+            Ok(variance) => GivenMap::isotropic(ids, means, variance),
+            Err(_) => {
+                let covs: numpy::PyReadonlyArray3<'_, f64> = c.extract().map_err(|_| {
+                    value_error(
+                        "landmark_map_covariance: expected a variance (m^2) or an (M, 2, 2)                          array",
+                    )
+                })?;
+                let a = covs.as_array();
+                if a.shape() != [means.len(), 2, 2] {
+                    return Err(value_error(format!(
+                        "landmark_map_covariance: expected shape ({}, 2, 2), got {:?}",
+                        means.len(),
+                        a.shape()
+                    )));
+                }
+                let covs = (0..means.len())
+                    .map(|k| nalgebra::Matrix2::from_fn(|r, c| a[[k, r, c]]))
+                    .collect();
+                GivenMap::new(ids, means, covs)
+            }
+        },
+    };
+    given.py_err().map(Some)
 }
 
 /// `feature_management`: False or None (off), True (the defaults for this sensor) or a dict

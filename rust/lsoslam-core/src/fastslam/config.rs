@@ -1,6 +1,9 @@
 //! Validated configuration of the particle filters.
 
+use std::sync::Arc;
+
 use super::association::{FeatureManagement, MaximumLikelihood};
+use super::map::GivenMap;
 use super::swarm_step::{SwarmFitness, SwarmStep};
 use crate::error::{Error, Result};
 use crate::models::Noise2;
@@ -101,6 +104,10 @@ pub struct FilterConfig {
     feature_management: Option<FeatureManagement>,
     /// Degenerate weights: reset or raise. Default [`OnDegenerate::Reset`].
     on_degenerate: OnDegenerate,
+    /// Localisation mode: landmarks every particle's map starts with (validated by
+    /// [`GivenMap::new`]; shared, since configurations are cloned). Default none (SLAM from
+    /// an empty map).
+    landmark_map: Option<Arc<GivenMap>>,
 }
 
 impl FilterConfig {
@@ -122,7 +129,17 @@ impl FilterConfig {
             data_association: DataAssociation::Known,
             feature_management: None,
             on_degenerate: OnDegenerate::Reset,
+            landmark_map: None,
         }
+    }
+
+    /// Sets the map every particle starts with (`None`: an empty map). Its landmarks take the
+    /// first slots, in its order; with known association observations of its ids update
+    /// them, other ids become new landmarks; with maximum-likelihood association they are
+    /// candidates like any mapped landmark. Valid by construction ([`GivenMap::new`]).
+    pub fn with_landmark_map(mut self, map: Option<GivenMap>) -> Self {
+        self.landmark_map = map.map(Arc::new);
+        self
     }
 
     /// Sets the degenerate-weights behaviour.
@@ -345,5 +362,10 @@ impl FilterConfig {
     /// See the field `on_degenerate`.
     pub fn on_degenerate(&self) -> OnDegenerate {
         self.on_degenerate
+    }
+
+    /// See the field `landmark_map`.
+    pub fn landmark_map(&self) -> Option<&GivenMap> {
+        self.landmark_map.as_deref()
     }
 }

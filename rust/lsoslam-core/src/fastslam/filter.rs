@@ -112,18 +112,42 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         Ok(filter)
     }
 
-    /// Back to the state right after construction: same start pose, empty maps, uniform
-    /// weights, random streams restarted from the seed.
+    /// Back to the state right after construction: same start pose, maps empty or the
+    /// configured given map, uniform weights, random streams restarted from the seed.
     pub fn reset(&mut self) {
         let n = self.config.n_particles();
         let cell = match self.config.data_association() {
             DataAssociation::MaximumLikelihood(ml) => ml.search_radius,
             DataAssociation::Known => 0.0,
         };
-        self.particles = vec![Particle::with_index(self.config.start_pose(), cell); n];
+        let mut first = Particle::with_index(self.config.start_pose(), cell);
+        self.association = KnownAssociation::default();
+        if let Some(given) = self.config.landmark_map() {
+            // Given landmarks count as created now, with feature management's initial
+            // evidence (so they are managed as any landmark seen once).
+            let evidence = self
+                .config
+                .feature_management()
+                .map_or(0.0, |fm| fm.initial);
+            first.map = given.landmarks(evidence).collect();
+            if cell > 0.0 {
+                let index = Arc::make_mut(&mut first.index);
+                for (slot, lm) in first.map.iter().enumerate() {
+                    index.insert(slot, &lm.mean);
+                }
+            }
+            // Slot k is the given map's row k (ids distinct, checked by `GivenMap`).
+            let ids: Vec<(Measurement, u64)> = given
+                .ids()
+                .iter()
+                .map(|&id| (Measurement::zeros(), id))
+                .collect();
+            self.association.associate(&ids);
+        }
+        // The clones share one map (copy-on-write) until an update writes a landmark.
+        self.particles = vec![first; n];
         self.log_weights = vec![0.0; n];
         self.weights = vec![1.0 / n as f64; n];
-        self.association = KnownAssociation::default();
         self.resample_rng = stream(self.config.seed(), Domain::Filter);
         self.resample_draws = 0;
         self.draws = 0;
@@ -282,13 +306,17 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             };
         }
         let ids = self.association.ids().to_vec();
-        let mut means = vec![Point::zeros(); ids.len()];
+        // Means as offsets from particle 0's landmarks, so a landmark every particle holds
+        // at the same place (a fixed given landmark) comes out exactly there.
+        let origin: Vec<Point> = self.particles[0].map.iter().map(|lm| lm.mean).collect();
+        let mut offsets = vec![Point::zeros(); ids.len()];
         let mut covariances = vec![Matrix2::zeros(); ids.len()];
         for (p, &w) in self.particles.iter().zip(&self.weights) {
             for (k, lm) in p.map.iter().enumerate() {
-                means[k] += lm.mean * w;
+                offsets[k] += (lm.mean - origin[k]) * w;
             }
         }
+        let means: Vec<Point> = origin.iter().zip(&offsets).map(|(o, d)| o + d).collect();
         for (p, &w) in self.particles.iter().zip(&self.weights) {
             for (k, lm) in p.map.iter().enumerate() {
                 let d = lm.mean - means[k];
