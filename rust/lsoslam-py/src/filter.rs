@@ -120,11 +120,9 @@ fn given_map(p: &mut Params<'_>) -> PyResult<Option<GivenMap>> {
         p.record("landmark_map_covariance", 0.0)?;
     }
     let Some(map) = map else {
-        let zero = cov.as_ref().map_or(Ok(true), |c| {
-            c.extract::<f64>()
-                .map(|v| v == 0.0)
-                .or(Ok::<bool, PyErr>(false))
-        })?;
+        let zero = cov
+            .as_ref()
+            .is_none_or(|c| c.extract::<f64>().is_ok_and(|v| v == 0.0));
         if !zero {
             return Err(value_error(
                 "landmark_map_covariance: applies only with a landmark_map, got one without",
