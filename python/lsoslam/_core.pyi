@@ -13,22 +13,22 @@ class WaypointUnreachableError(RuntimeError): ...
 class DegenerateWeightsError(RuntimeError): ...
 
 class ParticleFilter:
-    """``params`` is a dict of the filters' keyword parameters (see ``filter_defaults``),
-    among them ``landmark_map``: None or ``(ids (M,) int64, positions (M, 2))``, and
-    ``landmark_map_covariance``: a variance (m^2) or ``(M, 2, 2)`` covariances."""
-
     def __init__(
         self,
         algorithm: str,
-        params: dict[str, Any],
-        motion_model: str,
+        n_particles: int,
+        seed: int,
+        resampling: str,
+        neff_threshold: float,
+        motion_noise: list[float],
+        observation_noise: list[float],
         wheelbase: float,
-        motion_params: dict[str, Any] | None = None,
-        max_range: float = ...,
-        field_of_view: float = ...,
+        start_pose: list[float],
+        weighting: str,
+        threads: int | None = None,
+        optimizer: "LsoOptimizer | GfaOptimizer | None" = None,
+        swarm_fitness: str = "likelihood",
     ) -> None: ...
-    @property
-    def parameters(self) -> dict[str, Any]: ...
     def predict(self, control: Array, dt: float) -> None: ...
     def update(self, observations: Array) -> dict[str, Any]: ...
     def run(self, controls_: Array, dts: Array, observations: Array, observation_lags: Array | None = None) -> dict[str, Any]: ...
@@ -61,7 +61,6 @@ def simulate(
 def sim_config(preset: str, overrides: dict[str, Any] | None = None) -> dict[str, Any]: ...
 def webmap() -> tuple[Array, Array]: ...
 def wrap_angles(angles: Array) -> Array: ...
-def filter_defaults(algorithm: str) -> dict[str, Any]: ...
 def motion_predict(model: str, wheelbase: float, params: dict[str, Any] | None, pose: Array, control: Array, dt: float) -> Array: ...
 def motion_jacobians(
     model: str, wheelbase: float, params: dict[str, Any] | None, pose: Array, control: Array, dt: float
