@@ -114,3 +114,26 @@ def test_a_folder_of_data_sets_runs_that_robot_of_each_on_real_data(capsys):
     assert float(d7[:col].split()[-1]) > 0
     mean = next(l for l in lines if l.startswith("mean "))
     assert mean[:col].split()[-1] == d7[:col].split()[-1]  # the only run with an APE
+
+
+@pytest.mark.skipif(not (DATA / "utias_mrclam").is_dir(), reason="no MRCLAM data")
+def test_localisation_keeps_the_surveyed_map_fixed(capsys):
+    path = str(DATA / "utias_mrclam" / "MRCLAM_Dataset7")
+    args = ["dataset", "mrclam", path, "--robot", "1", "--duration", "120", "--particles", "20", "--quiet"]
+    assert cli.main([*args, "--localisation"]) == 0
+    out = capsys.readouterr().out
+    assert "localisation on the surveyed map" in out
+    rmse = [line for line in out.splitlines() if line.strip().startswith("landmark_rmse")]
+    assert rmse and float(rmse[0].split()[1]) == 0.0  # the given landmarks never move
+    assert cli.main([*args, "--localisation", "--algorithm", "ekf-slam"]) == 2
+    assert "--localisation" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(not (DATA / "utias_mrclam").is_dir(), reason="no MRCLAM data")
+def test_calibration_scores_only_after_its_window():
+    log = datasets.load_mrclam(DATA / "utias_mrclam" / "MRCLAM_Dataset7", robot=1, duration=200)
+    out = dataset_runs._calibrated(log, 60.0)
+    assert not out.truth_valid[out.times <= 60.0].any() and out.truth_valid[out.times > 61.0].all()
+    fit = out.metadata["odometry_calibration"]
+    assert 0.8 < fit["turn_scale"] < 1.0  # the robot turns less than its odometry says
+    assert not np.array_equal(out.controls, log.controls)

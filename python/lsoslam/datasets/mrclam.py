@@ -61,10 +61,13 @@ MRCLAM_FIELD_OF_VIEW = 0.6
 # rate = unwrapped heading change / 1 s), 893 windows. Residual std: 0.011 m/s and 0.043 rad/s
 # (robust std from the MAD: 0.010 and 0.020; mean offsets +0.005 m/s and +0.004 rad/s). (Windows
 # of 0.1 s give 0.019 m/s and 0.156 rad/s, i.e. 0.006 and 0.049 at 1 s: the speed error is
-# correlated in time, the turn-rate error is close to white.) Rounded: 0.01 m/s and 0.04 rad/s
-# at 1 s, i.e. 0.1 m/s and 0.4 rad/s per 10 ms step, near the sigma_v 0.1-0.2 m/s per step of
-# public course EKF/FastSLAM code on MRCLAM and somewhat above their sigma_omega 0.2-0.3 rad/s.
-MRCLAM_MOTION_NOISE = (0.01, 0.04)
+# correlated in time, the turn-rate error is close to white.) The robust deviations, as for the
+# sensor noise below: 0.01 m/s and 0.02 rad/s at 1 s, i.e. 0.1 m/s and 0.2 rad/s per 10 ms step,
+# near the sigma_v 0.1-0.2 m/s and sigma_omega 0.2-0.3 rad/s per step of public course
+# EKF/FastSLAM code on MRCLAM. (The plain deviations' heavy tails, 0.043 rad/s, make a Gaussian
+# filter too loose between landmarks: with them FastSLAM 2.0 averages 0.68 m over Dataset 7's
+# five robots instead of 0.54 m.)
+MRCLAM_MOTION_NOISE = (0.01, 0.02)
 MRCLAM_NOISE_DT = 1.0
 
 # MRCLAM, [range (m), bearing (rad)]. Measured once on Dataset 7, Robot 1: the 2,578 landmark

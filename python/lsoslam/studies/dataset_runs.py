@@ -103,6 +103,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         p.add_argument("--association", choices=("known", "ml"), default=default_association, help="data association")
         p.add_argument("--feature-management", action="store_true", help="with --association ml: delete landmarks not seen when expected")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
+        if name in ("mrclam", "freiburg"):
+            p.add_argument("--localisation", action="store_true",
+                           help="localise against the data set's surveyed landmark map (fixed) instead of SLAM")
+        if name == "mrclam":
+            p.add_argument("--calibrate", type=float, default=None, metavar="SECONDS",
+                           help="fit the odometry's scales and lag on the first SECONDS against the ground truth "
+                                "(lsoslam.calibration), correct the controls, and score only after them")
         p.add_argument("--tum", help="write the first seed's trajectory to this TUM file (with --robot all: "
                                      "one file per robot-run, NAME_DatasetN_robotR.tum)")
         if name == "mrclam":
@@ -188,6 +195,19 @@ def _load(args: argparse.Namespace, pairs: list[tuple[Path, int]]) -> list[tuple
         raise ValueError(f"path: cannot read {what}") from None
 
 
+def _calibrated(log: Log, duration: float) -> Log:
+    """The log with its odometry corrected by a fit on its first ``duration`` s, its truth
+    marked valid only after them (so nothing is scored where the fit saw the reference)."""
+    from .. import calibration
+
+    fit = calibration.fit_odometry(log, duration)
+    out = calibration.apply_odometry_calibration(log, fit)
+    valid = calibration.after_window(out, duration)
+    if out.truth_valid is not None:
+        valid &= out.truth_valid
+    return dataclasses.replace(out, truth_valid=valid)
+
+
 def _tum_path(tum: str, name: str) -> Path:
     """Per robot-run TUM file: ``out.tum`` -> ``out_MRCLAM_Dataset7_robot2.tum``."""
     p = Path(tum)
@@ -264,12 +284,26 @@ def run(args: argparse.Namespace) -> int:
     if args.tum and multi:
         for folder, r in pairs:
             checks.output_file(_tum_path(args.tum, _run_name(folder, r)), "--tum")
+    localise = getattr(args, "localisation", False)
+    if localise and args.algorithm == "ekf-slam":
+        raise ValueError("--localisation: applies to the particle filters, not to ekf-slam")
+    calibrate = getattr(args, "calibrate", None)
+    if calibrate is not None and not calibrate > 0:
+        raise ValueError(f"--calibrate: expected a duration > 0 s, got {calibrate!r}")
     logs = _load(args, pairs)
+    if calibrate is not None:
+        logs = [(name, _calibrated(log, calibrate)) for name, log in logs]
     setting = (f"{registry.label(args.algorithm)}, {args.particles} particles, association {args.association}"
-               f"{', feature management' if args.feature_management else ''}")
+               f"{', feature management' if args.feature_management else ''}"
+               f"{', localisation on the surveyed map' if localise else ''}"
+               f"{f', odometry calibrated on the first {calibrate:g} s (scored after them)' if calibrate else ''}")
+
+    def log_kwargs(log: Log) -> dict[str, Any]:
+        return {**kwargs, "landmark_map": (log.landmark_ids, log.landmarks)} if localise else kwargs
+
     if not multi:
         (_, log), = logs
-        rows = run_dataset(log, args.algorithm, args.particles, args.seeds, args.seed, **kwargs)
+        rows = run_dataset(log, args.algorithm, args.particles, args.seeds, args.seed, **log_kwargs(log))
         print(f"{args.dataset} {args.path}: {len(log)} steps, {len(log.observations)} observations, {len(log.landmarks)} true landmarks; {setting}")
         print(format_rows(rows))
         if args.tum:
@@ -279,7 +313,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"{args.dataset} {args.path}: {len(logs)} robot-runs; {setting}")
     summaries = []
     for name, log in bar(logs, desc="robot-runs", unit="log", enabled=not args.quiet):
-        rows = run_dataset(log, args.algorithm, args.particles, args.seeds, args.seed, **kwargs)
+        rows = run_dataset(log, args.algorithm, args.particles, args.seeds, args.seed, **log_kwargs(log))
         summaries.append(summary_row(name, log, rows))
         if args.tum:
             io.write_tum_result(_tum_path(args.tum, name), log, rows[0]["result"])
