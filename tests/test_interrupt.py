@@ -19,6 +19,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+import lsoslam
 import pytest
 
 from lsoslam import EkfSlam, FastSlam1, FastSlam2, LsoOptimizer, Simulator
@@ -136,10 +138,21 @@ def running_native(pid: int) -> bool:
 
 
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs /proc to see the run start")
-def test_cli_exits_130_with_one_line() -> None:
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "python")}
-    cmd = [sys.executable, "-m", "lsoslam", "run", "--particles", "3000", "--loops", "3"]
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["run", "--particles", "3000", "--loops", "3"],
+        # compare's runs are on worker threads, which never see the signal: the command must
+        # still end at once rather than after the runs in flight.
+        ["compare", "--particles", "3000", "--runs", "4", "--workers", "2", "--quiet"],
+    ],
+    ids=["run", "compare"],
+)
+def test_cli_exits_130_with_one_line(args: list[str], tmp_path: Path) -> None:
+    # The package the tests import (installed, or the source tree with its built module).
+    env = {**os.environ, "PYTHONPATH": str(Path(lsoslam.__file__).resolve().parent.parent)}
+    cmd = [sys.executable, "-m", "lsoslam", *args]
+    proc = subprocess.Popen(cmd, env=env, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         # Wait until a run is under way: its worker thread is named "lsoslam-run".
         deadline = time.monotonic() + 60

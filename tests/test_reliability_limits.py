@@ -218,3 +218,10 @@ def test_state_timing_is_immediate(filt):
     with pytest.raises(ValueError, match="n_particles"):
         filt._core.set_state(state)
     assert time.perf_counter() - t < 1.0
+
+
+def test_the_issues_ten_thousand_dimensions_are_refused_at_once():
+    # Issue 18, item 1: 10 lions in 10**4 dimensions need 10**9 king candidates per
+    # iteration (minutes of work): refused before any evaluation, naming the cost.
+    with pytest.raises(ValueError, match=r"n_lions.*D = 10000"):
+        lsoslam.LsoOptimizer(n_lions=10, iterations=5).minimize("sphere", -np.ones(10**4), np.ones(10**4))

@@ -8,6 +8,7 @@ errors included.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 import numpy as np
@@ -259,5 +260,17 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def entry() -> None:
+    """The ``lsoslam`` command: :func:`main`, then exit with its code. After Ctrl-C the process
+    ends at once, without waiting for native runs still going on worker threads (which never
+    see the signal); output written so far is flushed first."""
+    code = main()
+    if code == 130:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    raise SystemExit(code)
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    entry()

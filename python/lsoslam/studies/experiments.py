@@ -509,6 +509,7 @@ def run_experiment(
     outputs: list[Any] = [None] * len(tasks)
     reference_tasks = [(name, r, first_seed + r, preset) for name in references for r in range(runs)]
     total = len(tasks) + len(reference_tasks)
+    finished = False
     try:
         futures = [(i, executor.submit(run_task, *tasks[i])) for i in order]
         reference_futures = [executor.submit(run_reference, *t) for t in reference_tasks]
@@ -521,9 +522,12 @@ def run_experiment(
             for fut in reference_futures:
                 reference_outputs.append(fut.result())
                 shown.update(1)
+        finished = True
     finally:
         if own:
-            executor.shutdown(wait=True, cancel_futures=True)
+            # On Ctrl-C or an error, do not wait for the runs in flight (worker threads never
+            # see the signal): drop the queued ones and return at once.
+            executor.shutdown(wait=finished, cancel_futures=True)
 
     alg_rank = {a: k for k, a in enumerate(algorithms)}
     items = sorted(zip(tasks, outputs), key=lambda t: (alg_rank[t[0][0]], t[0][1], t[0][2]))

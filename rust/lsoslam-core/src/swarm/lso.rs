@@ -107,10 +107,12 @@ impl Default for LsoConfig {
 const KING_BATCH_VALUES: usize = 10_000_000;
 
 /// The most candidate coordinates the king's line search of [`LsoMode::Paper`] may build per
-/// iteration in [`PopulationOptimizer::minimize`] (`2 max(n / 2, 1) dims^2`, about a second of
-/// work per iteration): past it `minimize` refuses the problem instead of running for hours.
-/// The filter's swarm step (3 dimensions) is not subject to it.
-pub const MAX_KING_VALUES: usize = 1_000_000_000;
+/// iteration in [`PopulationOptimizer::minimize`] (`2 max(n / 2, 1) dims^2`, a few tenths of a
+/// second of work per iteration on one core; 10 lions in 10,000 dimensions would need ten
+/// times this and took several seconds per iteration): past it `minimize` refuses the problem
+/// at once instead of running for minutes. The filter's swarm step (3 dimensions) is not
+/// subject to it.
+pub const MAX_KING_VALUES: usize = 100_000_000;
 
 /// The lion swarm optimiser.
 #[derive(Debug, Clone, PartialEq)]

@@ -259,7 +259,8 @@ fn minimize_refuses_a_king_search_past_its_budget_before_any_work() -> Result<()
     assert!(text.contains(&(10 * dims * dims).to_string()), "{text}");
     assert_eq!(calls, 0);
     // At the budget exactly, and in the original mode (n D per iteration), it runs.
-    assert_eq!(LsoOptimizer::king_values(10, 10_000), Some(MAX_KING_VALUES));
+    assert_eq!(LsoOptimizer::king_values(4, 5_000), Some(MAX_KING_VALUES));
+    assert!(LsoOptimizer::king_values(10, 10_000) > Some(MAX_KING_VALUES));
     assert_eq!(LsoOptimizer::king_values(usize::MAX, usize::MAX), None);
     let original = LsoOptimizer::new(LsoConfig {
         n_lions: 2,
