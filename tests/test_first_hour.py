@@ -155,6 +155,12 @@ def test_known_association_is_refused_on_a_log_without_identities(make, anonymou
     assert "\n" not in str(exc.value)
     res = make(data_association="ml").run(anonymous_log)  # what the message asks for
     assert len(res) == len(anonymous_log) and res.data_association == "ml"
+    # Stepping from the log: reset(log) refuses the same, before any state changes.
+    stepped = make()
+    before = stepped.estimate.copy()
+    with pytest.raises(ValueError, match=r'data_association="ml"'):
+        stepped.reset(anonymous_log)
+    assert np.array_equal(stepped.estimate, before)
 
 
 def test_logs_with_identities_pass(anonymous_log):
@@ -190,7 +196,7 @@ def test_reprs_are_a_few_lines(anonymous_log):
 
 
 def test_update_returns_a_dict_with_a_one_line_repr(anonymous_log):
-    slam = lsoslam.FastSlam2(10, seed=1)
+    slam = lsoslam.FastSlam2(10, seed=1, data_association="ml")
     slam.reset(anonymous_log)
     step = int(anonymous_log.observations[0, 0])
     for k in range(step + 1):
@@ -199,7 +205,7 @@ def test_update_returns_a_dict_with_a_one_line_repr(anonymous_log):
     assert isinstance(report, UpdateReport) and isinstance(report, dict)
     assert set(report) >= {"n_known", "n_new", "neff", "resampled", "degenerate"} and report["n_new"] >= 1
     assert "\n" not in repr(report) and repr(report).startswith("UpdateReport(n_known=")
-    ekf = lsoslam.EkfSlam()
+    ekf = lsoslam.EkfSlam(data_association="ml")
     ekf.reset(anonymous_log)
     assert isinstance(ekf.update(anonymous_log.observations_at(step)), UpdateReport)
 

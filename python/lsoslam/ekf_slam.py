@@ -153,6 +153,8 @@ class EkfSlam:
         """Back to the start pose with an empty map (adopting ``log``'s models if given)."""
         if log is not None and not isinstance(log, Log):
             raise ValueError(f"log: expected an lsoslam.Log or None, got {type(log).__name__}")
+        if log is not None:
+            check_association(log, self.data_association)
         self._core.check_idle()
         self._core = self._build(log)
 

@@ -179,3 +179,30 @@ fn every_optimiser_stops_after_the_requested_iteration() -> Result<()> {
     }
     Ok(())
 }
+
+#[test]
+fn pcrb_stops_on_request() -> Result<()> {
+    use lsoslam_core::bounds::{pcrb, pcrb_interruptible, TrueRun};
+    let log = log(1_000)?;
+    let obs: Vec<(usize, u64)> = log.observations.iter().map(|o| (o.step, o.id)).collect();
+    let ids: Vec<u64> = (0..log.landmarks.len() as u64).collect();
+    let truth = TrueRun {
+        start_pose: log.start_pose,
+        poses: &log.true_poses,
+        controls: &log.true_controls,
+        dts: &log.dts,
+        observations: &obs,
+        landmark_ids: &ids,
+        landmarks: &log.landmarks,
+    };
+    let model = Bicycle::new(log.wheelbase)?;
+    let (q, r) = (log.motion_noise, log.observation_noise);
+    let cancel = After::new(3);
+    let err =
+        pcrb_interruptible(&model, &truth, q, log.noise_dt, r, &cancel).expect_err("cancelled");
+    assert!(interrupted(&err, "pcrb"), "{err}");
+    assert_eq!(cancel.polls(), 3);
+    // The third poll is before step 128: nothing later ran, and a plain call is unaffected.
+    assert_eq!(pcrb(&model, &truth, q, log.noise_dt, r)?.len(), 1_000);
+    Ok(())
+}

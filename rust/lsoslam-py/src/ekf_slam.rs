@@ -1,6 +1,6 @@
 //! `EkfSlam`: joint-state EKF-SLAM, and `pcrb`, the posterior Cramér-Rao bound of the pose.
 
-use lsoslam_core::bounds::{pcrb as core_pcrb, TrueRun};
+use lsoslam_core::bounds::{pcrb_interruptible, TrueRun};
 use lsoslam_core::ekf_slam::{EkfAssociation, EkfSlam, EkfUpdateReport};
 use lsoslam_core::fastslam::MaximumLikelihood;
 use lsoslam_core::{Control, Noise2, Pose, VehicleModel, DEFAULT_NOISE_DT};
@@ -301,8 +301,8 @@ pub fn pcrb<'py>(
         landmark_ids: &ids,
         landmarks: &lms,
     };
-    let bound = py
-        .detach(|| core_pcrb(&model, &truth, q, noise_dt, r))
-        .py_err()?;
+    let bound = detach_interruptible(py, |cancel| {
+        pcrb_interruptible(&model, &truth, q, noise_dt, r, cancel)
+    })?;
     cov3_array(py, &bound)
 }

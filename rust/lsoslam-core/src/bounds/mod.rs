@@ -3,4 +3,4 @@
 
 pub mod pcrb;
 
-pub use pcrb::{pcrb, TrueRun};
+pub use pcrb::{pcrb, pcrb_interruptible, TrueRun};

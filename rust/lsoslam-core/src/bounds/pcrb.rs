@@ -5,6 +5,7 @@ use std::collections::HashMap;
 
 use nalgebra::{DMatrix, Matrix3};
 
+use crate::cancel::{Cancel, Never};
 use crate::ekf_slam::{
     augment_covariance, check_observation_noise, predict_covariance, update_covariance,
     validate_model_controls,
@@ -14,6 +15,10 @@ use crate::log::Observation;
 use crate::models::{noise_period, MotionModel, Noise2, ObservationModel, RangeBearing};
 use crate::validate::validate_run;
 use crate::{Control, Measurement, Point, Pose};
+
+/// Steps between two polls of the cancel request: a step costs O(L^2) for L landmarks, so
+/// even large maps answer within milliseconds.
+const CANCEL_EVERY: usize = 64;
 
 /// The inputs of [`pcrb`] that describe the truth.
 #[derive(Debug, Clone, Copy)]
@@ -57,6 +62,26 @@ pub fn pcrb<M: MotionModel>(
     motion_noise: Noise2,
     noise_dt: f64,
     observation_noise: Noise2,
+) -> Result<Vec<Matrix3<f64>>> {
+    pcrb_interruptible(
+        motion,
+        truth,
+        motion_noise,
+        noise_dt,
+        observation_noise,
+        &Never,
+    )
+}
+
+/// [`pcrb()`], polling `cancel` every [`CANCEL_EVERY`] steps; when it asks to stop, returns
+/// [`Error::Interrupted`] (nothing is left behind).
+pub fn pcrb_interruptible<M: MotionModel>(
+    motion: &M,
+    truth: &TrueRun<'_>,
+    motion_noise: Noise2,
+    noise_dt: f64,
+    observation_noise: Noise2,
+    cancel: &dyn Cancel,
 ) -> Result<Vec<Matrix3<f64>>> {
     check_observation_noise(&observation_noise)?;
     let noise_dt = noise_period(noise_dt)?;
@@ -122,6 +147,9 @@ pub fn pcrb<M: MotionModel>(
     let mut prior = truth.start_pose;
     let mut cursor = 0;
     for k in 0..t {
+        if k % CANCEL_EVERY == 0 && cancel.requested() {
+            return Err(Error::Interrupted { call: "pcrb" });
+        }
         let jac = motion.jacobians(&prior, &truth.controls[k], truth.dts[k]);
         // White control noise over this step's own duration (exactly `q` at `noise_dt`).
         predict_covariance(&mut p, &jac, &(q * (noise_dt / truth.dts[k])));
