@@ -13,23 +13,13 @@ import pytest
 
 import lsoslam
 
+import _ref
+
 
 @pytest.fixture(scope="module")
 def log() -> lsoslam.Log:
     return lsoslam.Simulator(seed=3, loops=1).run()
 
-
-def _short(log: lsoslam.Log, steps: int) -> lsoslam.Log:
-    keep = log.observations[:, 0] < steps
-    return dataclasses.replace(
-        log,
-        times=log.times[:steps],
-        dts=log.dts[:steps],
-        true_poses=log.true_poses[:steps],
-        controls=log.controls[:steps],
-        true_controls=log.true_controls[:steps],
-        observations=log.observations[keep],
-    )
 
 
 def test_a_step_cut_in_two_adds_the_variance_of_the_whole() -> None:
@@ -51,10 +41,10 @@ def test_a_step_cut_in_two_adds_the_variance_of_the_whole() -> None:
 
 def test_the_default_period_keeps_the_paper_noise(log: lsoslam.Log) -> None:
     assert log.noise_dt == 0.025 and np.all(log.dts == 0.025)
-    explicit = lsoslam.FastSlam2(20, seed=2, noise_dt=0.025).run(_short(log, 800))
-    default = lsoslam.FastSlam2(20, seed=2).run(_short(log, 800))
+    explicit = lsoslam.FastSlam2(20, seed=2, noise_dt=0.025).run(_ref.truncate_log(log, 800))
+    default = lsoslam.FastSlam2(20, seed=2).run(_ref.truncate_log(log, 800))
     np.testing.assert_array_equal(explicit.estimates, default.estimates)
-    other = lsoslam.FastSlam2(20, seed=2, noise_dt=0.1).run(_short(log, 800))
+    other = lsoslam.FastSlam2(20, seed=2, noise_dt=0.1).run(_ref.truncate_log(log, 800))
     assert not np.array_equal(other.estimates, default.estimates)
 
 
@@ -82,7 +72,7 @@ def _with_times(log: lsoslam.Log, fraction: float) -> lsoslam.Log:
 
 @pytest.mark.parametrize("make", [lambda: lsoslam.FastSlam2(30, seed=4), lambda: lsoslam.FastSlam1(30, seed=4), lambda: lsoslam.EkfSlam()])
 def test_observations_at_their_own_time_match_stepping(log: lsoslam.Log, make) -> None:
-    short = _with_times(_short(log, 400), 0.4)
+    short = _with_times(_ref.truncate_log(log, 400), 0.4)
     ran = make().run(short)
     stepped = make()
     stepped.reset(short) if hasattr(stepped, "reset") else None
@@ -101,7 +91,7 @@ def test_observations_at_their_own_time_match_stepping(log: lsoslam.Log, make) -
 
 
 def test_observations_at_the_step_end_change_nothing(log: lsoslam.Log) -> None:
-    short = _short(log, 400)
+    short = _ref.truncate_log(log, 400)
     at_end = _with_times(short, 0.0)
     a = lsoslam.FastSlam2(30, seed=5).run(short)
     b = lsoslam.FastSlam2(30, seed=5).run(at_end)
@@ -111,7 +101,7 @@ def test_observations_at_the_step_end_change_nothing(log: lsoslam.Log) -> None:
 
 
 def test_observation_times_outside_their_step_are_refused(log: lsoslam.Log) -> None:
-    short = _short(log, 400)
+    short = _ref.truncate_log(log, 400)
     steps = short.observations[:, 0].astype(int)
     with pytest.raises(ValueError, match="observation_times: row 0: expected a time within its step"):
         dataclasses.replace(short, observation_times=short.times[steps] + 0.01)

@@ -96,3 +96,20 @@ def as_observations(value: object, name: str = "observations") -> np.ndarray:
         k = int(np.argmax((ids < 0) | (ids != np.floor(ids))))
         raise ValueError(f"{name}: row {k}: expected a landmark id that is an integer >= 0, got {ids[k]}")
     return arr
+
+
+def constructor_keywords(cls: type) -> frozenset[str]:
+    """Names a class's constructor takes by keyword, following ``**kwargs`` up the MRO (as
+    FastSlam1 passes them to its base)."""
+    import inspect
+
+    out: set[str] = set()
+    for klass in cls.__mro__:
+        init = klass.__dict__.get("__init__")
+        if init is None:
+            continue
+        params = inspect.signature(init).parameters.values()
+        out |= {p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "self"}
+        if not any(p.kind is p.VAR_KEYWORD for p in params):
+            break
+    return frozenset(out)

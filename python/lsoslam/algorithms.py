@@ -26,6 +26,8 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any, Mapping
 
+from ._validate import constructor_keywords
+
 __all__ = ["Algorithm", "check_params", "cli_name", "entries", "get", "label", "names", "resolve"]
 
 
@@ -108,7 +110,7 @@ class Algorithm:
         """Keyword arguments :meth:`make` passes on to the filter class (``n_threads``,
         ``data_association``, ...), sorted: its constructor's, but ``n_particles``,
         ``seed`` and ``optimizer``, which :meth:`make` sets."""
-        return tuple(sorted(_keywords(self.filter_class) - {"n_particles", "seed", "optimizer"}))
+        return tuple(sorted(constructor_keywords(self.filter_class) - {"n_particles", "seed", "optimizer"}))
 
     def make(self, n_particles: int, seed: int, **params: Any) -> Any:
         """A filter of this algorithm.
@@ -295,17 +297,3 @@ def _resolve_class(class_name: str, algorithm: str) -> type:
         raise ImportError(f"{algorithm} needs lsoslam.{class_name}, which this build of lsoslam does not have")
     return cls
 
-
-def _keywords(cls: type) -> frozenset[str]:
-    """Names a class's constructor takes by keyword, following ``**kwargs`` up the MRO (as
-    FastSlam1 passes them to its base)."""
-    out: set[str] = set()
-    for klass in cls.__mro__:
-        init = klass.__dict__.get("__init__")
-        if init is None:
-            continue
-        params = inspect.signature(init).parameters.values()
-        out |= {p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "self"}
-        if not any(p.kind is p.VAR_KEYWORD for p in params):
-            break
-    return frozenset(out)

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from ._validate import as_array, as_float, as_observations
+from ._validate import as_array, as_float, as_observations, constructor_keywords
 from .log import Log
 from .optimizer import SwarmOptimizer
 from .result import RunResult, UpdateReport
@@ -338,7 +338,7 @@ class _ParticleFilter:
     def __new__(cls, *args: Any, **kwargs: Any) -> Any:
         # Unknown keywords are refused here, naming the public class (Python's own message
         # would name the private base whose __init__ takes them), with the nearest valid name.
-        accepted = _keywords(cls)
+        accepted = constructor_keywords(cls)
         unknown = [k for k in kwargs if k not in accepted]
         if unknown:
             import difflib
@@ -529,19 +529,3 @@ def check_association(log: Log, data_association: str) -> None:
             "expected data_association=\"ml\" (on the command line --association ml), got \"known\""
         )
 
-
-def _keywords(cls: type) -> frozenset[str]:
-    """The keyword arguments a filter class's constructor takes, following ``**kwargs`` up
-    the MRO (FastSlam1 passes them on to its base)."""
-    import inspect
-
-    out: set[str] = set()
-    for klass in cls.__mro__:
-        init = klass.__dict__.get("__init__")
-        if init is None:
-            continue
-        params = inspect.signature(init).parameters.values()
-        out |= {p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "self"}
-        if not any(p.kind is p.VAR_KEYWORD for p in params):
-            break
-    return frozenset(out)
