@@ -9,7 +9,7 @@ import pytest
 
 import lsoslam
 from lsoslam import _core
-from lsoslam.calibration import OdometryFit, after_window, apply_odometry_calibration, fit_odometry
+from lsoslam.calibration import OdometryFit, OdometryModel, after_window, apply_odometry_calibration, fit_odometry
 
 SPEED_SCALE, TURN_SCALE, LAG = 0.9, 0.94, 0.23
 
@@ -106,3 +106,31 @@ def test_refuses_what_it_cannot_fit(log):
         fit_odometry(log, duration=-1.0)
     with pytest.raises(ValueError, match="fit"):
         apply_odometry_calibration(log, {"lag": 0.1})
+
+
+def test_a_model_applies_as_the_fit_it_came_from(log):
+    fit = fit_odometry(log, duration=60.0)
+    model = fit.model
+    assert (model.speed_scale, model.turn_scale, model.lag) == (fit.speed_scale, fit.turn_scale, fit.lag)
+    assert "60 s" in model.source and "true_poses" in model.source
+    np.testing.assert_array_equal(apply_odometry_calibration(log, model).controls, apply_odometry_calibration(log, fit).controls)
+    out = apply_odometry_calibration(log, OdometryModel(0.5, 2.0, 0.0, "hand"))
+    np.testing.assert_allclose(out.controls, np.asarray(log.controls) * [0.5, 2.0], rtol=1e-9, atol=1e-9)  # cumulative sums
+    assert out.metadata["odometry_calibration"]["source"] == "hand"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"speed_scale": 0.0}, "speed_scale: expected a number > 0"),
+        ({"turn_scale": float("nan")}, "turn_scale: expected a finite number"),
+        ({"turn_scale": -1.0}, "turn_scale: expected a number > 0"),
+        ({"lag": 11.0}, "lag: expected a number <= 10"),
+        ({"lag": "0.2"}, "lag: expected a real number"),
+        ({"source": 3}, "source: expected a string"),
+    ],
+)
+def test_a_model_out_of_range_is_refused(kwargs, match):
+    args = {"speed_scale": 1.0, "turn_scale": 1.0, "lag": 0.0, **kwargs}
+    with pytest.raises(ValueError, match=match):
+        OdometryModel(**args)

@@ -137,3 +137,33 @@ def test_calibration_scores_only_after_its_window():
     fit = out.metadata["odometry_calibration"]
     assert 0.8 < fit["turn_scale"] < 1.0  # the robot turns less than its odometry says
     assert not np.array_equal(out.controls, log.controls)
+
+
+def test_platform_odometry_reaches_the_reader_and_excludes_calibrate(tmp_path, monkeypatch, capsys):
+    folder = _mrclam_folder(tmp_path, "MRCLAM_Dataset7", [1])
+    asked = []
+
+    def load(folder, robot=1, *, odometry="recorded", **kwargs):
+        asked.append(odometry)
+        return fake(1)
+
+    monkeypatch.setattr(datasets, "load_mrclam", load)
+    assert cli.main(["dataset", "mrclam", str(folder), "--particles", "5", "--quiet", "--odometry", "platform"]) == 0
+    assert asked == ["platform"] and "platform odometry model" in capsys.readouterr().out
+    assert cli.main(["dataset", "mrclam", str(folder), "--particles", "5", "--quiet"]) == 0
+    assert asked[-1] == "recorded"
+    assert cli.main(["dataset", "mrclam", str(folder), "--quiet", "--odometry", "platform", "--calibrate", "60"]) == 2
+    assert "--calibrate" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(not (DATA / "utias_mrclam").is_dir(), reason="no MRCLAM data")
+def test_the_platform_model_is_what_dataset_7_measures():
+    # Each robot's whole-run fit against Vicon lies near the platform constants (the median
+    # of the five fits): the constant describes the robots, not one of them.
+    model = datasets.MRCLAM_ODOMETRY
+    for robot in (2, 4):
+        log = datasets.load_mrclam(DATA / "utias_mrclam" / "MRCLAM_Dataset7", robot=robot)
+        fit = lsoslam.calibration.fit_odometry(log, duration=float(log.times[-1]))
+        assert abs(fit.speed_scale - model.speed_scale) < 0.02
+        assert abs(fit.turn_scale - model.turn_scale) < 0.015
+        assert abs(fit.lag - model.lag) < 0.05

@@ -22,6 +22,7 @@ from hypothesis import strategies as st
 from lsoslam import datasets, metrics
 from lsoslam import io as lio
 from lsoslam.datasets import _mat, _text
+from lsoslam.calibration import OdometryModel, apply_odometry_calibration
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = Path(os.environ.get("LSOSLAM_DATA", ROOT.parent / "shared" / "data"))
@@ -542,3 +543,21 @@ def test_mrclam_truth_that_ends_early_is_marked_and_not_scored(tmp_path: Path) -
     log = datasets.load_mrclam(_mrclam(tmp_path, _ODO, "100.015 60 2.0 0.1\n", gt))
     assert log.truth_valid.tolist() == [True, False, False, False]
     assert metrics.coverage(log)["coverage"] == pytest.approx(0.25)
+
+
+def test_mrclam_platform_odometry_is_the_recorded_commands_corrected(tmp_path: Path) -> None:
+    odo = "".join(f"{100 + 0.01 * k:.2f} {0.1 + 0.01 * k:.3f} {0.2 - 0.02 * k:.3f}\n" for k in range(60))
+    folder = _mrclam(tmp_path, odo, "100.015 60 2.0 0.1\n")
+    recorded = datasets.load_mrclam(folder)
+    platform = datasets.load_mrclam(folder, odometry="platform")
+    expected = apply_odometry_calibration(recorded, datasets.MRCLAM_ODOMETRY).controls
+    np.testing.assert_array_equal(platform.controls, expected)
+    # The commands are followed MRCLAM_ODOMETRY.lag s late and scaled: not the file's numbers.
+    lag_steps = round(datasets.MRCLAM_ODOMETRY.lag / 0.01)
+    np.testing.assert_allclose(platform.controls[lag_steps + 1:, 0], 0.91 * recorded.controls[1:-lag_steps, 0], atol=1e-9)
+    assert recorded.metadata["odometry"] == "recorded"
+    assert "Dataset 7" in platform.metadata["odometry"]
+    own = datasets.load_mrclam(folder, odometry=OdometryModel(1.0, 0.5, 0.0))
+    np.testing.assert_allclose(own.controls, np.asarray(recorded.controls) * [1.0, 0.5], atol=1e-12)
+    with pytest.raises(ValueError, match="odometry: expected 'recorded', 'platform' or an lsoslam.calibration.OdometryModel, got 'vicon'"):
+        datasets.load_mrclam(folder, odometry="vicon")

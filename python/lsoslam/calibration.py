@@ -27,7 +27,42 @@ import numpy as np
 from ._validate import as_float
 from .log import Log
 
-__all__ = ["OdometryFit", "after_window", "apply_odometry_calibration", "fit_odometry"]
+__all__ = ["OdometryFit", "OdometryModel", "after_window", "apply_odometry_calibration", "fit_odometry"]
+
+
+@dataclass(frozen=True)
+class OdometryModel:
+    """A correction of a unicycle's commands: scales and a lag, from a fit or a platform.
+
+    The effective control at time ``t`` is
+    ``[speed_scale * v(t - lag), turn_scale * omega(t - lag)]``.
+
+    Attributes
+    ----------
+    speed_scale, turn_scale : float
+        Factors on the commanded speed and turn rate (finite, > 0; 1: unbiased).
+    lag : float
+        Seconds by which the motion follows the commands (finite, ``|lag| <= 10``).
+    source : str
+        Where the numbers come from (recorded in the corrected log's metadata).
+    """
+
+    speed_scale: float
+    turn_scale: float
+    lag: float
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        for name in ("speed_scale", "turn_scale"):
+            value = getattr(self, name)
+            as_float(value, name, low=0.0, low_open=True)
+        as_float(self.lag, "lag", low=-_MAX_LAG, high=_MAX_LAG)
+        if not isinstance(self.source, str):
+            raise ValueError(f"source: expected a string, got {type(self.source).__name__}")
+
+
+# The largest lag a model may carry (s): far beyond any odometry's, small against a run.
+_MAX_LAG = 10.0
 
 
 @dataclass(frozen=True)
@@ -67,6 +102,11 @@ class OdometryFit:
     window: float
     duration: float
     reference: str
+
+    @property
+    def model(self) -> OdometryModel:
+        """The fitted correction, to apply to this log or to other runs of the vehicle."""
+        return OdometryModel(self.speed_scale, self.turn_scale, self.lag, f"fitted on the first {self.duration:g} s against {self.reference}")
 
 
 def fit_odometry(
@@ -210,7 +250,7 @@ def fit_odometry(
     )
 
 
-def apply_odometry_calibration(log: Log, fit: OdometryFit) -> Log:
+def apply_odometry_calibration(log: Log, fit: OdometryFit | OdometryModel) -> Log:
     """The log with its controls scaled and delayed by ``fit``.
 
     Step ``k`` (from ``times[k] - dts[k]`` to ``times[k]``) gets
@@ -218,14 +258,15 @@ def apply_odometry_calibration(log: Log, fit: OdometryFit) -> Log:
     ``(times[k] - dts[k] - lag, times[k] - lag]``: the commands are held piecewise constant
     over their own steps, so a lag that is not a whole number of steps mixes two commands in
     proportion. Before the log's start the first command is held; after its end, the last.
-    Everything else is unchanged; ``metadata["odometry_calibration"]`` records the fit.
+    Everything else is unchanged; ``metadata["odometry_calibration"]`` records the model.
 
     Parameters
     ----------
     log : Log
         A unicycle log.
-    fit : OdometryFit
-        From :func:`fit_odometry` (on this log or another run of the same vehicle).
+    fit : OdometryFit or OdometryModel
+        From :func:`fit_odometry` (on this log or another run of the same vehicle), or a
+        platform's model such as :data:`lsoslam.datasets.MRCLAM_ODOMETRY`.
 
     Returns
     -------
@@ -233,14 +274,18 @@ def apply_odometry_calibration(log: Log, fit: OdometryFit) -> Log:
     """
     if not isinstance(log, Log):
         raise ValueError(f"log: expected an lsoslam.Log, got {type(log).__name__}")
-    if not isinstance(fit, OdometryFit):
-        raise ValueError(f"fit: expected an lsoslam.calibration.OdometryFit, got {type(fit).__name__}")
+    if isinstance(fit, OdometryFit):
+        model = fit.model
+    elif isinstance(fit, OdometryModel):
+        model = fit
+    else:
+        raise ValueError(f"fit: expected an lsoslam.calibration.OdometryFit or OdometryModel, got {type(fit).__name__}")
     if log.motion_model != "unicycle":
         raise ValueError(f"log.motion_model: expected 'unicycle' (controls [speed, turn rate]), got {log.motion_model!r}")
     cum = _Cumulative(log)
-    end = np.asarray(log.times, dtype=float) - fit.lag
+    end = np.asarray(log.times, dtype=float) - model.lag
     begin = end - np.asarray(log.dts, dtype=float)
-    controls = np.column_stack([cum.average(0, begin, end) * fit.speed_scale, cum.average(1, begin, end) * fit.turn_scale])
+    controls = np.column_stack([cum.average(0, begin, end) * model.speed_scale, cum.average(1, begin, end) * model.turn_scale])
     metadata = dict(log.metadata)
     metadata["odometry_calibration"] = dataclasses.asdict(fit)
     return dataclasses.replace(log, controls=controls, metadata=metadata)

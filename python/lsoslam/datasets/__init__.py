@@ -23,7 +23,7 @@ are read by the package's own level-5 reader (``_mat``); only numpy is needed.
 """
 
 from .freiburg import FREIBURG_MOTION_NOISE, FREIBURG_OBSERVATION_NOISE, load_freiburg
-from .mrclam import MRCLAM_FIELD_OF_VIEW, MRCLAM_MOTION_NOISE, MRCLAM_NOISE_DT, MRCLAM_OBSERVATION_NOISE, load_mrclam
+from .mrclam import MRCLAM_FIELD_OF_VIEW, MRCLAM_MOTION_NOISE, MRCLAM_NOISE_DT, MRCLAM_OBSERVATION_NOISE, MRCLAM_ODOMETRY, load_mrclam
 from .victoria_park import (
     VICTORIA_PARK_MAX_RANGE,
     VICTORIA_PARK_MOTION_NOISE,
@@ -37,6 +37,7 @@ __all__ = [
     "MRCLAM_FIELD_OF_VIEW",
     "MRCLAM_MOTION_NOISE",
     "MRCLAM_NOISE_DT",
+    "MRCLAM_ODOMETRY",
     "MRCLAM_OBSERVATION_NOISE",
     "VICTORIA_PARK_MAX_RANGE",
     "VICTORIA_PARK_MOTION_NOISE",

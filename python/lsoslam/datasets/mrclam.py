@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..calibration import OdometryModel, apply_odometry_calibration
 from ..log import MAX_DT, Log
 from ._common import (
     MAX_ANGLE,
@@ -77,6 +78,20 @@ MRCLAM_NOISE_DT = 1.0
 # 0.018 rad. The robust std, rounded up: (0.07 m, 0.02 rad).
 MRCLAM_OBSERVATION_NOISE = (0.07, 0.02)
 
+# MRCLAM's odometry against Vicon: the robots move 0.91 times the commanded speed, turn 0.95
+# times the commanded rate, and follow the commands 0.24 s late. Fitted
+# (lsoslam.calibration.fit_odometry) on the whole of each of Dataset 7's five robot-runs and
+# taken as the median of the five: speed scales 0.879-0.917, turn scales 0.940-0.960, lags
+# 0.203-0.295 s. Left out of the median in turn, no robot's fit moves it by more than 0.004
+# (scales) or 0.013 s (lag). A property of the platform (the same robots, drivers and
+# Vicon in every MRCLAM data set), used only when asked for (``odometry="platform"``).
+MRCLAM_ODOMETRY = OdometryModel(
+    speed_scale=0.91,
+    turn_scale=0.95,
+    lag=0.24,
+    source="MRCLAM platform: median of fits on Dataset 7 robots 1-5 against Vicon",
+)
+
 _MRCLAM_ROBOT_SUBJECTS = range(1, 6)  # subjects 1..5 are the robots in every MRCLAM data set
 
 
@@ -90,6 +105,7 @@ def load_mrclam(
     motion_noise=None,
     observation_noise=None,
     noise_dt=None,
+    odometry: str | OdometryModel = "recorded",
 ) -> Log:
     """One robot of a UTIAS MRCLAM data set as a unicycle :class:`~lsoslam.Log`.
 
@@ -111,6 +127,12 @@ def load_mrclam(
         Override :data:`MRCLAM_MOTION_NOISE` / :data:`MRCLAM_OBSERVATION_NOISE`.
     noise_dt : float, optional
         The period ``motion_noise`` refers to (s). Default :data:`MRCLAM_NOISE_DT` (1 s).
+    odometry : {"recorded", "platform"} or OdometryModel
+        ``"recorded"`` (default): the commands as in the file. ``"platform"``: corrected by
+        :data:`MRCLAM_ODOMETRY` (the platform's speed and turn scales and lag, measured
+        against Vicon on Dataset 7), through
+        :func:`lsoslam.calibration.apply_odometry_calibration`. An
+        :class:`~lsoslam.calibration.OdometryModel` applies that model instead.
 
     Returns
     -------
@@ -141,6 +163,14 @@ def load_mrclam(
     """
     if isinstance(robot, bool) or not isinstance(robot, (int, np.integer)) or robot < 1:
         raise ValueError(f"robot: expected a positive integer, got {robot!r}")
+    if isinstance(odometry, OdometryModel):
+        correction: OdometryModel | None = odometry
+    elif odometry == "platform":
+        correction = MRCLAM_ODOMETRY
+    elif odometry == "recorded":
+        correction = None
+    else:
+        raise ValueError(f"odometry: expected 'recorded', 'platform' or an lsoslam.calibration.OdometryModel, got {odometry!r}")
     folder = Path(folder)
     p_bar = folder / "Barcodes.dat"
     p_lm = folder / "Landmark_Groundtruth.dat"
@@ -309,8 +339,9 @@ def load_mrclam(
         "start_pose_source": start_pose_source,
         "windowed": windowed,
         "noise_source": "measured on MRCLAM Dataset 7 Robot 1 against Vicon ground truth (see lsoslam.datasets)",
+        "odometry": "recorded" if correction is None else correction.source,
     }
-    return Log(
+    log = Log(
         times=times,
         dts=dts,
         true_poses=true_poses,
@@ -335,3 +366,4 @@ def load_mrclam(
         observation_times=observation_times,
         truth_valid=truth_valid,
     )
+    return log if correction is None else apply_odometry_calibration(log, correction)

@@ -110,6 +110,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             p.add_argument("--calibrate", type=float, default=None, metavar="SECONDS",
                            help="fit the odometry's scales and lag on the first SECONDS against the ground truth "
                                 "(lsoslam.calibration), correct the controls, and score only after them")
+            p.add_argument("--odometry", choices=("recorded", "platform"), default="recorded",
+                           help="'platform': correct the commands by the MRCLAM platform's scales and lag "
+                                "(lsoslam.datasets.MRCLAM_ODOMETRY, measured on Dataset 7) before filtering")
         p.add_argument("--tum", help="write the first seed's trajectory to this TUM file (with --robot all: "
                                      "one file per robot-run, NAME_DatasetN_robotR.tum)")
         if name == "mrclam":
@@ -183,7 +186,8 @@ def _load(args: argparse.Namespace, pairs: list[tuple[Path, int]]) -> list[tuple
     so checked) up front."""
     try:
         if args.dataset == "mrclam":
-            return [(_run_name(folder, r), datasets.load_mrclam(folder, robot=r, start_time=args.start, duration=args.duration))
+            return [(_run_name(folder, r), datasets.load_mrclam(folder, robot=r, start_time=args.start, duration=args.duration,
+                                                                      odometry=args.odometry))
                     for folder, r in pairs]
         checks.input_folder(args.path)
         if args.dataset == "victoria-park":
@@ -290,12 +294,16 @@ def run(args: argparse.Namespace) -> int:
     calibrate = getattr(args, "calibrate", None)
     if calibrate is not None and not calibrate > 0:
         raise ValueError(f"--calibrate: expected a duration > 0 s, got {calibrate!r}")
+    platform = getattr(args, "odometry", "recorded") == "platform"
+    if calibrate is not None and platform:
+        raise ValueError("--calibrate: fits the odometry itself; give it without --odometry platform")
     logs = _load(args, pairs)
     if calibrate is not None:
         logs = [(name, _calibrated(log, calibrate)) for name, log in logs]
     setting = (f"{registry.label(args.algorithm)}, {args.particles} particles, association {args.association}"
                f"{', feature management' if args.feature_management else ''}"
                f"{', localisation on the surveyed map' if localise else ''}"
+               f"{', platform odometry model' if platform else ''}"
                f"{f', odometry calibrated on the first {calibrate:g} s (scored after them)' if calibrate else ''}")
 
     def log_kwargs(log: Log) -> dict[str, Any]:
