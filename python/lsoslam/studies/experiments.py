@@ -177,6 +177,12 @@ class ExperimentResult:
 
     # -- tables -----------------------------------------------------------------------
 
+    @property
+    def published(self) -> bool:
+        """Whether the paper's numbers apply: its tables are for its own scenario (Table 1's
+        noise, the webmap, one loop), the ``"paper"`` preset; beside another they would mislead."""
+        return self.preset == "paper"
+
     def table2(self) -> list[dict]:
         """Per N and algorithm: mean localization error and landmark RMSE, mean and 95% CI half-width."""
         out = []
@@ -184,7 +190,7 @@ class ExperimentResult:
             for alg in self.algorithms:
                 e, eh = self.ci(alg, n, "mean_localization_error")
                 lm, lmh = self.ci(alg, n, "rmse_landmarks")
-                published = paper.TABLE2.get(n, {}).get(alg, (None, None))
+                published = paper.TABLE2.get(n, {}).get(alg, (None, None)) if self.published else (None, None)
                 out.append({
                     "particles": n, "algorithm": alg,
                     "mean_localization_error": e, "mean_localization_error_ci95": eh,
@@ -200,7 +206,7 @@ class ExperimentResult:
         for alg in self.algorithms:
             e, eh = self.ci(alg, n, "mean_localization_error")
             v, vh = self.ci(alg, n, "localization_error_variance")
-            published = paper.TABLE3.get(alg, (None, None))
+            published = paper.TABLE3.get(alg, (None, None)) if self.published else (None, None)
             out.append({
                 "particles": n, "algorithm": alg,
                 "mean_localization_error": e, "mean_localization_error_ci95": eh,
@@ -217,7 +223,7 @@ class ExperimentResult:
             row: dict[str, Any] = {"particles": n, "algorithm": alg}
             for key in ("rmse_x", "rmse_y", "rmse_landmarks"):
                 row[key], row[key + "_ci95"] = self.ci(alg, n, key)
-            published = paper.TABLE4.get(alg, (None, None, None))
+            published = paper.TABLE4.get(alg, (None, None, None)) if self.published else (None, None, None)
             row.update({"paper_rmse_x": published[0], "paper_rmse_y": published[1], "paper_rmse_landmarks": published[2]})
             out.append(row)
         return out
@@ -267,7 +273,7 @@ class ExperimentResult:
             for n in self.particles:
                 m, h = self.ci(alg, n, "neff_mean")
                 out.append({"algorithm": alg, "particles": n, "neff_mean": m, "neff_mean_ci95": h,
-                            "paper_neff_mean": paper.NEFF_N20.get(alg) if n == 20 else None})
+                            "paper_neff_mean": paper.NEFF_N20.get(alg) if n == 20 and self.published else None})
         return out
 
     def reference_table(self) -> list[dict]:

@@ -75,6 +75,7 @@ def plot_map(
     ax: Any = None,
     confidence: float | None = CONFIDENCE,
     title: str | None = None,
+    walls: Any = None,
 ) -> Any:
     """True trajectory and landmarks, and per label an estimated trajectory and map.
 
@@ -90,12 +91,17 @@ def plot_map(
     confidence : float or None
         Probability of the ellipses; None draws none.
     title : str, optional
+    walls : array_like, shape (S, 2, 2), optional
+        Wall segments to draw (grey), as in :class:`lsoslam.scenarios.Scenario`.
 
     Returns
     -------
     matplotlib Axes
     """
     ax = ensure_axes(ax, (8, 8))
+    if walls is not None:
+        for k, (a, b) in enumerate(np.asarray(walls, dtype=float).reshape(-1, 2, 2)):
+            ax.plot([a[0], b[0]], [a[1], b[1]], "-", color="0.55", lw=2.0, label="walls" if k == 0 else None)
     truth = np.asarray(true_poses, dtype=float)
     lm = np.asarray(landmarks, dtype=float).reshape(-1, 2)
     ax.plot(truth[:, 0], truth[:, 1], "k-", lw=1.5, label="true trajectory")
@@ -125,7 +131,7 @@ def plot_run(log: Any, *results: Any, ax: Any = None, confidence: float | None =
     """:func:`plot_map` of a :class:`~lsoslam.Log` and any number of its
     :class:`~lsoslam.RunResult`s (labelled by the registry's label, ``"FastSLAM 2.0"``), optionally with dead reckoning.
     The true trajectory is drawn only where the log has a pose reference
-    (``Log.truth_valid``)."""
+    (``Log.truth_valid``); a simulated scenario's walls (``log.metadata["walls"]``) are drawn too."""
     from ..algorithms import label as algorithm_label
     from ..metrics import reference_poses
 
@@ -136,7 +142,8 @@ def plot_run(log: Any, *results: Any, ax: Any = None, confidence: float | None =
         name = algorithm_label(res.algorithm)
         label = name if name not in estimates else f"{name} (seed {res.seed}, N {res.n_particles})"
         estimates[label] = {"poses": res.estimates, "landmarks": res.landmarks, "landmark_covariances": res.landmark_covariances}
-    return plot_map(reference_poses(log), log.landmarks, estimates, ax=ax, confidence=confidence, title=title)
+    return plot_map(reference_poses(log), log.landmarks, estimates, ax=ax, confidence=confidence, title=title,
+                    walls=log.metadata.get("walls"))
 
 
 def plot_neff(neff: Mapping[str, Any], *, ax: Any = None, n_particles: int | None = None, title: str | None = None) -> Any:
