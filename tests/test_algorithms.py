@@ -15,6 +15,7 @@ CANONICAL = {
     "lso-fastslam2": "LSO-FastSLAM 2.0",
     "gfa-fastslam2": "GFA-FastSLAM 2.0",
     "pso-fastslam2": "PSO-FastSLAM 2.0",
+    "firefly-fastslam2": "Firefly-FastSLAM 2.0",
     "ekf-slam": "EKF-SLAM",
 }
 
@@ -31,7 +32,7 @@ def test_canonical_names_and_labels_in_registry_order():
 
 @pytest.mark.parametrize(
     "alias,name",
-    [("lso", "lso-fastslam2"), ("LSO", "lso-fastslam2"), ("gfa", "gfa-fastslam2"), ("pso", "pso-fastslam2"),
+    [("lso", "lso-fastslam2"), ("LSO", "lso-fastslam2"), ("gfa", "gfa-fastslam2"), ("pso", "pso-fastslam2"), ("firefly", "firefly-fastslam2"), ("Firefly-FastSLAM 2.0", "firefly-fastslam2"),
      ("FastSLAM2.0", "fastslam2"), ("fastslam 2.0", "fastslam2"), ("FastSLAM 1.0", "fastslam1"),
      ("lso_fastslam2", "lso-fastslam2"), ("LSO-FastSLAM 2.0", "lso-fastslam2"), ("GFA-FastSLAM2.0", "gfa-fastslam2"),
      (" Fastslam2 ", "fastslam2")],

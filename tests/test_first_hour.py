@@ -49,7 +49,7 @@ def test_the_table_covers_every_subcommand():
     parser = cli.build_parser()
     commands = set(parser._subparsers._group_actions[0].choices)  # argparse keeps them here
     assert commands == {c.split()[0] for c in _SUBCOMMANDS}
-    assert set(algorithms.names()) == {"fastslam1", "fastslam2", "lso-fastslam2", "gfa-fastslam2", "pso-fastslam2", "ekf-slam"}
+    assert set(algorithms.names()) == {"fastslam1", "fastslam2", "lso-fastslam2", "gfa-fastslam2", "pso-fastslam2", "firefly-fastslam2", "ekf-slam"}
 
 
 @pytest.mark.parametrize("command", sorted(_SUBCOMMANDS))

@@ -115,7 +115,7 @@ def short_log(paper_log):
     return truncate_log(paper_log, 2000)
 
 
-@pytest.mark.parametrize("make", [lambda: lsoslam.LsoOptimizer(iterations=0), lambda: lsoslam.GfaOptimizer(iterations=0), lambda: lsoslam.PsoOptimizer(iterations=0)])
+@pytest.mark.parametrize("make", [lambda: lsoslam.LsoOptimizer(iterations=0), lambda: lsoslam.GfaOptimizer(iterations=0), lambda: lsoslam.PsoOptimizer(iterations=0), lambda: lsoslam.FireflyOptimizer(iterations=0)])
 @pytest.mark.parametrize("weighting", ["sample", "marginal"])
 def test_zero_iterations_is_fastslam2_bit_for_bit(short_log, make, weighting):
     plain = lsoslam.FastSlam2(40, seed=3, weighting=weighting).run(short_log)
@@ -124,7 +124,7 @@ def test_zero_iterations_is_fastslam2_bit_for_bit(short_log, make, weighting):
         np.testing.assert_array_equal(getattr(plain, field), getattr(swarm, field))
 
 
-@pytest.mark.parametrize("make,name", [(lambda s: lsoslam.LsoOptimizer(iterations=3, seed=s), "lso-fastslam2"), (lambda s: lsoslam.GfaOptimizer(iterations=3, seed=s), "gfa-fastslam2"), (lambda s: lsoslam.PsoOptimizer(iterations=3, seed=s), "pso-fastslam2")])
+@pytest.mark.parametrize("make,name", [(lambda s: lsoslam.LsoOptimizer(iterations=3, seed=s), "lso-fastslam2"), (lambda s: lsoslam.GfaOptimizer(iterations=3, seed=s), "gfa-fastslam2"), (lambda s: lsoslam.PsoOptimizer(iterations=3, seed=s), "pso-fastslam2"), (lambda s: lsoslam.FireflyOptimizer(iterations=3, seed=s), "firefly-fastslam2")])
 def test_swarm_filters_run_deterministically_and_differ_from_fastslam2(short_log, make, name):
     plain = lsoslam.FastSlam2(40, seed=3).run(short_log)
     a = lsoslam.FastSlam2(40, seed=3, optimizer=make(1)).run(short_log)
@@ -137,7 +137,7 @@ def test_swarm_filters_run_deterministically_and_differ_from_fastslam2(short_log
     assert err < 10.0
 
 
-OPTIMIZERS = [lsoslam.LsoOptimizer, lsoslam.GfaOptimizer, lsoslam.PsoOptimizer]
+OPTIMIZERS = [lsoslam.LsoOptimizer, lsoslam.GfaOptimizer, lsoslam.PsoOptimizer, lsoslam.FireflyOptimizer]
 
 
 @pytest.mark.parametrize("cls", OPTIMIZERS)
@@ -151,7 +151,7 @@ def test_signature_defaults_are_the_cores(cls):
         assert getattr(cls(), key) == value
 
 
-@pytest.mark.parametrize("cls,size", [(lsoslam.LsoOptimizer, "n_lions"), (lsoslam.GfaOptimizer, "population"), (lsoslam.PsoOptimizer, "swarm_size")])
+@pytest.mark.parametrize("cls,size", [(lsoslam.LsoOptimizer, "n_lions"), (lsoslam.GfaOptimizer, "population"), (lsoslam.PsoOptimizer, "swarm_size"), (lsoslam.FireflyOptimizer, "swarm_size")])
 def test_every_optimizer_minimizes_and_a_seed_fixes_the_result(cls, size):
     lower, upper = -5 * np.ones(3), 5 * np.ones(3)
     start = np.min(sphere(np.random.default_rng(0).uniform(lower, upper, (30, 3))))
@@ -193,7 +193,7 @@ def test_unknown_parameters_and_names_are_refused():
         lsoslam._core.SwarmOptimizer("pso", {"n_lions": 3})
     with pytest.raises(ValueError, match="optimizer"):
         lsoslam._core.SwarmOptimizer("bees", {})
-    assert lsoslam._core.optimizer_names() == ["lso", "gfa", "pso"]
+    assert lsoslam._core.optimizer_names() == ["lso", "gfa", "pso", "firefly"]
 
 
 @pytest.mark.parametrize("cls", OPTIMIZERS)
@@ -204,3 +204,19 @@ def test_optimizers_pickle_compare_and_print(cls):
     assert back != cls(iterations=5, seed=9)
     assert repr(back).startswith(f"{cls.__name__}(") and "iterations=4" in repr(back)
     assert back.parameters == {**cls.defaults(), "iterations": 4, "seed": 9}
+
+
+@pytest.mark.parametrize(
+    "kwargs,word",
+    [
+        ({"swarm_size": 1}, "swarm_size"),
+        ({"attractiveness": 1.5}, "attractiveness"),
+        ({"absorption": -1.0}, "absorption"),
+        ({"randomness": float("nan")}, "randomness"),
+        ({"randomness_decay": 0.0}, "randomness_decay"),
+        ({"randomness_decay": 1.2}, "randomness_decay"),
+    ],
+)
+def test_firefly_rejects_bad_parameters_by_name(kwargs, word):
+    with pytest.raises(ValueError, match=word):
+        lsoslam.FireflyOptimizer(**kwargs)

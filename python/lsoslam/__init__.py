@@ -18,7 +18,7 @@ from ._core import DegenerateWeightsError, WaypointUnreachableError, __version__
 from .ekf_slam import EkfSlam
 from .filters import FastSlam1, FastSlam2
 from .log import Log
-from .optimizer import GfaOptimizer, LsoOptimizer, OptimizeResult, PsoOptimizer, SwarmOptimizer
+from .optimizer import FireflyOptimizer, GfaOptimizer, LsoOptimizer, OptimizeResult, PsoOptimizer, SwarmOptimizer
 from .result import RunResult
 from .simulator import Simulator
 
@@ -34,6 +34,7 @@ __all__ = [
     "LsoOptimizer",
     "OptimizeResult",
     "PsoOptimizer",
+    "FireflyOptimizer",
     "SwarmOptimizer",
     "Log",
     "RunResult",

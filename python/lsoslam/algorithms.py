@@ -168,6 +168,8 @@ _ENTRIES: tuple[Algorithm, ...] = (
               minimize_only=("population",), cost=3.0),
     Algorithm("pso-fastslam2", "PSO-FastSLAM 2.0", "pso", aliases=("pso-fs2",), optimizer_name="PsoOptimizer",
               minimize_only=("swarm_size",), cost=4.0),
+    Algorithm("firefly-fastslam2", "Firefly-FastSLAM 2.0", "firefly", aliases=("firefly-fs2", "fa-fastslam2"),
+              optimizer_name="FireflyOptimizer", minimize_only=("swarm_size",), cost=4.0),
     # The joint-Gaussian reference: one state whatever the particle count, so the studies
     # that vary N (bench, tradeoff) leave it out of their defaults (names(particles=True)).
     Algorithm("ekf-slam", "EKF-SLAM", "ekf", aliases=("ekfslam",), filter_name="EkfSlam", cost=0.1,

@@ -1,5 +1,5 @@
-"""Swarm optimisers: the lion swarm (``LsoOptimizer``), the GFA step (``GfaOptimizer``) and
-a standard particle swarm (``PsoOptimizer``).
+"""Swarm optimisers: the lion swarm (``LsoOptimizer``), the GFA step (``GfaOptimizer``), a
+standard particle swarm (``PsoOptimizer``) and the firefly algorithm (``FireflyOptimizer``).
 
 Each runs as the swarm step of a swarm FastSLAM 2.0 (``FastSlam2(optimizer=...)``) and as a
 general optimiser (:meth:`SwarmOptimizer.minimize`). The core validates every parameter and
@@ -144,6 +144,7 @@ class SwarmOptimizer:
 _LSO = _core.optimizer_defaults("lso")
 _GFA = _core.optimizer_defaults("gfa")
 _PSO = _core.optimizer_defaults("pso")
+_FIREFLY = _core.optimizer_defaults("firefly")
 
 
 class LsoOptimizer(SwarmOptimizer):
@@ -306,6 +307,59 @@ class PsoOptimizer(SwarmOptimizer):
             cognitive=cognitive,
             social=social,
             velocity_fraction=velocity_fraction,
+            seed=seed,
+        )
+
+
+class FireflyOptimizer(SwarmOptimizer):
+    """The firefly algorithm (Yang 2009), the optimiser of the firefly-optimised FastSLAM the
+    paper cites (its reference 29).
+
+    A firefly's brightness is its fitness. Per iteration each firefly moves toward every
+    brighter one, ``x_i += attractiveness exp(-absorption r^2) (x_j - x_i)`` with ``r`` the
+    distance in widths of the search box (the bounds, or the particle set's bounding box),
+    then takes a random step ``randomness * randomness_decay**t`` of the box width times
+    ``U(-1/2, 1/2)``; headings move on the circle. As a FastSLAM swarm step the sampled poses
+    are the swarm and the fitness is the likelihood under each particle's own map, as for LSO;
+    each particle ends at the best position it visited.
+
+    Parameters
+    ----------
+    swarm_size : int
+        Swarm size for :meth:`minimize` (>= 2). Default 30; not used in a filter.
+    iterations : int
+        Iterations (>= 0). Default 10; 0 makes the filter exactly FastSLAM 2.0.
+    attractiveness : float
+        ``beta0`` in [0, 1]: the pull at distance zero. Default 1.
+    absorption : float
+        ``gamma`` >= 0 on the box-normalised squared distance. Default 1.
+    randomness : float
+        ``alpha0`` >= 0, the random step as a fraction of the box width. Default 0.2.
+    randomness_decay : float
+        ``delta`` in (0, 1], the random step's factor per iteration. Default 0.97.
+    seed : int
+    """
+
+    name = "firefly"
+
+    def __init__(
+        self,
+        swarm_size: int = _FIREFLY["swarm_size"],
+        iterations: int = _FIREFLY["iterations"],
+        *,
+        attractiveness: float = _FIREFLY["attractiveness"],
+        absorption: float = _FIREFLY["absorption"],
+        randomness: float = _FIREFLY["randomness"],
+        randomness_decay: float = _FIREFLY["randomness_decay"],
+        seed: int = _FIREFLY["seed"],
+    ) -> None:
+        super().__init__(
+            swarm_size=swarm_size,
+            iterations=iterations,
+            attractiveness=attractiveness,
+            absorption=absorption,
+            randomness=randomness,
+            randomness_decay=randomness_decay,
             seed=seed,
         )
 

@@ -6,6 +6,7 @@
 use std::cell::RefCell;
 
 use lsoslam_core::fastslam::SwarmStep;
+use lsoslam_core::swarm::firefly::{FireflyConfig, FireflyOptimizer};
 use lsoslam_core::swarm::gfa::{GfaConfig, GfaOptimizer};
 use lsoslam_core::swarm::lso::{LsoConfig, LsoOptimizer};
 use lsoslam_core::swarm::pso::{PsoConfig, PsoOptimizer};
@@ -21,7 +22,7 @@ use crate::interrupt::detach_interruptible;
 use crate::params::{Params, Recorded};
 
 /// The optimisers by name: the core's, in the order the docs list them.
-const OPTIMIZERS: [&str; 3] = ["lso", "gfa", "pso"];
+const OPTIMIZERS: [&str; 4] = ["lso", "gfa", "pso", "firefly"];
 
 /// A swarm optimiser (LSO, GFA, PSO, ...) as Python sees it.
 #[pyclass(name = "SwarmOptimizer", module = "lsoslam._core", frozen)]
@@ -83,6 +84,19 @@ fn build(name: &str, p: &mut Params<'_>) -> PyResult<SwarmStep> {
                 seed: p.seed(d.seed)?,
             };
             SwarmStep::new(PsoOptimizer::new(config).py_err()?)
+        }
+        "firefly" => {
+            let d = FireflyConfig::default();
+            let config = FireflyConfig {
+                swarm_size: p.int("swarm_size", d.swarm_size)?,
+                iterations: p.int("iterations", d.iterations)?,
+                attractiveness: p.number("attractiveness", d.attractiveness)?,
+                absorption: p.number("absorption", d.absorption)?,
+                randomness: p.number("randomness", d.randomness)?,
+                randomness_decay: p.number("randomness_decay", d.randomness_decay)?,
+                seed: p.seed(d.seed)?,
+            };
+            SwarmStep::new(FireflyOptimizer::new(config).py_err()?)
         }
         other => {
             return Err(value_error(format!(

@@ -11,6 +11,7 @@
 //! binding's optimiser description, one Python class and one registry entry
 //! (`docs/architecture.md`).
 
+pub mod firefly;
 pub mod gfa;
 pub mod lso;
 mod minimize;
