@@ -1,4 +1,4 @@
-"""The ``lsoslam`` command: ``run``, ``bench``, ``compare``, ``sweep``, ``tradeoff`` and ``dataset``.
+"""The ``lsoslam`` command: ``run``, ``bench``, ``compare``, ``sweep``, ``tradeoff``, ``swarms`` and ``dataset``.
 
 Every subcommand checks its arguments, inputs and outputs before any work
 (:mod:`lsoslam.studies.checks`); a refusal is one line on stderr and exit status 2, usage
@@ -233,6 +233,11 @@ def build_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("tradeoff", help="accuracy against time: the most accurate algorithm for each time budget per run")
     tradeoff.add_arguments(t)
     t.set_defaults(func=tradeoff.run)
+    from .studies import swarm_table
+
+    s = sub.add_parser("swarms", help="every swarm FastSLAM on the same runs of every scenario, with the floor beside them")
+    swarm_table.add_arguments(s)
+    s.set_defaults(func=swarm_table.run)
     from .studies import dataset_runs
 
     d = sub.add_parser("dataset", help="run a filter on real data (MRCLAM, Victoria Park, Freiburg) and print its errors")

@@ -18,7 +18,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-_SUBMODULES = ("bench", "checks", "dataset_runs", "experiments", "paper", "report", "sweep", "tradeoff")
+_SUBMODULES = ("bench", "checks", "dataset_runs", "experiments", "paper", "report", "sweep", "swarm_table", "tradeoff")
 __all__ = list(_SUBMODULES)
 
 
