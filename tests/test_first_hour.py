@@ -39,6 +39,7 @@ _SUBCOMMANDS = {
     "bench": ([], "--algorithms", "algorithms"),
     "sweep": (["--parameter", "iterations", "--values", "1"], "--algorithm", "algorithm"),
     "tradeoff": ([], "--algorithms", "algorithms"),
+    "swarms": ([], "--algorithms", "algorithms"),
     "dataset mrclam": (["PATH"], "--algorithm", "algorithm"),
     "dataset victoria-park": (["PATH"], "--algorithm", "algorithm"),
     "dataset freiburg": (["PATH"], "--algorithm", "algorithm"),

@@ -88,3 +88,12 @@ def test_mrclam_robot_runs_are_a_scenario():
     assert [r["runs"] for r in t.rows] == [5, 5]  # five robot-runs, one seed each
     floor = {f["reference"]: f["mean_localization_error"] for f in t.floor}
     assert math.isnan(floor["pcrb"]) and np.isfinite(floor["smoother"]) and np.isfinite(floor["ekf-slam"])
+
+
+def test_algorithms_choose_the_configurations(tmp_path, capsys):
+    args = ["swarms", "--scenarios", "mine", "--particles", "3", "--runs", "1", "--out", str(tmp_path), "--quiet"]
+    assert cli.main([*args, "--algorithms", "firefly"]) == 0
+    out = capsys.readouterr().out
+    assert "Firefly-FastSLAM 2.0" in out and "FastSLAM 2.0" in out and "LSO" not in out
+    assert cli.main([*args, "--algorithms", "fastslam1"]) == 2
+    assert "--algorithms: expected swarm algorithms" in capsys.readouterr().err

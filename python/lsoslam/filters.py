@@ -43,6 +43,7 @@ class _ParticleFilter:
         motion_noise: Any = None,
         noise_dt: float | None = None,
         observation_noise: Any = None,
+        observation_noise_scale: float = 1.0,
         wheelbase: float | None = None,
         start_pose: Any = None,
         n_threads: int | None = _DEFAULTS["n_threads"],
@@ -65,6 +66,7 @@ class _ParticleFilter:
         self.motion_noise = None if motion_noise is None else as_array(motion_noise, "motion_noise", (2,))
         self.noise_dt = None if noise_dt is None else as_float(noise_dt, "noise_dt")
         self.observation_noise = None if observation_noise is None else as_array(observation_noise, "observation_noise", (2,))
+        self.observation_noise_scale = as_float(observation_noise_scale, "observation_noise_scale", low=0.0, high=_MAX_NOISE_SCALE, low_open=True)
         self.wheelbase = None if wheelbase is None else as_float(wheelbase, "wheelbase")
         self.start_pose = None if start_pose is None else as_array(start_pose, "start_pose", (3,))
         self.optimizer = optimizer
@@ -106,7 +108,8 @@ class _ParticleFilter:
         return {
             "motion_noise": [float(v) for v in pick(self.motion_noise, None if log is None else log.motion_noise, _PAPER["motion_noise"])],
             "noise_dt": float(pick(self.noise_dt, None if log is None else log.noise_dt, _PAPER["noise_dt"])),
-            "observation_noise": [float(v) for v in pick(self.observation_noise, None if log is None else log.observation_noise, _PAPER["observation_noise"])],
+            "observation_noise": [float(v) * self.observation_noise_scale
+                                  for v in pick(self.observation_noise, None if log is None else log.observation_noise, _PAPER["observation_noise"])],
             "wheelbase": float(pick(self.wheelbase, None if log is None else log.wheelbase, _PAPER["wheelbase"])),
             "start_pose": [float(v) for v in pick(self.start_pose, None if log is None else log.start_pose, _DEFAULTS["start_pose"])],
             "motion_model": log.motion_model if log is not None else "bicycle",
@@ -383,6 +386,13 @@ class FastSlam2(_ParticleFilter):
     observation_noise : array_like, shape (2,), optional
         Sensor noise the filter assumes, std. devs ``[range (m), bearing (rad)]`` (> 0).
         Default: the log's.
+    observation_noise_scale : float
+        Factor on those deviations, in (0, 100]. Default 1. Above 1 the filter trusts each
+        measurement less than the sensor deserves: it spreads the weights and the proposal,
+        which counters the linearisation and the loss of diversity that make FastSLAM
+        overconfident. On the paper preset at 100 particles, 1.5 puts the pose NEES inside
+        its 95% band on 82% of the steps (against 52%) and lowers the mean error from 2.50
+        to 2.26 m (20 runs); see ``docs/experiment.md``.
     wheelbase : float, optional
         Bicycle wheelbase (m). Default: the log's.
     start_pose : array_like, shape (3,), optional
@@ -503,6 +513,9 @@ def _given_map(landmark_map: Any, covariance: Any) -> tuple[tuple[np.ndarray, np
         raise ValueError(f"landmark_map_covariance: expected shape ({positions.shape[0]}, 2, 2), got {cov.shape}")
     return (ids_f.astype(np.int64), positions), cov
 
+
+# The largest observation_noise_scale: beyond it the filter ignores its sensor.
+_MAX_NOISE_SCALE = 100.0
 
 #: The filters by the name the command line and benchmarks use.
 FILTERS = {"fastslam2": FastSlam2, "fastslam1": FastSlam1}

@@ -277,6 +277,9 @@ def _summarise(scenario, configurations, particles, samples) -> list[dict]:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the ``lsoslam swarms`` options to ``parser``."""
     parser.add_argument("--scenarios", nargs="+", choices=SCENARIOS, default=list(SCENARIOS), help="simulated scenarios")
+    parser.add_argument("--algorithms", nargs="+", type=registry.cli_name, metavar="NAME", default=None,
+                        help="only the configurations of these algorithms (FastSLAM 2.0, the baseline, always runs); "
+                             f"default all of: {', '.join(dict.fromkeys(c[1] for c in CONFIGURATIONS))}")
     parser.add_argument("--particles", type=int, nargs="+", default=[20, 100], help="particle counts")
     parser.add_argument("--runs", type=int, default=20, help="runs (logs) per simulated scenario")
     parser.add_argument("--mrclam", default=None, metavar="PATH",
@@ -296,8 +299,15 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--runs and --mrclam-seeds: expected >= 1, got {args.runs} and {args.mrclam_seeds}")
     if args.mrclam is not None:
         checks.input_folder(args.mrclam)
+    configurations = CONFIGURATIONS
+    if args.algorithms is not None:
+        wanted = {registry.resolve(a) for a in args.algorithms} | {"fastslam2"}
+        configurations = tuple(c for c in CONFIGURATIONS if c[1] in wanted)
+        if len(configurations) == 1 and wanted != {"fastslam2"}:
+            raise ValueError(f"--algorithms: expected swarm algorithms among {', '.join(dict.fromkeys(c[1] for c in CONFIGURATIONS[1:]))}, "
+                             f"got {', '.join(sorted(wanted - {'fastslam2'}))}")
     table = run_swarm_table(args.scenarios, args.particles, args.runs, mrclam=args.mrclam, mrclam_seeds=args.mrclam_seeds,
-                            first_seed=args.seed, workers=args.workers, progress=not args.quiet)
+                            configurations=configurations, first_seed=args.seed, workers=args.workers, progress=not args.quiet)
     print(table.format())
     paths = table.save(args.out)
     print(f"\nsaved to {args.out}: {', '.join(p.name for p in paths)}")
