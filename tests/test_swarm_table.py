@@ -96,4 +96,4 @@ def test_algorithms_choose_the_configurations(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "Firefly-FastSLAM 2.0" in out and "FastSLAM 2.0" in out and "LSO" not in out
     assert cli.main([*args, "--algorithms", "fastslam1"]) == 2
-    assert "--algorithms: expected swarm algorithms" in capsys.readouterr().err
+    assert "--algorithms: expected algorithms among" in capsys.readouterr().err

@@ -390,9 +390,9 @@ class FastSlam2(_ParticleFilter):
         Factor on those deviations, in (0, 100]. Default 1. Above 1 the filter trusts each
         measurement less than the sensor deserves: it spreads the weights and the proposal,
         which counters the linearisation and the loss of diversity that make FastSLAM
-        overconfident. On the paper preset at 100 particles, 1.5 puts the pose NEES inside
-        its 95% band on 82% of the steps (against 52%) and lowers the mean error from 2.50
-        to 2.26 m (20 runs); see ``docs/experiment.md``.
+        overconfident. On the paper preset at 100 particles (100 runs), 2 puts FastSLAM 2.0's
+        pose NEES inside its 95% band on 88% of the steps (against 47%) and lowers its mean
+        error from 3.04 to 2.82 m; see ``docs/experiment.md``.
     wheelbase : float, optional
         Bicycle wheelbase (m). Default: the log's.
     start_pose : array_like, shape (3,), optional

@@ -166,6 +166,23 @@ class LsoOptimizer(SwarmOptimizer):
         ``"faithful"`` (default): moves ``c (1 + alpha gamma)`` as written, whose spread grows
         with the distance from the coordinate origin. ``"invariant"``: ``c + alpha gamma``,
         the same wherever the problem sits.
+    roles : {"fitness", "weight"}
+        What ranks the lions into king, lionesses and cubs: this iteration's fitness (default)
+        or, as the paper words it, the particles' importance weights (fitness in
+        :meth:`minimize`, which has none).
+    lionesses : {"fixed", "drawn"}
+        ``"fixed"`` (default): ``adult_fraction`` of the pride; ``"drawn"``: a fraction drawn
+        uniformly in (0, 0.5) per call, as Section 3 states it.
+    king_set : {"per-dimension", "joint"}
+        Eq. (10)'s ``x +- j Delta``: along each dimension in turn (default), or in every
+        dimension at once, the text's "set with the number N + 1".
+    crossover_rule : {"blend", "probability"}
+        ``"blend"`` (default): ``crossover`` is a fixed blend of each lioness pair;
+        ``"probability"``: the crossover probability the text calls it (a pair is crossed with
+        that probability, by a blend weight drawn in [0, 1]).
+    cub_schedule : {"from-zero", "from-one"}
+        ``t`` in the cubs' ``alpha_c = step (T - t) / T``: ``0..T-1`` (default; never 0) or
+        ``1..T`` (0 at the last iteration).
     adult_fraction : float
         Fraction ``beta`` of lionesses, in [0, 0.5]. Default 0.2.
     step_fraction : float
@@ -190,6 +207,11 @@ class LsoOptimizer(SwarmOptimizer):
         *,
         mode: str = _LSO["mode"],
         variant: str = _LSO["variant"],
+        roles: str = _LSO["roles"],
+        lionesses: str = _LSO["lionesses"],
+        king_set: str = _LSO["king_set"],
+        crossover_rule: str = _LSO["crossover_rule"],
+        cub_schedule: str = _LSO["cub_schedule"],
         adult_fraction: float = _LSO["adult_fraction"],
         step_fraction: float = _LSO["step_fraction"],
         crossover: float = _LSO["crossover"],
@@ -202,6 +224,11 @@ class LsoOptimizer(SwarmOptimizer):
             iterations=iterations,
             mode=mode,
             variant=variant,
+            roles=roles,
+            lionesses=lionesses,
+            king_set=king_set,
+            crossover_rule=crossover_rule,
+            cub_schedule=cub_schedule,
             adult_fraction=adult_fraction,
             step_fraction=step_fraction,
             crossover=crossover,
@@ -209,6 +236,19 @@ class LsoOptimizer(SwarmOptimizer):
             king_step_max=king_step_max,
             seed=seed,
         )
+
+    @classmethod
+    def literal(cls, **overrides: Any) -> "LsoOptimizer":
+        """The paper's words taken literally where the code's defaults read them otherwise:
+        roles by weight, the share of lionesses drawn in (0, 0.5), the king's set of N + 1
+        joint points, ``a`` as a crossover probability, the cubs' disturbance reaching 0.
+        Any parameter can still be given (``overrides``)."""
+        return cls(**{**LITERAL_READING, **overrides})
+
+
+#: The options of :meth:`LsoOptimizer.literal`.
+LITERAL_READING = {"roles": "weight", "lionesses": "drawn", "king_set": "joint", "crossover_rule": "probability",
+                   "cub_schedule": "from-one"}
 
 
 class GfaOptimizer(SwarmOptimizer):

@@ -32,6 +32,7 @@ import numpy as np
 from .. import algorithms as registry
 from .. import metrics
 from .._progress import bar
+from ..optimizer import LITERAL_READING
 from ..stats import mean_ci
 from .experiments import run_experiment
 from .report import jsonable, num, pm, text_table, write_csv
@@ -39,12 +40,16 @@ from .report import jsonable, num, pm, text_table, write_csv
 #: The scenarios simulated by default.
 SCENARIOS = ("paper", "bailey", "mine")
 
-#: (label, registry name, optimiser parameters): FastSLAM 2.0, the lion swarm in the paper's
-#: mode and in its two other readings (Section 3's original rules; the translation-invariant
-#: perturbation), GFA, PSO and the firefly algorithm, each at its defaults otherwise.
+#: (label, registry name, parameters): FastSLAM 2.0, and consistent with a doubled sensor
+#: noise; the lion swarm in the paper's mode, in the paper's words taken literally
+#: (:meth:`~lsoslam.LsoOptimizer.literal`) and in two other readings (Section 3's original
+#: rules; the translation-invariant perturbation); GFA, PSO and the firefly algorithm. Each at
+#: its defaults otherwise.
 CONFIGURATIONS: tuple[tuple[str, str, dict], ...] = (
     ("FastSLAM 2.0", "fastslam2", {}),
+    ("FastSLAM 2.0, observation_noise_scale=2", "fastslam2", {"observation_noise_scale": 2.0}),
     ("LSO-FastSLAM 2.0", "lso-fastslam2", {}),
+    ("LSO, the paper's literal reading", "lso-fastslam2", dict(LITERAL_READING)),
     ("LSO, original rules (Section 3)", "lso-fastslam2", {"mode": "original"}),
     ("LSO, invariant perturbation", "lso-fastslam2", {"variant": "invariant"}),
     ("GFA-FastSLAM 2.0", "gfa-fastslam2", {}),
@@ -302,10 +307,11 @@ def run(args: argparse.Namespace) -> int:
     configurations = CONFIGURATIONS
     if args.algorithms is not None:
         wanted = {registry.resolve(a) for a in args.algorithms} | {"fastslam2"}
+        known = dict.fromkeys(c[1] for c in CONFIGURATIONS)
+        missing = sorted(wanted - set(known))
+        if missing:
+            raise ValueError(f"--algorithms: expected algorithms among {', '.join(known)}, got {', '.join(missing)}")
         configurations = tuple(c for c in CONFIGURATIONS if c[1] in wanted)
-        if len(configurations) == 1 and wanted != {"fastslam2"}:
-            raise ValueError(f"--algorithms: expected swarm algorithms among {', '.join(dict.fromkeys(c[1] for c in CONFIGURATIONS[1:]))}, "
-                             f"got {', '.join(sorted(wanted - {'fastslam2'}))}")
     table = run_swarm_table(args.scenarios, args.particles, args.runs, mrclam=args.mrclam, mrclam_seeds=args.mrclam_seeds,
                             configurations=configurations, first_seed=args.seed, workers=args.workers, progress=not args.quiet)
     print(table.format())

@@ -45,6 +45,83 @@ pub enum LsoVariant {
     Invariant,
 }
 
+/// What ranks the lions into king, lionesses and cubs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LsoRoles {
+    /// This iteration's fitness (the observation likelihood in a filter). The default.
+    Fitness,
+    /// The particles' importance weights, as the paper words it ("the individual with the
+    /// largest weight is selected as the new Lion King"); fitness where there are none
+    /// ([`PopulationOptimizer::minimize`]).
+    Weight,
+}
+
+/// How many lions are lionesses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LsoLionesses {
+    /// `adult_fraction` of the pride. The default.
+    Fixed,
+    /// A fraction `beta` drawn uniformly in (0, 0.5) per call, as Section 3 states it
+    /// ("the proportion of adult lions beta is a random number between 0 and 0.5").
+    Drawn,
+}
+
+/// The king's candidate set of eq. (10), `x ~ [x, x +- j Delta]`, `j = 1..N/2`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LsoKingSet {
+    /// `x +- j Delta` along each dimension in turn: `2 (N/2)` points per dimension. The
+    /// default.
+    PerDimension,
+    /// `x +- j Delta` in every dimension at once: the "set with the number N + 1" of the
+    /// text (the king and `2 (N/2)` points).
+    Joint,
+}
+
+/// How the crossover coefficient `a` of eqs. (11-12) acts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LsoCrossover {
+    /// A fixed blend: `x_m = a x_m + (1 - a) x_n` for every pair. The default.
+    Blend,
+    /// `a` as the crossover probability the text calls it: each pair is crossed with
+    /// probability `a`, by a blend weight drawn uniformly in [0, 1] (arithmetic crossover of
+    /// a genetic algorithm), and otherwise left as it is.
+    Probability,
+}
+
+/// The iteration count `t` in the cubs' disturbance `alpha_c = step (T - t) / T` (eq. 13).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LsoCubSchedule {
+    /// `t = 0..T-1`: `alpha_c` never reaches 0. The default.
+    FromZero,
+    /// `t = 1..T`: `alpha_c` reaches 0 at the last iteration.
+    FromOne,
+}
+
+crate::names::named_enum!(LsoRoles, "roles", {
+    Fitness => "fitness",
+    Weight => "weight",
+});
+
+crate::names::named_enum!(LsoLionesses, "lionesses", {
+    Fixed => "fixed",
+    Drawn => "drawn",
+});
+
+crate::names::named_enum!(LsoKingSet, "king_set", {
+    PerDimension => "per-dimension",
+    Joint => "joint",
+});
+
+crate::names::named_enum!(LsoCrossover, "crossover_rule", {
+    Blend => "blend",
+    Probability => "probability",
+});
+
+crate::names::named_enum!(LsoCubSchedule, "cub_schedule", {
+    FromZero => "from-zero",
+    FromOne => "from-one",
+});
+
 crate::names::named_enum!(LsoMode, "mode", {
     Paper => "paper",
     Original => "original",
@@ -67,6 +144,16 @@ pub struct LsoConfig {
     pub mode: LsoMode,
     /// Perturbation form. Default [`LsoVariant::Faithful`].
     pub variant: LsoVariant,
+    /// What ranks the roles. Default [`LsoRoles::Fitness`].
+    pub roles: LsoRoles,
+    /// How many lions are lionesses. Default [`LsoLionesses::Fixed`].
+    pub lionesses: LsoLionesses,
+    /// The king's set in [`LsoMode::Paper`]. Default [`LsoKingSet::PerDimension`].
+    pub king_set: LsoKingSet,
+    /// What `crossover` means in [`LsoMode::Paper`]. Default [`LsoCrossover::Blend`].
+    pub crossover_rule: LsoCrossover,
+    /// The cubs' schedule. Default [`LsoCubSchedule::FromZero`].
+    pub cub_schedule: LsoCubSchedule,
     /// Fraction `beta` of lions that are lionesses, in `[0, 0.5]`. Default 0.2 (the original
     /// LSO draws it in (0, 0.5); public codes use 0.2).
     pub adult_fraction: f64,
@@ -91,6 +178,11 @@ impl Default for LsoConfig {
             iterations: 10,
             mode: LsoMode::Paper,
             variant: LsoVariant::Faithful,
+            roles: LsoRoles::Fitness,
+            lionesses: LsoLionesses::Fixed,
+            king_set: LsoKingSet::PerDimension,
+            crossover_rule: LsoCrossover::Blend,
+            cub_schedule: LsoCubSchedule::FromZero,
             adult_fraction: 0.2,
             step_fraction: 0.1,
             crossover: 0.7,
@@ -257,7 +349,7 @@ impl LsoOptimizer {
             positions,
             fitness,
             bounds,
-            ..
+            weights,
         } = population;
         let cfg = &self.config;
         let n = fitness.len();
@@ -266,6 +358,16 @@ impl LsoOptimizer {
         if n < 2 || total == 0 || dims == 0 {
             return 0;
         }
+        // Ranked by weight only where the particles' weights came with the population.
+        let ranking = match (cfg.roles, weights) {
+            (LsoRoles::Weight, Some(w)) if w.len() == n => Some(w),
+            _ => None,
+        };
+        // Drawn once per call, before any other draw (a fixed share draws nothing).
+        let adult_fraction = match cfg.lionesses {
+            LsoLionesses::Fixed => cfg.adult_fraction,
+            LsoLionesses::Drawn => 0.5 * (1.0 - rng.random::<f64>()),
+        };
         let mut evaluations = 0;
         let mut batch = Batch::new(dims);
         // The king's line search has 2 max(n / 2, 1) points per dimension, evaluated
@@ -280,9 +382,9 @@ impl LsoOptimizer {
         let mut previous_king = positions[argmax(fitness) * dims..][..dims].to_vec();
         let mut candidate = vec![0.0; dims];
         for t in 0..total {
-            let order = rank_order(fitness);
+            let order = rank_order(ranking.unwrap_or(fitness));
             let king = order[0];
-            let n_lionesses = ((cfg.adult_fraction * n as f64).round() as usize).min(n - 1);
+            let n_lionesses = ((adult_fraction * n as f64).round() as usize).min(n - 1);
             let mut lionesses: Vec<usize> = order[1..1 + n_lionesses].to_vec();
             let cubs: Vec<usize> = order[1 + n_lionesses..].to_vec();
             let (low, high) = match bounds {
@@ -292,7 +394,11 @@ impl LsoOptimizer {
             let step: Vec<f64> = (0..dims)
                 .map(|d| cfg.step_fraction * (high[d] - low[d]))
                 .collect();
-            let remaining = (total - t) as f64 / total as f64;
+            let elapsed = match cfg.cub_schedule {
+                LsoCubSchedule::FromZero => t,
+                LsoCubSchedule::FromOne => t + 1,
+            };
+            let remaining = (total - elapsed) as f64 / total as f64;
             let g: Vec<f64> = positions[king * dims..][..dims].to_vec();
             let clip = |d: usize, v: f64| -> f64 {
                 match bounds {
@@ -325,22 +431,43 @@ impl LsoOptimizer {
                         }
                     }
                     far.iter_mut().for_each(|f| *f = f.sqrt());
-                    for d in 0..dims {
-                        let delta =
-                            (far[space.groups[d]] * cfg.king_step_fraction).min(cfg.king_step_max);
-                        if delta <= 0.0 {
-                            continue;
+                    let delta: Vec<f64> = (0..dims)
+                        .map(|d| {
+                            (far[space.groups[d]] * cfg.king_step_fraction).min(cfg.king_step_max)
+                        })
+                        .collect();
+                    match cfg.king_set {
+                        LsoKingSet::PerDimension => {
+                            for d in 0..dims {
+                                if delta[d] <= 0.0 {
+                                    continue;
+                                }
+                                for j in 1..=(n / 2).max(1) {
+                                    for sign in [-1.0, 1.0] {
+                                        batch.push_moved(
+                                            king,
+                                            &g,
+                                            d,
+                                            clip(d, g[d] + sign * j as f64 * delta[d]),
+                                        );
+                                        if batch.owners.len() >= king_batch {
+                                            evaluations +=
+                                                batch.accept(objective, positions, fitness);
+                                        }
+                                    }
+                                }
+                            }
                         }
-                        for j in 1..=(n / 2).max(1) {
-                            for sign in [-1.0, 1.0] {
-                                batch.push_moved(
-                                    king,
-                                    &g,
-                                    d,
-                                    clip(d, g[d] + sign * j as f64 * delta),
-                                );
-                                if batch.owners.len() >= king_batch {
-                                    evaluations += batch.accept(objective, positions, fitness);
+                        LsoKingSet::Joint => {
+                            if delta.iter().any(|&v| v > 0.0) {
+                                for j in 1..=(n / 2).max(1) {
+                                    for sign in [-1.0, 1.0] {
+                                        for d in 0..dims {
+                                            candidate[d] =
+                                                clip(d, g[d] + sign * j as f64 * delta[d].max(0.0));
+                                        }
+                                        batch.push(king, &candidate);
+                                    }
                                 }
                             }
                         }
@@ -350,6 +477,19 @@ impl LsoOptimizer {
                     shuffle(&mut lionesses, rng);
                     for pair in lionesses.chunks_exact(2) {
                         let (m, k) = (pair[0], pair[1]);
+                        // The weight of the partner in each child: 1 - a for the fixed blend;
+                        // with a as a probability, a drawn weight for a crossed pair.
+                        let partner_weight = match cfg.crossover_rule {
+                            LsoCrossover::Blend => 1.0 - cfg.crossover,
+                            LsoCrossover::Probability => {
+                                let crossed = rng.random::<f64>() < cfg.crossover;
+                                let w: f64 = rng.random();
+                                if !crossed {
+                                    continue;
+                                }
+                                w
+                            }
+                        };
                         for (own, other) in [(m, k), (k, m)] {
                             for d in 0..dims {
                                 candidate[d] = clip(
@@ -358,7 +498,7 @@ impl LsoOptimizer {
                                         d,
                                         positions[own * dims + d],
                                         positions[other * dims + d],
-                                        1.0 - cfg.crossover,
+                                        partner_weight,
                                     ),
                                 );
                             }
@@ -485,6 +625,10 @@ impl PopulationOptimizer for LsoOptimizer {
 
     fn population_size(&self) -> usize {
         self.config.n_lions
+    }
+
+    fn uses_weights(&self) -> bool {
+        self.config.roles == LsoRoles::Weight
     }
 
     fn optimize(
