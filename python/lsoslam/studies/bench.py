@@ -329,8 +329,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--swarm-particles", type=int, nargs="+", default=[100],
                         help="particle counts for the algorithms with an optimiser")
     parser.add_argument("--loops", type=int, default=2, help="loops of the webmap per run")
-    parser.add_argument("--preset", choices=["paper", "bailey"], default="paper",
-                        help="simulator preset; 'bailey' is the configuration of benchmarks/thirdparty")
+    parser.add_argument("--preset", choices=["paper", "bailey"], default=None,
+                        help="simulator preset; 'bailey' is the configuration of benchmarks/thirdparty "
+                             "(default 'paper', or 'bailey' with --peers)")
     parser.add_argument("--repeats", type=int, default=3, help="runs of a configuration in a row")
     parser.add_argument("--rounds", type=int, default=1,
                         help="run the whole set of configurations this many times, interleaved; each row "
@@ -340,6 +341,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--map-sizes", type=int, nargs="+", default=[35, 10000], help="landmark counts of the map-size case")
     parser.add_argument("--skip-extras", action="store_true", help="whole runs only (no Python loop, no map size)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--peers", action="store_true",
+                        help="also time the public implementations built by benchmarks/thirdparty/build_*.sh "
+                             "(under $LSOSLAM_THIRDPARTY, default /tmp/thirdparty) on the same configuration "
+                             "(--preset bailey, two loops) and print them beside lsoslam's rows")
     parser.add_argument("--in-process", action="store_true",
                         help="run every configuration in this process (faster to start; peak RSS less precise)")
 
@@ -349,6 +354,11 @@ def _check_arguments(args: argparse.Namespace) -> None:
     from ..simulator import Simulator
     from . import checks
 
+    if args.preset is None:
+        args.preset = "bailey" if args.peers else "paper"
+    if args.peers and (args.preset != "bailey" or args.loops != 2):
+        raise ValueError("--peers: the peers run Bailey's configuration, two loops; expected --preset bailey "
+                         f"and --loops 2, got --preset {args.preset} and --loops {args.loops}")
     checks.filters(args.algorithms, [*args.particles, *args.swarm_particles], threads=args.threads)
     Simulator(preset=args.preset, loops=args.loops)
     for name in ("repeats", "rounds"):
@@ -381,6 +391,13 @@ def run(args: argparse.Namespace) -> int:
     ratios = format_ratios(rows)
     if ratios:
         print(ratios)
+    if args.peers:
+        from . import peers
+
+        compared = peers.compare(rows, args.repeats * args.rounds, args.max_seconds, args.loops, isolate=iso)
+        print(f"\npublic implementations on the same configuration (preset {args.preset!r}, {args.loops} loops, "
+              "one thread), median and best of whole runs:")
+        print(peers.format_peers(compared))
     if not args.skip_extras:
         loop = python_loop_benchmark(repeats=args.repeats)
         print(f"\nPython step loop, {registry.label(BASELINE)}, {loop['particles']} particles, {loop['steps']} steps: "
