@@ -25,7 +25,7 @@ pub enum Domain {
 }
 
 /// SplitMix64 finaliser: a bijective mixer with good avalanche.
-#[inline]
+#[inline(always)]
 pub fn mix64(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
@@ -64,8 +64,23 @@ impl KeyedStreams {
     /// The stream of `b`, bit for bit `keyed(seed, domain, a, b)`.
     #[inline]
     pub fn get(&self, b: u64) -> Pcg64Mcg {
-        let lo = mix64(self.hi ^ mix64(b.wrapping_add(0x632b_e59b_d9b4_e019)));
+        let lo = self.word(counter_key(b));
         // The MCG state must be odd.
         Pcg64Mcg::new(((u128::from(self.hi) << 64) | u128::from(lo)) | 1)
     }
+
+    /// One counter-based word of `(seed, domain, a, b)` given `counter_key(b)`: no state,
+    /// so a loop over lanes of `b` vectorises, and the word does not depend on which
+    /// thread or lane asks for it.
+    #[inline(always)]
+    pub fn word(&self, b_key: u64) -> u64 {
+        mix64(self.hi ^ b_key)
+    }
+}
+
+/// The part of a key that depends only on the second counter `b` (a particle's index):
+/// computed once per particle, not once per draw.
+#[inline(always)]
+pub fn counter_key(b: u64) -> u64 {
+    mix64(b.wrapping_add(0x632b_e59b_d9b4_e019))
 }

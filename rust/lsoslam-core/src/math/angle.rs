@@ -26,6 +26,45 @@ pub fn wrap_angle(angle: f64) -> f64 {
     }
 }
 
+/// [`wrap_angle`] of each lane, bit for bit. The angles in range and the one-turn overshoots
+/// (what a heading plus a step gives) take [`wrap_angle`]'s own operations as selections, with
+/// no branch, so the lanes can be vectorised; any other lane is redone by [`wrap_angle`].
+#[inline]
+pub fn wrap_angle_lanes<const L: usize>(angles: [f64; L]) -> [f64; L] {
+    let mut out = [0.0; L];
+    let mut redo = false;
+    for l in 0..L {
+        let a = angles[l];
+        let shifted = a + PI;
+        // The two cases of `remainder_of_shifted` without `fmod`, as selections.
+        let up = (TAU..2.0 * TAU).contains(&shifted);
+        let down = -TAU < shifted && shifted < 0.0;
+        let rem = if up { shifted - TAU } else { shifted + TAU };
+        let wrapped = rem - PI;
+        let wrapped = if wrapped >= PI {
+            wrapped - TAU
+        } else {
+            wrapped
+        };
+        let inside = (-PI..PI).contains(&a);
+        out[l] = if inside { a } else { wrapped };
+        redo |= !(inside || up || down);
+    }
+    if redo {
+        for l in 0..L {
+            let a = angles[l];
+            let shifted = a + PI;
+            let simple = (-PI..PI).contains(&a)
+                || (TAU..2.0 * TAU).contains(&shifted)
+                || (-TAU < shifted && shifted < 0.0);
+            if !simple {
+                out[l] = wrap_angle(a);
+            }
+        }
+    }
+    out
+}
+
 /// `shifted.rem_euclid(TAU)`, bit for bit, without the software `fmod` for the one-turn
 /// overshoots that most out-of-range angles are (a difference of two wrapped angles, an angle
 /// plus a small step).
@@ -48,6 +87,56 @@ fn remainder_of_shifted(shifted: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The lanes give [`wrap_angle`]'s bits: in range, at the ends of the one-turn
+    /// overshoots, far out (the redone lanes) and for non-finite input.
+    #[test]
+    fn lanes_are_wrap_angle_bit_for_bit() {
+        let mut values = vec![
+            0.0,
+            -0.0,
+            PI,
+            -PI,
+            TAU,
+            -TAU,
+            3.0 * PI,
+            -3.0 * PI,
+            1e10,
+            -7.5,
+        ];
+        values.extend([f64::NAN, f64::INFINITY, f64::NEG_INFINITY]);
+        for base in [
+            PI,
+            -PI,
+            3.0 * PI,
+            -3.0 * PI,
+            0.5,
+            4.0,
+            -4.0,
+            9.0,
+            -9.5,
+            2.9e3,
+        ] {
+            let mut x = base;
+            for _ in 0..6 {
+                x = f64::from_bits(x.to_bits() + 1);
+                values.push(x);
+            }
+            let mut x = base;
+            for _ in 0..6 {
+                x = f64::from_bits(x.to_bits() - 1);
+                values.push(x);
+            }
+        }
+        for chunk in values.chunks(8) {
+            let mut lanes = [0.25; 8];
+            lanes[..chunk.len()].copy_from_slice(chunk);
+            let got = wrap_angle_lanes(lanes);
+            for (a, w) in lanes.iter().zip(got) {
+                assert_eq!(w.to_bits(), wrap_angle(*a).to_bits(), "{a:e}");
+            }
+        }
+    }
 
     /// The two shortcuts give `rem_euclid`'s bits: at the ends of their ranges, up to four
     /// ulps either side, and on a dense sweep of angles within two turns of the range.

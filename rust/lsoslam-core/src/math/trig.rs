@@ -81,8 +81,14 @@ pub fn sin_cos_lanes<const L: usize>(x: [f64; L]) -> ([f64; L], [f64; L]) {
 #[inline(always)]
 fn sin_cos_reduced(x: f64) -> (f64, f64) {
     let (s, c, quadrant) = kernel(x);
-    // The quadrant by bit operations: odd quadrants swap the pair; the sine is negated in
-    // quadrants 2 and 3, the cosine in 1 and 2 (a negation is a flip of the sign bit).
+    by_quadrant(s, c, quadrant)
+}
+
+/// `(sin, cos)` of `r + quadrant pi/2` from `(sin r, cos r)`, `quadrant` in `0..4`, by bit
+/// operations: odd quadrants swap the pair; the sine is negated in quadrants 2 and 3, the
+/// cosine in 1 and 2 (a negation is a flip of the sign bit).
+#[inline(always)]
+pub(crate) fn by_quadrant(s: f64, c: f64, quadrant: u64) -> (f64, f64) {
     let swap = (quadrant & 1).wrapping_neg();
     let (sb, cb) = (s.to_bits(), c.to_bits());
     let first = (sb & !swap) | (cb & swap);
@@ -100,6 +106,14 @@ fn kernel(x: f64) -> (f64, f64, u64) {
     let k = shifted - ROUNDER;
     let quadrant = shifted.to_bits() & 3;
     let r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3;
+    let (s, c) = sin_cos_quarter(r);
+    (s, c, quadrant)
+}
+
+/// `(sin r, cos r)` for `|r| <= pi/4`, no reduction: fdlibm's `__kernel_sin` and
+/// `__kernel_cos` polynomials (about 1 ulp). Branch-free, for lanes.
+#[inline(always)]
+pub(crate) fn sin_cos_quarter(r: f64) -> (f64, f64) {
     let z = r * r;
     let s = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
     // cos r = 1 - z/2 + z^2 poly, with 1 - z/2 split as in fdlibm so the rounding of the
@@ -108,7 +122,7 @@ fn kernel(x: f64) -> (f64, f64, u64) {
     let half = 0.5 * z;
     let w = 1.0 - half;
     let c = w + (((1.0 - w) - half) + poly);
-    (s, c, quadrant)
+    (s, c)
 }
 
 // fdlibm s_atan.c: atan at the breakpoints 0.5, 1, 1.5, inf (high and low parts), and the

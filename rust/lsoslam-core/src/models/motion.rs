@@ -77,6 +77,29 @@ pub trait MotionModel: Send + Sync {
     /// The step of `control` applied for `dt` seconds, in the vehicle's frame.
     fn body_motion(&self, control: &Control, dt: f64) -> BodyMotion;
 
+    /// The body motions `[forward, left, turn]` of `L` controls `[speed[l], steer[l]]` held
+    /// for `dt`, lane by lane: bit for bit `body_motion(control, dt).delta` of each lane.
+    /// The default asks [`MotionModel::body_motion`] lane by lane; a model whose step has
+    /// no branch overrides it with code that vectorises across the lanes.
+    #[inline]
+    fn body_deltas<const L: usize>(
+        &self,
+        speed: &[f64; L],
+        steer: &[f64; L],
+        dt: f64,
+    ) -> [[f64; L]; 3] {
+        let mut out = [[0.0; L]; 3];
+        for l in 0..L {
+            let d = self
+                .body_motion(&Control::new(speed[l], steer[l]), dt)
+                .delta;
+            for (k, row) in out.iter_mut().enumerate() {
+                row[l] = d[k];
+            }
+        }
+        out
+    }
+
     /// The pose after applying `control` for `dt` seconds; the heading is wrapped.
     #[inline]
     fn predict(&self, pose: &Pose, control: &Control, dt: f64) -> Pose {
@@ -150,6 +173,25 @@ impl MotionModel for Bicycle {
             control_jac,
         }
     }
+
+    #[inline]
+    fn body_deltas<const L: usize>(
+        &self,
+        speed: &[f64; L],
+        steer: &[f64; L],
+        dt: f64,
+    ) -> [[f64; L]; 3] {
+        let (sg, cg) = crate::math::trig::sin_cos_lanes(*steer);
+        let l = self.wheelbase;
+        let mut out = [[0.0; L]; 3];
+        for k in 0..L {
+            let distance = speed[k] * dt;
+            out[0][k] = distance * cg[k];
+            out[1][k] = distance * sg[k];
+            out[2][k] = distance * sg[k] / l;
+        }
+        out
+    }
 }
 
 #[cfg(test)]
@@ -183,6 +225,24 @@ mod tests {
                 / (2.0 * h);
             for i in 0..3 {
                 assert_relative_eq!(jac.control[(i, j)], d[i], epsilon = 1e-7);
+            }
+        }
+        Ok(())
+    }
+
+    /// The lanes' body motions are `body_motion`'s, bit for bit, far-out steers included.
+    #[test]
+    fn body_deltas_are_body_motion_lane_by_lane() -> crate::Result<()> {
+        let model = Bicycle::new(4.0)?;
+        let speed = [3.0, 0.0, -1.5, 2.9, 3.1, 1e3, 0.3, 7.0];
+        let steer = [0.2, -0.5, 3.1, 1e7, -2e6, 0.0, -0.0, 0.52];
+        let lanes = model.body_deltas(&speed, &steer, 0.025);
+        for l in 0..8 {
+            let d = model
+                .body_motion(&Control::new(speed[l], steer[l]), 0.025)
+                .delta;
+            for k in 0..3 {
+                assert_eq!(lanes[k][l].to_bits(), d[k].to_bits(), "lane {l}, {k}");
             }
         }
         Ok(())

@@ -35,6 +35,20 @@ impl MotionModel for VehicleModel {
             Self::Ackermann(m) => m.body_motion(control, dt),
         }
     }
+
+    #[inline]
+    fn body_deltas<const L: usize>(
+        &self,
+        speed: &[f64; L],
+        steer: &[f64; L],
+        dt: f64,
+    ) -> [[f64; L]; 3] {
+        match self {
+            Self::Bicycle(m) => m.body_deltas(speed, steer, dt),
+            Self::Unicycle(m) => m.body_deltas(speed, steer, dt),
+            Self::Ackermann(m) => m.body_deltas(speed, steer, dt),
+        }
+    }
 }
 
 #[cfg(test)]

@@ -29,10 +29,11 @@ pub(crate) const MIN_TASK: usize = 128;
 /// the rounding of every estimate.
 pub(crate) const CHUNK: usize = 256;
 
-/// Particles advanced side by side in FastSLAM 1.0's prediction: independent chains of
-/// arithmetic the CPU overlaps. More lanes overlap more but need more registers live at
-/// once.
-pub(crate) const LANES: usize = 4;
+/// Particles advanced side by side in FastSLAM 1.0's prediction, as structure of arrays:
+/// eight doubles fill one AVX-512 register, two AVX2 or four SSE2 ones, and the chains of
+/// arithmetic of one vector overlap those of the others. More lanes overlap more but need
+/// more registers live at once. No result depends on it.
+pub(crate) const LANES: usize = 8;
 
 /// Most control steps FastSLAM 1.0 predicts in one pass between updates. Longer segments
 /// save forks but keep one set of moments per step alive for the whole pass.

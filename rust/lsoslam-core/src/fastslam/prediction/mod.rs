@@ -3,6 +3,7 @@
 //! its own noisy controls (`sampled_motion`); both report each step's estimate from weighted
 //! [`PoseMoments`].
 
+mod motion_lanes;
 mod pose_moments;
 mod sampled_motion;
 mod shared_prediction;

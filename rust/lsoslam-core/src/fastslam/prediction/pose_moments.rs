@@ -10,7 +10,7 @@
 
 use nalgebra::Matrix3;
 
-use crate::math::angle::wrap_angle;
+use crate::math::angle::{wrap_angle, wrap_angle_lanes};
 use crate::Pose;
 
 /// Weighted sums over particles about a reference pose `r`: the weight, the offsets
@@ -94,6 +94,84 @@ impl PoseMoments {
         );
         let mean = Pose::new(reference[0] + mx, reference[1] + my, heading);
         (mean, cov)
+    }
+}
+
+/// [`PoseMoments`] of `L` lanes side by side: [`LaneMoments::add`] takes one particle per
+/// lane, each lane summing its particles in the order given, with no dependence between the
+/// lanes (so the sums vectorise); [`LaneMoments::total`] adds the lanes in lane order. For
+/// fixed lanes the result is a fixed function of the particles: the same bits wherever the
+/// lanes are computed.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LaneMoments<const L: usize> {
+    sums: [[f64; L]; 12],
+}
+
+impl<const L: usize> Default for LaneMoments<L> {
+    fn default() -> Self {
+        Self {
+            sums: [[0.0; L]; 12],
+        }
+    }
+}
+
+impl<const L: usize> LaneMoments<L> {
+    /// Adds lane `l`'s particle `[x[l], y[l], phi[l]]` (heading sine and cosine `sin[l]`,
+    /// `cos[l]`) with weight `w[l]` to lane `l`, as [`PoseMoments::add`] does.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn add(
+        &mut self,
+        reference: &Pose,
+        x: &[f64; L],
+        y: &[f64; L],
+        phi: &[f64; L],
+        sin: &[f64; L],
+        cos: &[f64; L],
+        w: &[f64; L],
+    ) {
+        let mut offsets = [0.0; L];
+        for l in 0..L {
+            offsets[l] = phi[l] - reference[2];
+        }
+        let h = wrap_angle_lanes(offsets);
+        let s = &mut self.sums;
+        for l in 0..L {
+            let dx = x[l] - reference[0];
+            let dy = y[l] - reference[1];
+            let (h, w) = (h[l], w[l]);
+            s[0][l] += w;
+            s[1][l] += w * dx;
+            s[2][l] += w * dy;
+            s[3][l] += w * sin[l];
+            s[4][l] += w * cos[l];
+            s[5][l] += w * h;
+            s[6][l] += w * dx * dx;
+            s[7][l] += w * dx * dy;
+            s[8][l] += w * dy * dy;
+            s[9][l] += w * dx * h;
+            s[10][l] += w * dy * h;
+            s[11][l] += w * h * h;
+        }
+    }
+
+    /// The lanes' sums added in lane order.
+    pub fn total(&self) -> PoseMoments {
+        let t = |k: usize| self.sums[k].iter().fold(0.0, |acc, v| acc + v);
+        PoseMoments {
+            w: t(0),
+            x: t(1),
+            y: t(2),
+            sin: t(3),
+            cos: t(4),
+            h: t(5),
+            xx: t(6),
+            xy: t(7),
+            yy: t(8),
+            xh: t(9),
+            yh: t(10),
+            hh: t(11),
+        }
     }
 }
 

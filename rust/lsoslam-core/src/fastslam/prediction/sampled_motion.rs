@@ -2,30 +2,29 @@
 //! its own noisy control, with the estimate of each step accumulated on the way.
 //!
 //! Between two observation updates every FastSLAM 1.0 particle moves on its own (its noisy
-//! controls come from its own keyed stream), so a run of steps is done particle by particle,
-//! in fixed chunks of particles, in parallel: one fork per run of steps instead of one per
-//! step. Each step's estimate is accumulated as [`PoseMoments`] about a reference pose
-//! (particle 0's pose at that step, computed first), per chunk, and the chunks are combined
-//! in order: the same bits on any number of threads, and the same as one step at a time.
+//! controls come from its own counter-based stream, keyed by draw and particle), so a run of
+//! steps is done chunk by chunk of particles, in parallel: one fork per run of steps instead
+//! of one per step, each chunk vectorised across its particles (`motion_lanes`). Each step's
+//! estimate is accumulated as [`PoseMoments`] about a reference pose (particle 0's pose at
+//! that step, computed first), per chunk, and the chunks are combined in order: the same bits
+//! on any number of threads, and the same particles as one step at a time.
 
-use nalgebra::{Matrix3, Vector2};
-use rand::RngExt;
-use rand_distr::StandardNormal;
+use nalgebra::Matrix3;
 
+use super::motion_lanes::{advance_chunk, track_first, Chunk, Step};
 use super::pose_moments::PoseMoments;
 use crate::fastslam::filter::ParticleFilter;
-use crate::fastslam::heading::Heading;
-use crate::fastslam::particle::Particle;
 use crate::models::MotionModel;
-use crate::parallel::{map_chunk_pairs, CHUNK, LANES, PARALLEL_MIN_PREDICT};
+use crate::parallel::{map_chunk_pairs, CHUNK, PARALLEL_MIN_PREDICT};
 use crate::rng::{Domain, KeyedStreams};
 use crate::{Control, Pose};
 
 impl<M: MotionModel + Clone> ParticleFilter<M> {
     /// FastSLAM 1.0: every particle through `steps`, each step drawing the particle's noisy
-    /// control from the stream keyed by (draw, particle); with `estimates`, the estimate and
-    /// covariance after each step (as [`ParticleFilter::estimate_with_covariance`] gives
-    /// them). One fork for all the steps: particles are independent between updates.
+    /// control (a Box-Muller pair from the words keyed by (draw, particle)); with
+    /// `estimates`, the estimate and covariance after each step (as
+    /// [`ParticleFilter::estimate_with_covariance`] gives them). One fork for all the steps:
+    /// particles are independent between updates.
     pub(in crate::fastslam) fn advance_motion(
         &mut self,
         steps: &[(Control, f64)],
@@ -39,97 +38,51 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             .refresh(&self.particles, self.pool.as_deref(), parallel);
         let noise = self.config.motion_noise();
         let noise_dt = self.config.noise_dt();
-        // Each step's control deviations for its own duration (white control noise).
-        let sigmas: Vec<Vector2<f64>> = steps
-            .iter()
-            .map(|(_, dt)| noise.sigma_over(*dt, noise_dt))
-            .collect();
         let seed = self.config.seed();
-        let motion = &self.motion;
-        let streams: Vec<KeyedStreams> = (0..steps.len() as u64)
-            .map(|j| KeyedStreams::new(seed, Domain::Particle, first_draw + j))
+        // Each step's control deviations for its own duration (white control noise).
+        let lanes: Vec<Step> = steps
+            .iter()
+            .zip(first_draw..)
+            .map(|((control, dt), draw)| {
+                let sigma = noise.sigma_over(*dt, noise_dt);
+                Step {
+                    streams: KeyedStreams::new(seed, Domain::Particle, draw),
+                    control: [control[0], control[1]],
+                    sigma: [sigma[0], sigma[1]],
+                    dt: *dt,
+                }
+            })
             .collect();
-        // Particle i's noisy control at step j, from its own stream.
-        let noisy_control = |j: usize, i: usize| {
-            let control = &steps[j].0;
-            let mut rng = streams[j].get(i as u64);
-            let nv: f64 = rng.sample(StandardNormal);
-            let ng: f64 = rng.sample(StandardNormal);
-            let sigma = &sigmas[j];
-            Control::new(control[0] + sigma[0] * nv, control[1] + sigma[1] * ng)
-        };
-        let advance = |i: usize, pose: &mut Pose, heading: &mut Heading, j: usize| {
-            let (s, c) = heading.sin_cos();
-            *pose = motion
-                .body_motion(&noisy_control(j, i), steps[j].1)
-                .apply(pose, s, c);
-            *heading = Heading::new(pose[2]);
-        };
+        let motion = &self.motion;
         // The reference of each step's moments: particle 0's pose then.
         let references: Vec<Pose> = if estimates {
-            let mut pose = self.particles[0].pose;
-            let mut heading = self.headings.get(0, &pose);
-            (0..steps.len())
-                .map(|j| {
-                    advance(0, &mut pose, &mut heading, j);
-                    pose
-                })
-                .collect()
+            let pose = self.particles[0].pose;
+            track_first(
+                motion,
+                &lanes,
+                &self.particles[0],
+                self.headings.get(0, &pose),
+            )
         } else {
             Vec::new()
         };
+        let refs = estimates.then_some(references.as_slice());
         let weights = &self.weights;
-        // Step by step over the chunk (which stays in L1), so that a step's moments live in
-        // one local accumulator rather than in a vector indexed by step, and `LANES`
-        // particles at a time, so that their independent chains of arithmetic sit side by
-        // side. Every particle goes through `advance`'s operations (its noisy control, the
-        // motion, then `sin_cos`, which `sin_cos_lanes` equals bit for bit), and the
-        // particles are summed in index order.
-        let chunk = |c: usize, ps: &mut [Particle], ts: &mut [Heading]| {
-            let first = c * CHUNK;
-            let ws = &weights[first..first + ps.len()];
-            let lanes_end = ps.len() - ps.len() % LANES;
-            let mut moments = Vec::with_capacity(references.len());
-            for (j, (_, dt)) in steps.iter().enumerate() {
-                let mut m = PoseMoments::default();
-                let reference = references.get(j);
-                for k in (0..lanes_end).step_by(LANES) {
-                    let (lane_ps, lane_ts) = (&mut ps[k..k + LANES], &ts[k..k + LANES]);
-                    let noisy: [Control; LANES] =
-                        std::array::from_fn(|l| noisy_control(j, first + k + l));
-                    let mut headings = [0.0; LANES];
-                    for (l, (p, t)) in lane_ps.iter_mut().zip(lane_ts).enumerate() {
-                        let (s, c) = t.sin_cos();
-                        p.pose = motion.body_motion(&noisy[l], *dt).apply(&p.pose, s, c);
-                        headings[l] = p.pose[2];
-                    }
-                    for (l, heading) in Heading::lanes(headings).into_iter().enumerate() {
-                        ts[k + l] = heading;
-                        if let Some(r) = reference {
-                            let (s, c) = heading.sin_cos();
-                            m.add(r, &ps[k + l].pose, s, c, ws[k + l]);
-                        }
-                    }
-                }
-                for k in lanes_end..ps.len() {
-                    advance(first + k, &mut ps[k].pose, &mut ts[k], j);
-                    if let Some(r) = reference {
-                        let (s, c) = ts[k].sin_cos();
-                        m.add(r, &ps[k].pose, s, c, ws[k]);
-                    }
-                }
-                if reference.is_some() {
-                    moments.push(m);
-                }
-            }
-            moments
-        };
         let parts = map_chunk_pairs(
             self.pool.as_deref(),
             parallel,
             &mut self.particles,
             self.headings.as_mut_slice(),
-            chunk,
+            |c, particles, headings| {
+                let first = c * CHUNK;
+                let chunk = Chunk {
+                    weights: &weights[first..first + particles.len()],
+                    particles,
+                    headings,
+                    first,
+                };
+                advance_chunk(motion, &lanes, refs, chunk)
+            },
         );
         references
             .iter()
@@ -148,9 +101,12 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fastslam::heading::Heading;
     use crate::fastslam::{FilterConfig, Proposal};
     use crate::math::angle::wrap_angle;
-    use crate::models::Bicycle;
+    use crate::math::normal::normal_pair;
+    use crate::models::{Bicycle, VehicleModel};
+    use crate::rng::{counter_key, mix64};
     use crate::Result;
 
     type Estimates = Vec<(Pose, Matrix3<f64>)>;
@@ -184,8 +140,8 @@ mod tests {
         values.iter().map(|v| v.to_bits()).collect()
     }
 
-    /// FastSLAM 1.0's segment prediction (chunks, lanes, the remainder) moves each particle
-    /// exactly as predicting it alone, step by step, with its own stream; leaves the
+    /// FastSLAM 1.0's segment prediction (chunks, lanes, the padded last group) moves each
+    /// particle exactly as predicting it alone, step by step, with its own draws; leaves the
     /// trigonometry of the final headings; gives each step's weighted mean; and gives the
     /// same bits on one, two and three threads (the determinism promise).
     #[test]
@@ -204,9 +160,8 @@ mod tests {
             for (j, ((u, dt), (mean, _))) in steps().iter().zip(&estimates).enumerate() {
                 let streams = KeyedStreams::new(7, Domain::Particle, 1 + j as u64);
                 for (i, pose) in poses.iter_mut().enumerate() {
-                    let mut rng = streams.get(i as u64);
-                    let nv: f64 = rng.sample(StandardNormal);
-                    let ng: f64 = rng.sample(StandardNormal);
+                    let a = streams.word(counter_key(i as u64));
+                    let (nv, ng) = normal_pair(a, mix64(a));
                     let noisy = Control::new(u[0] + sigma[0] * nv, u[1] + sigma[1] * ng);
                     *pose = model.predict(pose, &noisy, *dt);
                 }
@@ -233,6 +188,72 @@ mod tests {
                     assert_eq!(bits(p.pose.as_slice()), bits(q.pose.as_slice()), "n = {n}");
                 }
             }
+        }
+        Ok(())
+    }
+
+    /// The kernel the CPU dispatches to (AVX2 where there is one) gives the baseline
+    /// kernel's bits, poses, headings and moments, for every motion model.
+    #[test]
+    fn dispatched_kernel_has_the_baseline_bits() -> Result<()> {
+        use super::super::motion_lanes::{advance_chunk, advance_chunk_baseline, Chunk, Step};
+        use crate::fastslam::particle::Particle;
+        use crate::models::{Ackermann, Unicycle};
+        let models = [
+            VehicleModel::Bicycle(Bicycle::new(4.0)?),
+            VehicleModel::Unicycle(Unicycle),
+            VehicleModel::Ackermann(Ackermann::new(2.83, 0.76, 3.78, 0.5)?),
+        ];
+        let steps: Vec<Step> = (0..7u64)
+            .map(|j| Step {
+                streams: KeyedStreams::new(3, Domain::Particle, j + 1),
+                control: [2.0 + 0.1 * j as f64, 0.3 - 0.1 * j as f64],
+                sigma: [0.3, 0.6],
+                dt: 0.025 * (1 + j % 3) as f64,
+            })
+            .collect();
+        let n = 37;
+        let start: Vec<Particle> = (0..n)
+            .map(|i| {
+                let x = i as f64;
+                Particle::new(Pose::new(x, -0.5 * x, wrap_angle(3.1 + 0.9 * x)))
+            })
+            .collect();
+        let weights: Vec<f64> = (0..n).map(|i| 1.0 + (i % 5) as f64).collect();
+        let references: Vec<Pose> = (0..steps.len()).map(|j| start[j].pose).collect();
+        for model in models {
+            let run = |dispatched: bool| {
+                let mut ps = start.clone();
+                let mut ts: Vec<Heading> = ps.iter().map(|p| Heading::new(p.pose[2])).collect();
+                let chunk = Chunk {
+                    particles: &mut ps,
+                    headings: &mut ts,
+                    weights: &weights,
+                    first: 5,
+                };
+                let moments = if dispatched {
+                    advance_chunk(&model, &steps, Some(&references), chunk)
+                } else {
+                    advance_chunk_baseline(&model, &steps, Some(&references), chunk)
+                };
+                let estimates: Vec<f64> = moments
+                    .iter()
+                    .zip(&references)
+                    .flat_map(|(m, r)| {
+                        let (mean, cov) = m.estimate(r);
+                        mean.iter().chain(cov.iter()).copied().collect::<Vec<_>>()
+                    })
+                    .collect();
+                let poses: Vec<f64> = ps.iter().flat_map(|p| p.pose.iter().copied()).collect();
+                let trig: Vec<f64> = ts
+                    .iter()
+                    .flat_map(|t| [t.sin_cos().0, t.sin_cos().1])
+                    .collect();
+                (bits(&poses), bits(&trig), bits(&estimates))
+            };
+            let (dispatched, baseline) = (run(true), run(false));
+            assert_eq!(dispatched, baseline, "{model:?}");
+            assert_ne!(bits(start[1].pose.as_slice()), dispatched.0[3..6].to_vec());
         }
         Ok(())
     }
