@@ -31,7 +31,7 @@ impl Heading {
 
     /// [`Heading::new`] of `L` angles side by side ([`trig::sin_cos_lanes`] gives the same
     /// bits as [`trig::sin_cos`]).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn lanes<const L: usize>(angles: [f64; L]) -> [Self; L] {
         let (sin, cos) = trig::sin_cos_lanes(angles);
         std::array::from_fn(|l| Self {

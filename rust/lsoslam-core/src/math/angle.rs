@@ -29,16 +29,25 @@ pub fn wrap_angle(angle: f64) -> f64 {
 /// [`wrap_angle`] of each lane, bit for bit. The angles in range and the one-turn overshoots
 /// (what a heading plus a step gives) take [`wrap_angle`]'s own operations as selections, with
 /// no branch, so the lanes can be vectorised; any other lane is redone by [`wrap_angle`].
-#[inline]
+#[inline(always)]
 pub fn wrap_angle_lanes<const L: usize>(angles: [f64; L]) -> [f64; L] {
+    // The common case first: every lane in range is returned as it is.
+    let mut all_inside = true;
+    for a in angles {
+        all_inside &= (a >= -PI) & (a < PI);
+    }
+    if all_inside {
+        return angles;
+    }
     let mut out = [0.0; L];
     let mut redo = false;
     for l in 0..L {
         let a = angles[l];
         let shifted = a + PI;
         // The two cases of `remainder_of_shifted` without `fmod`, as selections.
-        let up = (TAU..2.0 * TAU).contains(&shifted);
-        let down = -TAU < shifted && shifted < 0.0;
+        // Non-short-circuit `&` and `|`: comparisons the compiler can do lane-wise.
+        let up = (shifted >= TAU) & (shifted < 2.0 * TAU);
+        let down = (-TAU < shifted) & (shifted < 0.0);
         let rem = if up { shifted - TAU } else { shifted + TAU };
         let wrapped = rem - PI;
         let wrapped = if wrapped >= PI {
@@ -46,9 +55,9 @@ pub fn wrap_angle_lanes<const L: usize>(angles: [f64; L]) -> [f64; L] {
         } else {
             wrapped
         };
-        let inside = (-PI..PI).contains(&a);
+        let inside = (a >= -PI) & (a < PI);
         out[l] = if inside { a } else { wrapped };
-        redo |= !(inside || up || down);
+        redo |= !(inside | up | down);
     }
     if redo {
         for l in 0..L {

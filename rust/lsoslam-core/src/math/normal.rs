@@ -1,15 +1,15 @@
-//! Standard normal pairs from 128 random bits, with no branch and no table, so that a loop
+//! Standard normal pairs from 64 random bits, with no branch and no table, so that a loop
 //! over lanes of particles vectorises: the Box-Muller transform (Box and Muller 1958),
 //! `z0 = rho cos t`, `z1 = rho sin t` with `rho = sqrt(-2 ln u)`, `u` uniform on `(0, 1]` and
 //! `t` uniform on the circle.
 //!
-//! - `u` takes 52 bits of the first word, `u = 2 - m` with `m` in `[1, 2)`, so `u >= 2^-52`
-//!   and `rho <= sqrt(104 ln 2) = 8.49`: the tails beyond 8.49 standard deviations (a
-//!   probability of 2e-17) are never drawn.
-//! - `t = q pi/2 + f`: the quadrant `q` is the top two bits of the second word, `f` uniform
-//!   on `[-pi/4, pi/4)` from its next 52 bits (the circle rotated by `-pi/4`, which leaves
-//!   a uniform angle uniform), so the sine and cosine need no argument reduction: fdlibm's
-//!   kernels on `[-pi/4, pi/4]` and a swap and signs by quadrant.
+//! - `u` takes the word's high 32 bits, `u = 2 - m` with `m` in `[1, 2)`, so `u >= 2^-32`
+//!   and `rho <= sqrt(64 ln 2) = 6.66`: the tails beyond 6.66 standard deviations (a
+//!   probability of 3e-11) are never drawn.
+//! - `t = q pi/2 + f`: the quadrant `q` is bits 30 and 31 of the word, `f` uniform on
+//!   `[-pi/4, pi/4)` from its low 30 bits (the circle rotated by `-pi/4`, which leaves a
+//!   uniform angle uniform; 2^32 angles in all), so the sine and cosine need no argument
+//!   reduction: fdlibm's kernels on `[-pi/4, pi/4]` and a swap and signs by quadrant.
 //! - `ln` is fdlibm's `e_log.c` scheme for normal arguments: `u = 2^k (1 + f)` with
 //!   `sqrt(2)/2 <= 1 + f < sqrt(2)`, `s = f / (2 + f)` and a degree-14 polynomial in `s`
 //!   (within 1 ulp; tested against the C library).
@@ -42,7 +42,7 @@ const SQRT2_MANTISSA: u64 = 0x6_a09e_667f_3bcd;
 const MAGIC_BITS: u64 = 0x4330_0000_0000_0800;
 const MAGIC: f64 = 4_503_599_627_372_544.0;
 
-/// `ln x` for a normal double `0 < x <= 1` (the caller guarantees it; here `x >= 2^-52`).
+/// `ln x` for a normal double `0 < x <= 1` (the caller guarantees it; here `x >= 2^-32`).
 #[inline(always)]
 pub(crate) fn ln_unit(x: f64) -> f64 {
     let bits = x.to_bits();
@@ -62,14 +62,14 @@ pub(crate) fn ln_unit(x: f64) -> f64 {
     k * LN2_HI - ((hfsq - (s * (hfsq + r) + k * LN2_LO)) - f)
 }
 
-/// Two independent standard normal deviates from two words of random bits.
+/// Two independent standard normal deviates from one word of random bits.
 #[inline(always)]
-pub(crate) fn normal_pair(a: u64, b: u64) -> (f64, f64) {
-    let u = 2.0 - f64::from_bits(ONE | (a >> 12));
+pub(crate) fn normal_pair(word: u64) -> (f64, f64) {
+    let u = 2.0 - f64::from_bits(ONE | ((word >> 32) << 20));
     let rho = (-2.0 * ln_unit(u)).sqrt();
-    let f = (f64::from_bits(ONE | ((b << 2) >> 12)) - 1.5) * std::f64::consts::FRAC_PI_2;
+    let f = (f64::from_bits(ONE | ((word << 34) >> 12)) - 1.5) * std::f64::consts::FRAC_PI_2;
     let (s, c) = sin_cos_quarter(f);
-    let (sin, cos) = by_quadrant(s, c, b >> 62);
+    let (sin, cos) = by_quadrant(s, c, (word >> 30) & 3);
     (rho * cos, rho * sin)
 }
 
@@ -110,8 +110,7 @@ mod tests {
         let n = 400_000u64;
         let (mut s1, mut s2, mut s3, mut s4, mut cross, mut tail) = (0.0, 0.0, 0.0, 0.0, 0.0, 0);
         for i in 0..n {
-            let a = mix64(i);
-            let (z0, z1) = normal_pair(a, mix64(a));
+            let (z0, z1) = normal_pair(mix64(i));
             for z in [z0, z1] {
                 s1 += z;
                 s2 += z * z;

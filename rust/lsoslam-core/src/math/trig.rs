@@ -15,6 +15,10 @@
 // The constants are written as fdlibm publishes them, so they can be checked against it.
 #![allow(clippy::excessive_precision)]
 
+/// Bound up to which `x * 2/pi` rounds to the quadrant 0 (`0.78 * 2/pi < 0.4966`): no
+/// reduction needed.
+const SMALL: f64 = 0.78;
+
 /// Bound below which the three-part reduction is exact enough.
 const FAST_LIMIT: f64 = 1.0e6;
 
@@ -61,16 +65,33 @@ fn beyond_fast_range(x: f64) -> bool {
 /// has no branch, so the compiler can interleave the lanes (or put them in vector
 /// registers) where a loop of [`sin_cos`] calls would wait on each call's chain of
 /// multiplications in turn; then the lanes outside its range are redone by the library.
-#[inline]
+#[inline(always)]
 pub fn sin_cos_lanes<const L: usize>(x: [f64; L]) -> ([f64; L], [f64; L]) {
     let mut s = [0.0; L];
     let mut c = [0.0; L];
+    // Small angles (a steer): the reduction gives k = 0 and r = x exactly, so the kernel
+    // alone has the same bits.
+    let mut small = true;
+    for v in x {
+        small &= v.abs() <= SMALL;
+    }
+    if small {
+        for l in 0..L {
+            (s[l], c[l]) = sin_cos_quarter(x[l]);
+        }
+        return (s, c);
+    }
+    let mut redo = false;
     for l in 0..L {
         (s[l], c[l]) = sin_cos_reduced(x[l]);
+        // One comparison, true for NaN too, and `|` rather than a branch per lane.
+        redo |= !(x[l].abs() <= FAST_LIMIT);
     }
-    for l in 0..L {
-        if beyond_fast_range(x[l]) {
-            (s[l], c[l]) = x[l].sin_cos();
+    if redo {
+        for l in 0..L {
+            if beyond_fast_range(x[l]) {
+                (s[l], c[l]) = x[l].sin_cos();
+            }
         }
     }
     (s, c)
@@ -299,6 +320,21 @@ mod tests {
             assert_eq!(bits((ls[1], lc[1])), bits(sin_cos(-x)));
             assert_eq!(bits((ls[2], lc[2])), bits((x + 2e6).sin_cos()));
             assert_eq!(bits((ls[3], lc[3])), bits(f64::NAN.sin_cos()));
+            // All lanes small: the kernel alone, with the same bits.
+            let small = [
+                x,
+                -x,
+                0.5 * x,
+                0.78 * u,
+                -0.78 * u,
+                SMALL,
+                -SMALL,
+                0.78 * u * u,
+            ];
+            let (ls, lc) = sin_cos_lanes(small);
+            for (l, v) in small.iter().enumerate() {
+                assert_eq!(bits((ls[l], lc[l])), bits(sin_cos(*v)), "x = {v}");
+            }
         }
         assert_eq!(seen, [true; 4]);
         // Signed zeros, the ends of the fast range and just past them, infinities.

@@ -81,7 +81,7 @@ pub trait MotionModel: Send + Sync {
     /// for `dt`, lane by lane: bit for bit `body_motion(control, dt).delta` of each lane.
     /// The default asks [`MotionModel::body_motion`] lane by lane; a model whose step has
     /// no branch overrides it with code that vectorises across the lanes.
-    #[inline]
+    #[inline(always)]
     fn body_deltas<const L: usize>(
         &self,
         speed: &[f64; L],
@@ -174,7 +174,7 @@ impl MotionModel for Bicycle {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn body_deltas<const L: usize>(
         &self,
         speed: &[f64; L],

@@ -36,7 +36,7 @@ impl MotionModel for VehicleModel {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn body_deltas<const L: usize>(
         &self,
         speed: &[f64; L],

@@ -19,7 +19,7 @@ use crate::math::normal::normal_pair;
 use crate::math::trig::sin_cos_lanes;
 use crate::models::MotionModel;
 use crate::parallel::LANES;
-use crate::rng::{counter_key, mix64, KeyedStreams};
+use crate::rng::{counter_key, KeyedStreams};
 use crate::Pose;
 
 /// One control step of a segment: the streams of its draw, the control and its noise's
@@ -46,7 +46,7 @@ struct Group<const L: usize> {
 }
 
 impl<const L: usize> Group<L> {
-    /// One step of every lane: the particle's pair of normals for this draw (two words of
+    /// One step of every lane: the particle's pair of normals for this draw (one word of
     /// its counter-based stream), its noisy control, the body motion, `pose (+) delta` in
     /// [`crate::models::BodyMotion::apply`]'s operations, and the new heading's sine and
     /// cosine.
@@ -55,8 +55,7 @@ impl<const L: usize> Group<L> {
         let mut speed = [0.0; L];
         let mut steer = [0.0; L];
         for l in 0..L {
-            let a = step.streams.word(self.key[l]);
-            let (nv, ng) = normal_pair(a, mix64(a));
+            let (nv, ng) = normal_pair(step.streams.word(self.key[l]));
             speed[l] = step.control[0] + step.sigma[0] * nv;
             steer[l] = step.control[1] + step.sigma[1] * ng;
         }

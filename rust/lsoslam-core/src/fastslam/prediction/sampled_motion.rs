@@ -21,7 +21,7 @@ use crate::{Control, Pose};
 
 impl<M: MotionModel + Clone> ParticleFilter<M> {
     /// FastSLAM 1.0: every particle through `steps`, each step drawing the particle's noisy
-    /// control (a Box-Muller pair from the words keyed by (draw, particle)); with
+    /// control (a Box-Muller pair from the word keyed by (draw, particle)); with
     /// `estimates`, the estimate and covariance after each step (as
     /// [`ParticleFilter::estimate_with_covariance`] gives them). One fork for all the steps:
     /// particles are independent between updates.
@@ -106,7 +106,7 @@ mod tests {
     use crate::math::angle::wrap_angle;
     use crate::math::normal::normal_pair;
     use crate::models::{Bicycle, VehicleModel};
-    use crate::rng::{counter_key, mix64};
+    use crate::rng::counter_key;
     use crate::Result;
 
     type Estimates = Vec<(Pose, Matrix3<f64>)>;
@@ -160,8 +160,7 @@ mod tests {
             for (j, ((u, dt), (mean, _))) in steps().iter().zip(&estimates).enumerate() {
                 let streams = KeyedStreams::new(7, Domain::Particle, 1 + j as u64);
                 for (i, pose) in poses.iter_mut().enumerate() {
-                    let a = streams.word(counter_key(i as u64));
-                    let (nv, ng) = normal_pair(a, mix64(a));
+                    let (nv, ng) = normal_pair(streams.word(counter_key(i as u64)));
                     let noisy = Control::new(u[0] + sigma[0] * nv, u[1] + sigma[1] * ng);
                     *pose = model.predict(pose, &noisy, *dt);
                 }
