@@ -11,13 +11,13 @@ use super::association::KnownAssociation;
 use super::config::{DataAssociation, FilterConfig, OnDegenerate, Proposal};
 use super::heading::Headings;
 use super::particle::Particle;
-use super::prediction::{PoseMoments, SegmentMoments, SharedPrediction};
+use super::prediction::{LaneMoments, PoseMoments, SegmentMoments, SharedPrediction};
 use super::results::{FilterStats, MapEstimate, UpdateReport};
 use crate::error::{Error, Result};
 use crate::math::angle::wrap_angle;
 use crate::models::{Bicycle, MotionModel, RangeBearing};
 use crate::parallel::{
-    chunk_results, for_each_particle, in_pool, map_chunk_pairs, map_task_chunks, MIN_TASK,
+    chunk_results, for_each_particle, in_pool, map_chunk_pairs, map_task_chunks, LANES, MIN_TASK,
     PARALLEL_MIN_PREDICT, PARALLEL_MIN_UPDATE,
 };
 use crate::rng::{stream, Domain};
@@ -273,17 +273,29 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         if let Some(moments) = &self.moments {
             return moments.estimate(&self.pending);
         }
-        // FastSLAM 1.0: moments about particle 0's pose by chunks (as the segment
-        // prediction accumulates them, so stepping and run() agree bit for bit).
+        // FastSLAM 1.0: moments about particle 0's pose by chunks, each in lanes of `LANES`
+        // (as the segment prediction accumulates them, so stepping and run() agree bit for
+        // bit); a lane past the chunk's end holds the reference at weight 0 and sums to an
+        // exact zero, as the prediction's padding does.
         let reference = self.particles[0].pose;
         let (particles, weights, headings) = (&self.particles, &self.weights, &self.headings);
         let parts = chunk_results(self.pool.as_deref(), false, particles.len(), |range| {
-            let mut m = PoseMoments::default();
-            for i in range {
-                let (s, c) = headings.sin_cos(i, &particles[i].pose);
-                m.add(&reference, &particles[i].pose, s, c, weights[i]);
+            let mut m = LaneMoments::<LANES>::default();
+            for start in range.clone().step_by(LANES) {
+                let mut lanes = [[0.0; LANES]; 6];
+                lanes[0] = [reference[0]; LANES];
+                lanes[1] = [reference[1]; LANES];
+                lanes[2] = [reference[2]; LANES];
+                for (l, i) in (start..range.end.min(start + LANES)).enumerate() {
+                    let pose = &particles[i].pose;
+                    let (s, c) = headings.sin_cos(i, pose);
+                    (lanes[0][l], lanes[1][l], lanes[2][l]) = (pose[0], pose[1], pose[2]);
+                    (lanes[3][l], lanes[4][l], lanes[5][l]) = (s, c, weights[i]);
+                }
+                let [x, y, phi, sin, cos, w] = &lanes;
+                m.add(&reference, x, y, phi, sin, cos, w);
             }
-            m
+            m.total()
         });
         let mut total = PoseMoments::default();
         for part in &parts {

@@ -8,5 +8,5 @@ mod pose_moments;
 mod sampled_motion;
 mod shared_prediction;
 
-pub(crate) use pose_moments::PoseMoments;
+pub(crate) use pose_moments::{LaneMoments, PoseMoments};
 pub(crate) use shared_prediction::{SegmentMoments, SharedPrediction, SharedPrior};

@@ -33,26 +33,6 @@ pub(crate) struct PoseMoments {
 }
 
 impl PoseMoments {
-    /// Adds a particle at `pose` (heading sine and cosine `sin`, `cos`) with weight `w`.
-    #[inline]
-    pub fn add(&mut self, reference: &Pose, pose: &Pose, sin: f64, cos: f64, w: f64) {
-        let dx = pose[0] - reference[0];
-        let dy = pose[1] - reference[1];
-        let h = wrap_angle(pose[2] - reference[2]);
-        self.w += w;
-        self.x += w * dx;
-        self.y += w * dy;
-        self.sin += w * sin;
-        self.cos += w * cos;
-        self.h += w * h;
-        self.xx += w * dx * dx;
-        self.xy += w * dx * dy;
-        self.yy += w * dy * dy;
-        self.xh += w * dx * h;
-        self.yh += w * dy * h;
-        self.hh += w * h * h;
-    }
-
     /// Adds another chunk's sums.
     pub fn combine(&mut self, o: &Self) {
         self.w += o.w;
@@ -117,7 +97,8 @@ impl<const L: usize> Default for LaneMoments<L> {
 
 impl<const L: usize> LaneMoments<L> {
     /// Adds lane `l`'s particle `[x[l], y[l], phi[l]]` (heading sine and cosine `sin[l]`,
-    /// `cos[l]`) with weight `w[l]` to lane `l`, as [`PoseMoments::add`] does.
+    /// `cos[l]`) with weight `w[l]` to lane `l`: the weight, `w dx`, `w dy`, `w sin`, `w cos`,
+    /// `w h` and the products `w dx dx`, ..., `w h h`, with `h = wrap(phi - r_phi)`.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub fn add(
@@ -210,10 +191,19 @@ mod tests {
             expected += d * d.transpose() * (wi / total);
         }
         for reference in [poses[0], poses[5], Pose::new(2.0, 0.0, -3.1)] {
+            // Four lanes (the ninth particle alone in the last group, beside weight-0 lanes),
+            // and the lanes' totals combined as chunks are.
             let mut m = PoseMoments::default();
-            for (p, wi) in poses.iter().zip(&w) {
-                let (sin, cos) = crate::math::trig::sin_cos(p[2]);
-                m.add(&reference, p, sin, cos, *wi);
+            for (group, ws) in poses.chunks(4).zip(w.chunks(4)) {
+                let mut lanes = LaneMoments::<4>::default();
+                let mut v = [[0.0; 4]; 6];
+                for (l, (p, wi)) in group.iter().zip(ws).enumerate() {
+                    let (sin, cos) = crate::math::trig::sin_cos(p[2]);
+                    (v[0][l], v[1][l], v[2][l]) = (p[0], p[1], p[2]);
+                    (v[3][l], v[4][l], v[5][l]) = (sin, cos, *wi);
+                }
+                lanes.add(&reference, &v[0], &v[1], &v[2], &v[3], &v[4], &v[5]);
+                m.combine(&lanes.total());
             }
             let (mean, cov) = m.estimate(&reference);
             assert_relative_eq!(mean[0], x, epsilon = 1e-12);
