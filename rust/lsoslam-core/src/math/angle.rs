@@ -30,6 +30,8 @@ pub fn wrap_angle(angle: f64) -> f64 {
 /// (what a heading plus a step gives) take [`wrap_angle`]'s own operations as selections, with
 /// no branch, so the lanes can be vectorised; any other lane is redone by [`wrap_angle`].
 #[inline(always)]
+// `&` of two comparisons rather than `Range::contains` (`&&`): no branch between them.
+#[allow(clippy::manual_range_contains)]
 pub fn wrap_angle_lanes<const L: usize>(angles: [f64; L]) -> [f64; L] {
     // The common case first: every lane in range is returned as it is.
     let mut all_inside = true;

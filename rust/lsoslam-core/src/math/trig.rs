@@ -85,7 +85,9 @@ pub fn sin_cos_lanes<const L: usize>(x: [f64; L]) -> ([f64; L], [f64; L]) {
     for l in 0..L {
         (s[l], c[l]) = sin_cos_reduced(x[l]);
         // One comparison, true for NaN too, and `|` rather than a branch per lane.
-        redo |= !(x[l].abs() <= FAST_LIMIT);
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        let beyond = !(x[l].abs() <= FAST_LIMIT);
+        redo |= beyond;
     }
     if redo {
         for l in 0..L {

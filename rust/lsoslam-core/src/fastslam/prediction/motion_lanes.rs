@@ -145,11 +145,11 @@ impl<const L: usize> Lanes<L> {
     fn scatter(&self, ps: &mut [Particle], ts: &mut [Heading]) {
         for (g, group) in self.groups.iter().enumerate() {
             let headings = Heading::lanes(group.phi);
-            for l in 0..L {
+            for (l, heading) in headings.into_iter().enumerate() {
                 let k = g * L + l;
                 if k < self.len {
                     ps[k].pose = Pose::new(group.x[l], group.y[l], group.phi[l]);
-                    ts[k] = headings[l];
+                    ts[k] = heading;
                 }
             }
         }
