@@ -27,7 +27,8 @@
 //! - an observation is `[range, bearing]` in metres and radians;
 //! - noise is given as standard deviations of independent components ([`Noise2`]).
 //!
-//! The crate has one `unsafe` block, the cache prefetch hint of the landmark maps; under the
+//! The crate has two `unsafe` blocks, the cache prefetch hint of the landmark maps and the
+//! call of FastSLAM 1.0's AVX2 prediction kernel after the CPU was found to have AVX2; under the
 //! lint below any other would need an explicit allow.
 
 #![deny(unsafe_code)]
