@@ -15,6 +15,10 @@
 // The constants are written as fdlibm publishes them, so they can be checked against it.
 #![allow(clippy::excessive_precision)]
 
+/// Bound up to which `x * 2/pi` rounds to the quadrant 0 (`0.78 * 2/pi < 0.4966`): no
+/// reduction needed.
+const SMALL: f64 = 0.78;
+
 /// Bound below which the three-part reduction is exact enough.
 const FAST_LIMIT: f64 = 1.0e6;
 
@@ -61,16 +65,35 @@ fn beyond_fast_range(x: f64) -> bool {
 /// has no branch, so the compiler can interleave the lanes (or put them in vector
 /// registers) where a loop of [`sin_cos`] calls would wait on each call's chain of
 /// multiplications in turn; then the lanes outside its range are redone by the library.
-#[inline]
+#[inline(always)]
 pub fn sin_cos_lanes<const L: usize>(x: [f64; L]) -> ([f64; L], [f64; L]) {
     let mut s = [0.0; L];
     let mut c = [0.0; L];
+    // Small angles (a steer): the reduction gives k = 0 and r = x exactly, so the kernel
+    // alone has the same bits.
+    let mut small = true;
+    for v in x {
+        small &= v.abs() <= SMALL;
+    }
+    if small {
+        for l in 0..L {
+            (s[l], c[l]) = sin_cos_quarter(x[l]);
+        }
+        return (s, c);
+    }
+    let mut redo = false;
     for l in 0..L {
         (s[l], c[l]) = sin_cos_reduced(x[l]);
+        // One comparison, true for NaN too, and `|` rather than a branch per lane.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        let beyond = !(x[l].abs() <= FAST_LIMIT);
+        redo |= beyond;
     }
-    for l in 0..L {
-        if beyond_fast_range(x[l]) {
-            (s[l], c[l]) = x[l].sin_cos();
+    if redo {
+        for l in 0..L {
+            if beyond_fast_range(x[l]) {
+                (s[l], c[l]) = x[l].sin_cos();
+            }
         }
     }
     (s, c)
@@ -81,8 +104,14 @@ pub fn sin_cos_lanes<const L: usize>(x: [f64; L]) -> ([f64; L], [f64; L]) {
 #[inline(always)]
 fn sin_cos_reduced(x: f64) -> (f64, f64) {
     let (s, c, quadrant) = kernel(x);
-    // The quadrant by bit operations: odd quadrants swap the pair; the sine is negated in
-    // quadrants 2 and 3, the cosine in 1 and 2 (a negation is a flip of the sign bit).
+    by_quadrant(s, c, quadrant)
+}
+
+/// `(sin, cos)` of `r + quadrant pi/2` from `(sin r, cos r)`, `quadrant` in `0..4`, by bit
+/// operations: odd quadrants swap the pair; the sine is negated in quadrants 2 and 3, the
+/// cosine in 1 and 2 (a negation is a flip of the sign bit).
+#[inline(always)]
+pub(crate) fn by_quadrant(s: f64, c: f64, quadrant: u64) -> (f64, f64) {
     let swap = (quadrant & 1).wrapping_neg();
     let (sb, cb) = (s.to_bits(), c.to_bits());
     let first = (sb & !swap) | (cb & swap);
@@ -100,6 +129,14 @@ fn kernel(x: f64) -> (f64, f64, u64) {
     let k = shifted - ROUNDER;
     let quadrant = shifted.to_bits() & 3;
     let r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3;
+    let (s, c) = sin_cos_quarter(r);
+    (s, c, quadrant)
+}
+
+/// `(sin r, cos r)` for `|r| <= pi/4`, no reduction: fdlibm's `__kernel_sin` and
+/// `__kernel_cos` polynomials (about 1 ulp). Branch-free, for lanes.
+#[inline(always)]
+pub(crate) fn sin_cos_quarter(r: f64) -> (f64, f64) {
     let z = r * r;
     let s = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
     // cos r = 1 - z/2 + z^2 poly, with 1 - z/2 split as in fdlibm so the rounding of the
@@ -108,7 +145,7 @@ fn kernel(x: f64) -> (f64, f64, u64) {
     let half = 0.5 * z;
     let w = 1.0 - half;
     let c = w + (((1.0 - w) - half) + poly);
-    (s, c, quadrant)
+    (s, c)
 }
 
 // fdlibm s_atan.c: atan at the breakpoints 0.5, 1, 1.5, inf (high and low parts), and the
@@ -285,6 +322,21 @@ mod tests {
             assert_eq!(bits((ls[1], lc[1])), bits(sin_cos(-x)));
             assert_eq!(bits((ls[2], lc[2])), bits((x + 2e6).sin_cos()));
             assert_eq!(bits((ls[3], lc[3])), bits(f64::NAN.sin_cos()));
+            // All lanes small: the kernel alone, with the same bits.
+            let small = [
+                x,
+                -x,
+                0.5 * x,
+                0.78 * u,
+                -0.78 * u,
+                SMALL,
+                -SMALL,
+                0.78 * u * u,
+            ];
+            let (ls, lc) = sin_cos_lanes(small);
+            for (l, v) in small.iter().enumerate() {
+                assert_eq!(bits((ls[l], lc[l])), bits(sin_cos(*v)), "x = {v}");
+            }
         }
         assert_eq!(seen, [true; 4]);
         // Signed zeros, the ends of the fast range and just past them, infinities.

@@ -3,9 +3,10 @@
 //! its own noisy controls (`sampled_motion`); both report each step's estimate from weighted
 //! [`PoseMoments`].
 
+mod motion_lanes;
 mod pose_moments;
 mod sampled_motion;
 mod shared_prediction;
 
-pub(crate) use pose_moments::PoseMoments;
+pub(crate) use pose_moments::{LaneMoments, PoseMoments};
 pub(crate) use shared_prediction::{SegmentMoments, SharedPrediction, SharedPrior};

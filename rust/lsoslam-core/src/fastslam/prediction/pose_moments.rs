@@ -10,7 +10,7 @@
 
 use nalgebra::Matrix3;
 
-use crate::math::angle::wrap_angle;
+use crate::math::angle::{wrap_angle, wrap_angle_lanes};
 use crate::Pose;
 
 /// Weighted sums over particles about a reference pose `r`: the weight, the offsets
@@ -33,26 +33,6 @@ pub(crate) struct PoseMoments {
 }
 
 impl PoseMoments {
-    /// Adds a particle at `pose` (heading sine and cosine `sin`, `cos`) with weight `w`.
-    #[inline]
-    pub fn add(&mut self, reference: &Pose, pose: &Pose, sin: f64, cos: f64, w: f64) {
-        let dx = pose[0] - reference[0];
-        let dy = pose[1] - reference[1];
-        let h = wrap_angle(pose[2] - reference[2]);
-        self.w += w;
-        self.x += w * dx;
-        self.y += w * dy;
-        self.sin += w * sin;
-        self.cos += w * cos;
-        self.h += w * h;
-        self.xx += w * dx * dx;
-        self.xy += w * dx * dy;
-        self.yy += w * dy * dy;
-        self.xh += w * dx * h;
-        self.yh += w * dy * h;
-        self.hh += w * h * h;
-    }
-
     /// Adds another chunk's sums.
     pub fn combine(&mut self, o: &Self) {
         self.w += o.w;
@@ -97,6 +77,85 @@ impl PoseMoments {
     }
 }
 
+/// [`PoseMoments`] of `L` lanes side by side: [`LaneMoments::add`] takes one particle per
+/// lane, each lane summing its particles in the order given, with no dependence between the
+/// lanes (so the sums vectorise); [`LaneMoments::total`] adds the lanes in lane order. For
+/// fixed lanes the result is a fixed function of the particles: the same bits wherever the
+/// lanes are computed.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LaneMoments<const L: usize> {
+    sums: [[f64; L]; 12],
+}
+
+impl<const L: usize> Default for LaneMoments<L> {
+    fn default() -> Self {
+        Self {
+            sums: [[0.0; L]; 12],
+        }
+    }
+}
+
+impl<const L: usize> LaneMoments<L> {
+    /// Adds lane `l`'s particle `[x[l], y[l], phi[l]]` (heading sine and cosine `sin[l]`,
+    /// `cos[l]`) with weight `w[l]` to lane `l`: the weight, `w dx`, `w dy`, `w sin`, `w cos`,
+    /// `w h` and the products `w dx dx`, ..., `w h h`, with `h = wrap(phi - r_phi)`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn add(
+        &mut self,
+        reference: &Pose,
+        x: &[f64; L],
+        y: &[f64; L],
+        phi: &[f64; L],
+        sin: &[f64; L],
+        cos: &[f64; L],
+        w: &[f64; L],
+    ) {
+        let mut offsets = [0.0; L];
+        for l in 0..L {
+            offsets[l] = phi[l] - reference[2];
+        }
+        let h = wrap_angle_lanes(offsets);
+        let s = &mut self.sums;
+        for l in 0..L {
+            let dx = x[l] - reference[0];
+            let dy = y[l] - reference[1];
+            let (h, w) = (h[l], w[l]);
+            s[0][l] += w;
+            s[1][l] += w * dx;
+            s[2][l] += w * dy;
+            s[3][l] += w * sin[l];
+            s[4][l] += w * cos[l];
+            s[5][l] += w * h;
+            s[6][l] += w * dx * dx;
+            s[7][l] += w * dx * dy;
+            s[8][l] += w * dy * dy;
+            s[9][l] += w * dx * h;
+            s[10][l] += w * dy * h;
+            s[11][l] += w * h * h;
+        }
+    }
+
+    /// The lanes' sums added in lane order.
+    pub fn total(&self) -> PoseMoments {
+        let t = |k: usize| self.sums[k].iter().fold(0.0, |acc, v| acc + v);
+        PoseMoments {
+            w: t(0),
+            x: t(1),
+            y: t(2),
+            sin: t(3),
+            cos: t(4),
+            h: t(5),
+            xx: t(6),
+            xy: t(7),
+            yy: t(8),
+            xh: t(9),
+            yh: t(10),
+            hh: t(11),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -132,10 +191,19 @@ mod tests {
             expected += d * d.transpose() * (wi / total);
         }
         for reference in [poses[0], poses[5], Pose::new(2.0, 0.0, -3.1)] {
+            // Four lanes (the ninth particle alone in the last group, beside weight-0 lanes),
+            // and the lanes' totals combined as chunks are.
             let mut m = PoseMoments::default();
-            for (p, wi) in poses.iter().zip(&w) {
-                let (sin, cos) = crate::math::trig::sin_cos(p[2]);
-                m.add(&reference, p, sin, cos, *wi);
+            for (group, ws) in poses.chunks(4).zip(w.chunks(4)) {
+                let mut lanes = LaneMoments::<4>::default();
+                let mut v = [[0.0; 4]; 6];
+                for (l, (p, wi)) in group.iter().zip(ws).enumerate() {
+                    let (sin, cos) = crate::math::trig::sin_cos(p[2]);
+                    (v[0][l], v[1][l], v[2][l]) = (p[0], p[1], p[2]);
+                    (v[3][l], v[4][l], v[5][l]) = (sin, cos, *wi);
+                }
+                lanes.add(&reference, &v[0], &v[1], &v[2], &v[3], &v[4], &v[5]);
+                m.combine(&lanes.total());
             }
             let (mean, cov) = m.estimate(&reference);
             assert_relative_eq!(mean[0], x, epsilon = 1e-12);
