@@ -1,6 +1,7 @@
 //! One configuration of the paper scenario (two loops), timed as the best of five runs: the
 //! target for `perf record` when profiling.
-//! `cargo run --release --example profile_run -- [fs2|lso|gfa|fs1] [particles] [threads]`.
+//! `cargo run --release --example profile_run -- [fs2|lso|gfa|fs1] [particles] [threads] [runs]`
+//! (runs: default 5; 1 for an instruction count under callgrind).
 
 use lsoslam_core::fastslam::SwarmStep;
 use lsoslam_core::swarm::gfa::{GfaConfig, GfaOptimizer};
@@ -46,7 +47,10 @@ fn main() -> lsoslam_core::Result<()> {
             ))?
             .with_optimizer(opt);
         let mut f = ParticleFilter::new(config, Bicycle::new(log.wheelbase)?)?;
-        let reps = 5;
+        let reps = std::env::args()
+            .nth(4)
+            .and_then(|r| r.parse().ok())
+            .unwrap_or(5);
         let mut best = f64::INFINITY;
         for _ in 0..reps {
             let t = Instant::now();

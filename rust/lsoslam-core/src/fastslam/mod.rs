@@ -25,6 +25,7 @@ mod prediction;
 mod results;
 mod run;
 mod state;
+mod swarm_likelihood;
 mod swarm_step;
 mod update;
 mod update_pass;

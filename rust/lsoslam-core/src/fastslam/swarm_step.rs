@@ -8,7 +8,8 @@ use std::sync::Arc;
 
 use nalgebra::Vector3;
 
-use super::update::{ParticleUpdate, PositionTerm, Proposed};
+use super::swarm_likelihood::{self, Gathered, Noise, LANES};
+use super::update::{ParticleUpdate, Proposed};
 use super::{Associated, Particle};
 use crate::parallel::{fork, in_pool};
 use crate::rng::{keyed, mix64, Domain};
@@ -70,72 +71,114 @@ crate::names::named_enum!(SwarmFitness, "swarm_fitness", {
 
 struct SlamObjective<'a, 'b> {
     step: &'a ParticleUpdate<'b>,
-    particles: &'a [Particle],
-    associations: &'a [&'a Associated],
+    /// Every particle's associated landmarks and measurements, gathered once per update.
+    gathered: Gathered,
+    noise: Noise,
     proposals: &'a [Proposed],
     with_prior: bool,
     /// Batches of at least `2 * EVALUATION_CHUNK` candidates are evaluated on this pool.
     pool: Option<&'a rayon::ThreadPool>,
     parallel: bool,
-    memo: Memo,
 }
 
-/// Candidates per parallel task of a swarm evaluation. Each value is a pure function of its
-/// candidate (the memo only saves work), so the split does not change any bit.
+/// Candidates per parallel task of a swarm evaluation (a multiple of [`LANES`]). Each value is
+/// a pure function of its candidate, so the split does not change any bit.
 const EVALUATION_CHUNK: usize = 64;
 
-/// The position terms of the last candidate evaluated: `(owner, x bits, y bits)` and one
-/// term per associated observation. The king's line search tries N headings at one position.
-#[derive(Default)]
-struct Memo {
-    key: Option<(usize, u64, u64)>,
-    terms: Vec<PositionTerm>,
-}
-
 impl SlamObjective<'_, '_> {
-    /// The particle's log-likelihood at `pose`, equal bit for bit to
-    /// `ParticleUpdate::log_likelihood` (same terms, same order).
-    fn fitness(&self, memo: &mut Memo, owner: usize, pose: &Pose) -> f64 {
-        let key = (owner, pose[0].to_bits(), pose[1].to_bits());
-        let assoc = self.associations[owner];
-        if memo.key != Some(key) {
-            let map = &self.particles[owner].map;
-            memo.terms.clear();
-            memo.terms.extend(
-                assoc
-                    .known
-                    .iter()
-                    .map(|(_, slot)| self.step.position_term(&map[*slot], pose)),
-            );
-            memo.key = Some(key);
-        }
-        let mut like = 0.0;
-        for ((z, _), term) in assoc.known.iter().zip(&memo.terms) {
-            like += self.step.factor(term, z, pose[2]);
-        }
-        if self.with_prior {
+    /// The fitness of one candidate (heading wrapped): the likelihood of
+    /// `ParticleUpdate::log_likelihood`, bit for bit, plus the prior when configured.
+    fn fitness(&self, owner: usize, pose: &Pose) -> f64 {
+        let like = swarm_likelihood::log_likelihood(&self.noise, self.gathered.rows(owner), pose);
+        self.with_prior_of(owner, pose, like)
+    }
+
+    #[inline]
+    fn with_prior_of(&self, owner: usize, pose: &Pose, like: f64) -> f64 {
+        let f = if self.with_prior {
             like + self.step.prior_log_density(&self.proposals[owner], pose)
         } else {
             like
+        };
+        if f.is_nan() {
+            f64::NEG_INFINITY
+        } else {
+            f
         }
     }
 
-    /// [`SlamObjective::fitness`] of candidates `owners.len()` rows of `candidates`.
-    fn evaluate_rows(
-        &self,
-        memo: &mut Memo,
-        candidates: &[f64],
-        owners: &[usize],
-        out: &mut [f64],
-    ) {
-        for (k, &owner) in owners.iter().enumerate() {
-            let pose = Pose::new(
-                candidates[3 * k],
-                candidates[3 * k + 1],
-                wrap_angle(candidates[3 * k + 2]),
-            );
-            let f = self.fitness(memo, owner, &pose);
-            out[k] = if f.is_nan() { f64::NEG_INFINITY } else { f };
+    /// The fitness of `owners.len()` rows of `candidates`, [`LANES`] at a time: a group is a
+    /// run of candidates whose particles have as many associated observations; a short group
+    /// is padded with copies of its last candidate. A group of one particle's candidates at
+    /// one position (the king's search along the heading) shares the position's part.
+    fn evaluate_rows(&self, candidates: &[f64], owners: &[usize], out: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            #[allow(unsafe_code)]
+            // SAFETY: the CPU has AVX2 (checked just above), all that `evaluate_rows_avx2`'s
+            // target feature requires.
+            unsafe {
+                self.evaluate_rows_avx2(candidates, owners, out)
+            };
+            return;
+        }
+        self.evaluate_rows_lanes(candidates, owners, out);
+    }
+
+    /// [`SlamObjective::evaluate_rows`] compiled for AVX2: four lanes per register instead of
+    /// two. Without FMA (Rust never fuses a product and a sum on its own), every operation is
+    /// the same IEEE operation as in the portable build, so the bits do not depend on the CPU.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[allow(unsafe_code)]
+    unsafe fn evaluate_rows_avx2(&self, candidates: &[f64], owners: &[usize], out: &mut [f64]) {
+        self.evaluate_rows_lanes(candidates, owners, out);
+    }
+
+    #[inline(always)]
+    fn evaluate_rows_lanes(&self, candidates: &[f64], owners: &[usize], out: &mut [f64]) {
+        let mut k = 0;
+        while k < owners.len() {
+            let first = self.gathered.rows(owners[k]);
+            let mut end = k + 1;
+            while end < owners.len()
+                && end - k < LANES
+                && self.gathered.rows(owners[end]).len() == first.len()
+            {
+                end += 1;
+            }
+            let mut x = [0.0; LANES];
+            let mut y = [0.0; LANES];
+            let mut heading = [0.0; LANES];
+            let mut rows = [first; LANES];
+            let mut one_position = true;
+            for l in 0..LANES {
+                let j = (k + l).min(end - 1);
+                let c = &candidates[3 * j..3 * j + 3];
+                x[l] = c[0];
+                y[l] = c[1];
+                heading[l] = wrap_angle(c[2]);
+                rows[l] = self.gathered.rows(owners[j]);
+                one_position &= owners[j] == owners[k]
+                    && c[0].to_bits() == candidates[3 * k].to_bits()
+                    && c[1].to_bits() == candidates[3 * k + 1].to_bits();
+            }
+            let like = if one_position {
+                swarm_likelihood::log_likelihood_headings(&self.noise, first, x[0], y[0], heading)
+            } else {
+                swarm_likelihood::log_likelihood_lanes(&self.noise, rows, x, y, heading)
+            };
+            for (l, j) in (k..end).enumerate() {
+                out[j] = if self.with_prior {
+                    let pose = Pose::new(x[l], y[l], heading[l]);
+                    self.with_prior_of(owners[j], &pose, like[l])
+                } else if like[l].is_nan() {
+                    f64::NEG_INFINITY
+                } else {
+                    like[l]
+                };
+            }
+            k = end;
         }
     }
 }
@@ -143,9 +186,7 @@ impl SlamObjective<'_, '_> {
 impl Objective for SlamObjective<'_, '_> {
     fn evaluate(&mut self, candidates: &[f64], owners: &[usize], fitness: &mut [f64]) {
         if !self.parallel || owners.len() < 2 * EVALUATION_CHUNK {
-            let mut memo = std::mem::take(&mut self.memo);
-            self.evaluate_rows(&mut memo, candidates, owners, fitness);
-            self.memo = memo;
+            self.evaluate_rows(candidates, owners, fitness);
             return;
         }
         let this = &*self;
@@ -155,7 +196,7 @@ impl Objective for SlamObjective<'_, '_> {
             .zip(candidates.chunks(3 * EVALUATION_CHUNK));
         let work = move || {
             fork::map_chunks(chunks, |_, ((out, owners), candidates)| {
-                this.evaluate_rows(&mut Memo::default(), candidates, owners, out);
+                this.evaluate_rows(candidates, owners, out);
             });
         };
         in_pool(this.pool, work);
@@ -180,13 +221,12 @@ pub(super) fn move_particles(
     let n = particles.len();
     let mut objective = SlamObjective {
         step,
-        particles,
-        associations,
+        gathered: Gathered::new(particles.iter().map(|p| &p.map), associations),
+        noise: Noise::new(step.observation_cov),
         proposals,
         with_prior: fitness_kind == SwarmFitness::Posterior,
         pool,
         parallel,
-        memo: Memo::default(),
     };
     let mut positions: Vec<f64> = proposals
         .iter()
@@ -195,7 +235,7 @@ pub(super) fn move_particles(
     let mut fitness: Vec<f64> = match fitness_kind {
         SwarmFitness::Likelihood => proposals.iter().map(|p| p.log_likelihood).collect(),
         SwarmFitness::Posterior => (0..n)
-            .map(|i| objective.fitness(&mut Memo::default(), i, &proposals[i].sample))
+            .map(|i| objective.fitness(i, &proposals[i].sample))
             .collect(),
     };
     let mut rng = keyed(
@@ -249,16 +289,20 @@ fn normalised_weights(log_weights: &[f64], proposals: &[Proposed]) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fastslam::landmark_ekf;
     use crate::fastslam::{Landmark, Proposal, Weighting};
-    use crate::models::RangeBearing;
+    use crate::math::gaussian;
+    use crate::models::{ObservationModel, RangeBearing};
     use crate::{Measurement, Point};
     use nalgebra::Matrix2;
 
-    /// The objective's cached position terms give exactly the bits of
-    /// `ParticleUpdate::log_likelihood`: on hits (same position, other heading), on misses,
-    /// and when the owner changes (another map, other slots) at the same position.
+    /// The batched objective gives exactly the bits of `ParticleUpdate::log_likelihood` for
+    /// every candidate, however the batch groups them: runs at one position (other headings),
+    /// mixed positions, owners with other maps and other observation counts, short groups;
+    /// and that value is the factor-by-factor sum of `log N(z - h; 0, Hf Pf Hf' + R)` (nalgebra
+    /// products, one logarithm per factor) up to rounding.
     #[test]
-    fn cached_fitness_equals_the_likelihood_bit_for_bit() {
+    fn batched_fitness_equals_the_likelihood_bit_for_bit() {
         let r = Matrix2::new(0.01, 0.0, 0.0, 0.0003);
         let step = ParticleUpdate {
             shared_prior: None,
@@ -307,33 +351,61 @@ mod tests {
         let associations = vec![&assoc, &other_assoc];
         let objective = SlamObjective {
             step: &step,
-            particles: &particles,
-            associations: &associations,
+            gathered: Gathered::new(particles.iter().map(|p| &p.map), &associations),
+            noise: Noise::new(&r),
             proposals: &[],
             with_prior: false,
             pool: None,
             parallel: false,
-            memo: Memo::default(),
         };
-        let mut memo = Memo::default();
-        let poses = [
-            Pose::new(0.1, -0.2, 0.05),
-            Pose::new(0.1, -0.2, 0.07),
-            Pose::new(0.1, -0.2, -3.1),
-            Pose::new(0.3, -0.2, 0.07),
-            Pose::new(0.1, -0.2, 0.05),
-        ];
-        // Owner 0 for the first five poses, then owners alternating at one position and at
-        // new ones.
-        let order = [0, 0, 0, 0, 0, 1, 1, 0, 1, 0, 1, 1];
+        let mut candidates = Vec::new();
+        let mut owners = Vec::new();
+        // Eleven headings at one position (a group of eight at one position, then three),
+        // one of them across the branch cut.
+        for j in 0..11 {
+            candidates.extend([0.1, -0.2, wrap_angle(3.1 + 0.01 * f64::from(j))]);
+            owners.push(0);
+        }
+        // Positions and owners alternating (counts 3 and 2 break the groups).
+        let order = [0, 0, 1, 1, 0, 1, 0, 0, 0, 1, 1, 1, 1, 0];
         for (k, &owner) in order.iter().enumerate() {
-            let pose = poses[k % poses.len()];
-            let direct = step.log_likelihood(&particles[owner].map, &pose, associations[owner]);
+            let f = k as f64;
+            candidates.extend([0.1 + 0.3 * f, -0.2 + 0.1 * f, wrap_angle(0.05 + 0.7 * f)]);
+            owners.push(owner);
+        }
+        let mut batched = vec![0.0; owners.len()];
+        objective.evaluate_rows(&candidates, &owners, &mut batched);
+        for (k, &owner) in owners.iter().enumerate() {
+            let pose = Pose::new(
+                candidates[3 * k],
+                candidates[3 * k + 1],
+                candidates[3 * k + 2],
+            );
+            let (map, assoc) = (&particles[owner].map, associations[owner]);
+            let direct = step.log_likelihood(map, &pose, assoc);
             assert!(direct.is_finite());
             assert_eq!(
-                objective.fitness(&mut memo, owner, &pose).to_bits(),
+                batched[k].to_bits(),
                 direct.to_bits(),
-                "{owner} {pose:?}"
+                "{k} {owner} {pose:?}"
+            );
+            assert_eq!(objective.fitness(owner, &pose).to_bits(), direct.to_bits());
+            let mut reference = 0.0;
+            for (z, slot) in &assoc.known {
+                let lm = &map[*slot];
+                let jac = RangeBearing.jacobians(&pose, &lm.mean);
+                let s = landmark_ekf::innovation_cov(
+                    &jac.landmark,
+                    &(lm.cov * jac.landmark.transpose()),
+                    &r,
+                );
+                let residual = RangeBearing.residual(z, &jac.predicted);
+                reference += gaussian::Gaussian2::new(&s)
+                    .map_or(f64::NEG_INFINITY, |g| g.log_density(&residual));
+            }
+            assert!(
+                (direct - reference).abs() <= 1e-12 * reference.abs().max(1.0),
+                "{direct} vs {reference}"
             );
         }
     }

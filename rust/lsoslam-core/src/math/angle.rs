@@ -26,6 +26,54 @@ pub fn wrap_angle(angle: f64) -> f64 {
     }
 }
 
+/// [`wrap_angle`] of each lane, bit for bit. Every lane first takes the branch-free path for
+/// angles within a turn of the range (a difference of two wrapped angles is), so the lanes can
+/// share vector registers; lanes beyond it are then redone by [`wrap_angle`].
+#[inline(always)]
+pub fn wrap_angle_lanes<const L: usize>(angle: [f64; L]) -> [f64; L] {
+    let mut out = [0.0; L];
+    let mut beyond = false;
+    for l in 0..L {
+        out[l] = wrap_near(angle[l]);
+        let shifted = angle[l] + PI;
+        beyond |= !(-TAU < shifted && shifted < 2.0 * TAU);
+    }
+    if beyond {
+        for l in 0..L {
+            let shifted = angle[l] + PI;
+            if !(-TAU < shifted && shifted < 2.0 * TAU) {
+                out[l] = wrap_angle(angle[l]);
+            }
+        }
+    }
+    out
+}
+
+/// [`wrap_angle`] by selections for `angle + pi` in `(-TAU, 2 TAU)`: the two shortcuts of
+/// [`remainder_of_shifted`] and the same final correction.
+#[inline(always)]
+fn wrap_near(angle: f64) -> f64 {
+    let shifted = angle + PI;
+    let remainder = if shifted >= TAU {
+        shifted - TAU
+    } else if shifted < 0.0 {
+        shifted + TAU
+    } else {
+        shifted
+    };
+    let wrapped = remainder - PI;
+    let wrapped = if wrapped >= PI {
+        wrapped - TAU
+    } else {
+        wrapped
+    };
+    if (-PI..PI).contains(&angle) {
+        angle
+    } else {
+        wrapped
+    }
+}
+
 /// `shifted.rem_euclid(TAU)`, bit for bit, without the software `fmod` for the one-turn
 /// overshoots that most out-of-range angles are (a difference of two wrapped angles, an angle
 /// plus a small step).
@@ -104,5 +152,42 @@ mod tests {
         assert!(wrap_angle(f64::INFINITY).is_nan());
         let huge = wrap_angle(1e300);
         assert!((-PI..PI).contains(&huge));
+    }
+
+    /// The lanes give `wrap_angle`'s bits across the edges of the select path (a turn either
+    /// side of the range, a few ulps around each edge), beyond it, and on non-finite input.
+    #[test]
+    fn lanes_equal_wrap_angle_bit_for_bit() {
+        let mut values = vec![f64::NAN, f64::INFINITY, -f64::INFINITY, 1e300, -0.0, 0.0];
+        for edge in [
+            -3.0 * PI,
+            -PI,
+            PI,
+            3.0 * PI,
+            -TAU - PI,
+            2.0 * TAU - PI,
+            5.0 * PI,
+        ] {
+            let (mut up, mut down) = (edge, edge);
+            for _ in 0..6 {
+                up = up.next_up();
+                down = down.next_down();
+                values.extend([edge, up, down]);
+            }
+        }
+        let steps = 100_003;
+        for k in 0..=steps {
+            values.push(-7.0 * PI + 14.0 * PI * f64::from(k) / f64::from(steps));
+        }
+        for chunk in values.chunks_exact(4) {
+            let lanes = wrap_angle_lanes([chunk[0], chunk[1], chunk[2], chunk[3]]);
+            for (v, w) in chunk.iter().zip(lanes) {
+                let one = wrap_angle(*v);
+                assert!(
+                    w.to_bits() == one.to_bits() || (w.is_nan() && one.is_nan()),
+                    "{v}: {w} vs {one}"
+                );
+            }
+        }
     }
 }

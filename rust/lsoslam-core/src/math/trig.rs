@@ -149,9 +149,42 @@ const PI_LO: f64 = 1.224_646_799_147_353_177_2e-16;
 /// octant by selections: `pi/2 - r` when `|y| > |x|`, `pi - r` when `x < 0`, the sign of `y`.
 #[inline]
 pub fn atan2(y: f64, x: f64) -> f64 {
-    if !(x.is_finite() && y.is_finite()) || x == 0.0 || y == 0.0 {
+    if atan2_needs_library(y, x) {
         return y.atan2(x);
     }
+    atan2_reduced(y, x)
+}
+
+/// Arguments [`atan2_reduced`] does not take: zeros, infinities, NaN.
+#[inline(always)]
+fn atan2_needs_library(y: f64, x: f64) -> bool {
+    !(x.is_finite() && y.is_finite()) || x == 0.0 || y == 0.0
+}
+
+/// [`atan2`] of each lane, bit for bit: every lane through the branch-free path (so the
+/// lanes can share vector registers), then the lanes it does not take redone by the library.
+#[inline(always)]
+pub fn atan2_lanes<const L: usize>(y: [f64; L], x: [f64; L]) -> [f64; L] {
+    let mut r = [0.0; L];
+    let mut special = false;
+    for l in 0..L {
+        r[l] = atan2_reduced(y[l], x[l]);
+        special |= atan2_needs_library(y[l], x[l]);
+    }
+    if special {
+        for l in 0..L {
+            if atan2_needs_library(y[l], x[l]) {
+                r[l] = y[l].atan2(x[l]);
+            }
+        }
+    }
+    r
+}
+
+/// The path of [`atan2`] for finite nonzero arguments (on others it returns garbage, never
+/// panics).
+#[inline(always)]
+fn atan2_reduced(y: f64, x: f64) -> f64 {
     let (ax, ay) = (x.abs(), y.abs());
     let steep = ay > ax;
     let (num, den) = if steep { (ax, ay) } else { (ay, ax) };
@@ -210,6 +243,21 @@ mod tests {
             x += 0.123_456_7;
         }
         assert!(worst <= 2.0, "worst error {worst} ulp");
+    }
+
+    #[test]
+    fn atan2_lanes_equal_atan2_bit_for_bit() {
+        let ys = [0.3, -2.0, 0.0, 1e-300, f64::INFINITY, -0.7, 5.0, f64::NAN];
+        let xs = [1.0, -0.1, -1.0, -1.0, 1.0, 0.0, 4.9, 1.0];
+        let lanes = atan2_lanes(ys, xs);
+        for l in 0..8 {
+            let one = atan2(ys[l], xs[l]);
+            assert!(
+                lanes[l].to_bits() == one.to_bits() || (lanes[l].is_nan() && one.is_nan()),
+                "lane {l}: {} vs {one}",
+                lanes[l]
+            );
+        }
     }
 
     #[test]

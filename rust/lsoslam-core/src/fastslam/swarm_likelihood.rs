@@ -1,0 +1,422 @@
+//! The swarm's fitness evaluated many candidate poses at a time: the log-likelihood
+//! `sum_k log N(z_k - h(pose, m_k); 0, S_k)`, `S_k = Hf Pf Hf' + R`, of one particle's
+//! associated observations under its own map (the paper's Section 4; Bailey's
+//! `likelihood_given_xv`), for the range-bearing sensor of eq. (15).
+//!
+//! Per update, every particle's associated landmarks (mean, covariance) and measurements are
+//! gathered once into [`Gathered`], so no candidate walks a map. Candidates are then evaluated
+//! [`LANES`] at a time, one landmark after another, every step an operation on a fixed-size
+//! array of lanes that the compiler keeps in vector registers. Per candidate and landmark the
+//! work is one square root, one division, one atan2 (the crate's branch-free one) and one
+//! wrap (by selections); per candidate, one division and one logarithm:
+//!
+//! - `Hf = diag(1, 1/d) Rot`, so `Hf Pf Hf'` is `Pf` turned into the landmark's direction,
+//!   written from `(dx, dy)` and `1/q = 1/d^2` without forming `Hf`;
+//! - `sum_k r_k' S_k^-1 r_k = sum_k n_k / det_k` is kept as one fraction `N / D`
+//!   (`D = prod_k det_k`), and `sum_k log det_k = log D`: one division and one logarithm per
+//!   candidate. When `D` leaves the normal range (many landmarks), the candidate is redone
+//!   term by term.
+//!
+//! The value differs from the factor-by-factor sum only by rounding. Each lane is a pure
+//! function of its candidate (padding lanes are copies), so how the candidates are grouped,
+//! split over threads or padded changes no bit.
+
+use nalgebra::Matrix2;
+
+use super::association::Associated;
+use super::map::LandmarkMap;
+use crate::math::angle::wrap_angle_lanes;
+use crate::math::trig::atan2_lanes;
+use crate::Pose;
+
+/// Candidates per group: two AVX-512 registers' worth of doubles, enough independent work to
+/// hide the latency of the divisions and the square root.
+pub(crate) const LANES: usize = 8;
+
+/// `ln(2 pi)`: the normaliser of a 2-D Gaussian is `-(ln(2 pi) + ln(det) / 2)`.
+const LN_2PI: f64 = 1.837_877_066_409_345_5;
+
+/// One associated observation of one particle: the landmark's mean and covariance
+/// `[[a, b], [b, e]]` and the measurement `(range, bearing)`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct Row {
+    mx: f64,
+    my: f64,
+    a: f64,
+    b: f64,
+    e: f64,
+    range: f64,
+    bearing: f64,
+}
+
+/// Landmark `k` of every lane, one array per field (so each step of the kernel is one
+/// operation across the lanes).
+struct RowLanes<const L: usize> {
+    mx: [f64; L],
+    my: [f64; L],
+    a: [f64; L],
+    b: [f64; L],
+    e: [f64; L],
+    range: [f64; L],
+    bearing: [f64; L],
+}
+
+impl<const L: usize> RowLanes<L> {
+    #[inline(always)]
+    fn gather(rows: &[&[Row]; L], k: usize) -> Self {
+        let mut g = Self::broadcast(&Row::default());
+        for l in 0..L {
+            let r = &rows[l][k];
+            g.mx[l] = r.mx;
+            g.my[l] = r.my;
+            g.a[l] = r.a;
+            g.b[l] = r.b;
+            g.e[l] = r.e;
+            g.range[l] = r.range;
+            g.bearing[l] = r.bearing;
+        }
+        g
+    }
+
+    #[inline(always)]
+    fn broadcast(r: &Row) -> Self {
+        Self {
+            mx: [r.mx; L],
+            my: [r.my; L],
+            a: [r.a; L],
+            b: [r.b; L],
+            e: [r.e; L],
+            range: [r.range; L],
+            bearing: [r.bearing; L],
+        }
+    }
+}
+
+/// The observation noise's entries (symmetrised).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Noise {
+    r00: f64,
+    r01: f64,
+    r11: f64,
+}
+
+impl Noise {
+    pub(crate) fn new(r: &Matrix2<f64>) -> Self {
+        Self {
+            r00: r[(0, 0)],
+            r01: 0.5 * (r[(0, 1)] + r[(1, 0)]),
+            r11: r[(1, 1)],
+        }
+    }
+}
+
+/// The rows of one particle's associated observations, in the association's order.
+pub(crate) fn rows_of<'a>(
+    map: &'a LandmarkMap,
+    assoc: &'a Associated,
+) -> impl Iterator<Item = Row> + 'a {
+    assoc.known.iter().map(move |(z, slot)| {
+        let lm = &map[*slot];
+        Row {
+            mx: lm.mean[0],
+            my: lm.mean[1],
+            a: lm.cov[(0, 0)],
+            b: 0.5 * (lm.cov[(0, 1)] + lm.cov[(1, 0)]),
+            e: lm.cov[(1, 1)],
+            range: z[0],
+            bearing: z[1],
+        }
+    })
+}
+
+/// Every particle's rows, gathered once per update: particle `i` owns
+/// `rows[starts[i]..starts[i + 1]]`.
+pub(crate) struct Gathered {
+    starts: Vec<usize>,
+    rows: Vec<Row>,
+}
+
+impl Gathered {
+    /// The rows of `maps[i]` under `associations[i]`, for every particle.
+    pub(crate) fn new<'m>(
+        maps: impl Iterator<Item = &'m LandmarkMap>,
+        associations: &[&Associated],
+    ) -> Self {
+        let total = associations.iter().map(|a| a.known.len()).sum();
+        let mut starts = Vec::with_capacity(associations.len() + 1);
+        let mut rows = Vec::with_capacity(total);
+        starts.push(0);
+        for (map, assoc) in maps.zip(associations) {
+            rows.extend(rows_of(map, assoc));
+            starts.push(rows.len());
+        }
+        Self { starts, rows }
+    }
+
+    /// Particle `owner`'s rows.
+    #[inline]
+    pub(crate) fn rows(&self, owner: usize) -> &[Row] {
+        &self.rows[self.starts[owner]..self.starts[owner + 1]]
+    }
+}
+
+/// Rows gathered on the stack by [`log_likelihood_of`]; more go to the heap.
+const STACK_ROWS: usize = 16;
+
+/// The log-likelihood of `pose` under `map` and `assoc`, gathering the rows on the fly.
+pub(crate) fn log_likelihood_of(
+    noise: &Noise,
+    map: &LandmarkMap,
+    assoc: &Associated,
+    pose: &Pose,
+) -> f64 {
+    if assoc.known.len() <= STACK_ROWS {
+        let mut buffer = [Row::default(); STACK_ROWS];
+        let mut count = 0;
+        for (slot, row) in buffer.iter_mut().zip(rows_of(map, assoc)) {
+            *slot = row;
+            count += 1;
+        }
+        log_likelihood(noise, &buffer[..count], pose)
+    } else {
+        let rows: Vec<Row> = rows_of(map, assoc).collect();
+        log_likelihood(noise, &rows, pose)
+    }
+}
+
+/// The log-likelihood of one pose (heading already wrapped): [`log_likelihood_lanes`] with
+/// one lane.
+pub(crate) fn log_likelihood(noise: &Noise, rows: &[Row], pose: &Pose) -> f64 {
+    log_likelihood_lanes::<1>(noise, [rows], [pose[0]], [pose[1]], [pose[2]])[0]
+}
+
+/// The log-likelihood of `L` poses (headings wrapped), lane `l` under `rows[l]`; every
+/// `rows[l]` has the same length. `-inf` where an `S_k` is not positive definite (as a
+/// factor without a density); NaN only from NaN input.
+#[inline(always)]
+pub(crate) fn log_likelihood_lanes<const L: usize>(
+    noise: &Noise,
+    rows: [&[Row]; L],
+    x: [f64; L],
+    y: [f64; L],
+    heading: [f64; L],
+) -> [f64; L] {
+    let count = rows[0].len();
+    let mut fraction = Fraction::<L>::new();
+    for k in 0..count {
+        let row = RowLanes::gather(&rows, k);
+        let position = position_part(noise, &row, &x, &y);
+        fraction.add(&heading_part(&row, &position, &heading));
+    }
+    fraction.finish(count, |l| {
+        term_by_term(noise, rows[l], x[l], y[l], heading[l])
+    })
+}
+
+/// [`log_likelihood_lanes`] for `L` headings at one position `(x, y)` (the king's search along
+/// the heading): the position's part is worked out once, with the same operations as in every
+/// lane, so each lane has the bits [`log_likelihood_lanes`] gives it.
+#[inline(always)]
+pub(crate) fn log_likelihood_headings<const L: usize>(
+    noise: &Noise,
+    rows: &[Row],
+    x: f64,
+    y: f64,
+    heading: [f64; L],
+) -> [f64; L] {
+    let mut fraction = Fraction::<L>::new();
+    for row in rows {
+        let one = position_part(noise, &RowLanes::broadcast(row), &[x], &[y]);
+        let position = Position {
+            range: [one.range[0]; L],
+            direction: [one.direction[0]; L],
+            s00: [one.s00[0]; L],
+            s01: [one.s01[0]; L],
+            s11: [one.s11[0]; L],
+            det: [one.det[0]; L],
+        };
+        fraction.add(&heading_part(
+            &RowLanes::broadcast(row),
+            &position,
+            &heading,
+        ));
+    }
+    // One denominator for every lane: its logarithm once.
+    let shared = fraction.log_denominator(0);
+    fraction.finish_with(
+        rows.len(),
+        |_| shared,
+        |l| term_by_term(noise, rows, x, y, heading[l]),
+    )
+}
+
+/// What a landmark's factor takes from the position: range, world-frame direction and `S`.
+struct Position<const L: usize> {
+    range: [f64; L],
+    direction: [f64; L],
+    s00: [f64; L],
+    s01: [f64; L],
+    s11: [f64; L],
+    det: [f64; L],
+}
+
+/// `S = Hf Pf Hf' + R` from the offset `(dx, dy)` to the landmark: with `c, s` the direction's
+/// cosine and sine, `Rot Pf Rot'` has entries `(dx^2 a + 2 dx dy b + dy^2 e) / q`,
+/// `(dx dy (e - a) + (dx^2 - dy^2) b) / q` and `(dy^2 a - 2 dx dy b + dx^2 e) / q`, and
+/// `diag(1, 1/d)` scales the second row and column.
+#[inline(always)]
+fn position_part<const L: usize>(
+    noise: &Noise,
+    row: &RowLanes<L>,
+    x: &[f64; L],
+    y: &[f64; L],
+) -> Position<L> {
+    let mut dx = [0.0; L];
+    let mut dy = [0.0; L];
+    let mut p = Position {
+        range: [0.0; L],
+        direction: [0.0; L],
+        s00: [0.0; L],
+        s01: [0.0; L],
+        s11: [0.0; L],
+        det: [0.0; L],
+    };
+    for l in 0..L {
+        let (a, b, e) = (row.a[l], row.b[l], row.e[l]);
+        dx[l] = row.mx[l] - x[l];
+        dy[l] = row.my[l] - y[l];
+        let (xx, yy, xy) = (dx[l] * dx[l], dy[l] * dy[l], dx[l] * dy[l]);
+        let q = xx + yy;
+        let d = q.sqrt();
+        let inv_d = 1.0 / d;
+        let inv_q = inv_d * inv_d;
+        let m00 = xx * a + 2.0 * xy * b + yy * e;
+        let m01 = xy * (e - a) + (xx - yy) * b;
+        let m11 = yy * a - 2.0 * xy * b + xx * e;
+        let s00 = m00 * inv_q + noise.r00;
+        let s01 = m01 * (inv_q * inv_d) + noise.r01;
+        let s11 = m11 * (inv_q * inv_q) + noise.r11;
+        p.range[l] = d;
+        p.s00[l] = s00;
+        p.s01[l] = s01;
+        p.s11[l] = s11;
+        p.det[l] = s00 * s11 - s01 * s01;
+    }
+    p.direction = atan2_lanes(dy, dx);
+    p
+}
+
+/// One landmark's quadratic-form numerator `n = [vr vb] adj(S) [vr vb]'` and `det S`, with
+/// the residual `vr = z_r - d`, `vb = wrap(z_b - (direction - heading))`.
+struct Term<const L: usize> {
+    numerator: [f64; L],
+    det: [f64; L],
+    valid: [bool; L],
+}
+
+#[inline(always)]
+fn heading_part<const L: usize>(row: &RowLanes<L>, p: &Position<L>, heading: &[f64; L]) -> Term<L> {
+    // wrap(z_b - wrap(direction - heading)) is wrap((z_b + heading) - direction): one wrap.
+    let mut turn = [0.0; L];
+    for l in 0..L {
+        turn[l] = (row.bearing[l] + heading[l]) - p.direction[l];
+    }
+    let vb = wrap_angle_lanes(turn);
+    let mut t = Term {
+        numerator: [0.0; L],
+        det: p.det,
+        valid: [false; L],
+    };
+    for l in 0..L {
+        let vr = row.range[l] - p.range[l];
+        t.numerator[l] =
+            p.s11[l] * vr * vr - 2.0 * p.s01[l] * vr * vb[l] + p.s00[l] * vb[l] * vb[l];
+        // As `Gaussian2::new`: S positive definite with a finite determinant.
+        t.valid[l] = p.det[l] > 0.0 && p.s00[l] > 0.0 && p.det[l].is_finite();
+    }
+    t
+}
+
+/// `sum_k n_k / det_k` as `numerator / denominator`, the product of the determinants.
+struct Fraction<const L: usize> {
+    numerator: [f64; L],
+    denominator: [f64; L],
+    valid: [bool; L],
+}
+
+impl<const L: usize> Fraction<L> {
+    fn new() -> Self {
+        Self {
+            numerator: [0.0; L],
+            denominator: [1.0; L],
+            valid: [true; L],
+        }
+    }
+
+    #[inline(always)]
+    fn add(&mut self, t: &Term<L>) {
+        for l in 0..L {
+            self.numerator[l] = self.numerator[l] * t.det[l] + t.numerator[l] * self.denominator[l];
+            self.denominator[l] *= t.det[l];
+            self.valid[l] &= t.valid[l];
+        }
+    }
+
+    /// `-N / (2 D) - ln(D) / 2 - count ln(2 pi)`; lanes whose `D` is not a normal number
+    /// (under- or overflow of the product) are redone by `fallback`.
+    #[inline(always)]
+    fn finish(&self, count: usize, fallback: impl Fn(usize) -> f64) -> [f64; L] {
+        self.finish_with(count, |l| self.log_denominator(l), fallback)
+    }
+
+    /// `ln D` of lane `l` (0 where `D` is not a positive normal number: that lane is redone).
+    #[inline(always)]
+    fn log_denominator(&self, l: usize) -> f64 {
+        let d = self.denominator[l];
+        if d.is_normal() && d > 0.0 {
+            d.ln()
+        } else {
+            0.0
+        }
+    }
+
+    /// [`Fraction::finish`] with `ln D` of each lane from `log_d`.
+    #[inline(always)]
+    fn finish_with(
+        &self,
+        count: usize,
+        log_d: impl Fn(usize) -> f64,
+        fallback: impl Fn(usize) -> f64,
+    ) -> [f64; L] {
+        let constant = count as f64 * LN_2PI;
+        let mut out = [0.0; L];
+        for l in 0..L {
+            let d = self.denominator[l];
+            out[l] = if !self.valid[l] {
+                f64::NEG_INFINITY
+            } else if d.is_normal() && self.numerator[l].is_finite() {
+                -0.5 * (self.numerator[l] / d) - 0.5 * log_d(l) - constant
+            } else {
+                fallback(l)
+            };
+        }
+        out
+    }
+}
+
+/// The log-likelihood summed factor by factor (one division and one logarithm per landmark),
+/// for the candidates whose product of determinants leaves the normal range.
+#[cold]
+fn term_by_term(noise: &Noise, rows: &[Row], x: f64, y: f64, heading: f64) -> f64 {
+    let mut total = 0.0;
+    for row in rows {
+        let lanes = RowLanes::broadcast(row);
+        let p = position_part(noise, &lanes, &[x], &[y]);
+        let t = heading_part(&lanes, &p, &[heading]);
+        if !t.valid[0] {
+            return f64::NEG_INFINITY;
+        }
+        total += -0.5 * (t.numerator[0] / t.det[0]) - 0.5 * t.det[0].ln() - LN_2PI;
+    }
+    total
+}
