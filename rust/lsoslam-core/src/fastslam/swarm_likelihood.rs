@@ -21,6 +21,9 @@
 //! function of its candidate (padding lanes are copies), so how the candidates are grouped,
 //! split over threads or padded changes no bit.
 
+// Lane loops index several arrays by the lane: the form the compiler vectorises.
+#![allow(clippy::needless_range_loop)]
+
 use nalgebra::Matrix2;
 
 use super::association::Associated;

@@ -347,7 +347,7 @@ mod tests {
             new: Vec::new(),
             discarded: 0,
         };
-        let particles = vec![particle, other];
+        let particles = [particle, other];
         let associations = vec![&assoc, &other_assoc];
         let objective = SlamObjective {
             step: &step,
