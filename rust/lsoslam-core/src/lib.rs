@@ -27,8 +27,9 @@
 //! - an observation is `[range, bearing]` in metres and radians;
 //! - noise is given as standard deviations of independent components ([`Noise2`]).
 //!
-//! The crate has one `unsafe` block, the cache prefetch hint of the landmark maps; under the
-//! lint below any other would need an explicit allow.
+//! The crate has two `unsafe` blocks, the cache prefetch hint of the landmark maps and the call
+//! of the swarm fitness's AVX2 build after the CPU check; under the lint below any other would
+//! need an explicit allow.
 
 #![deny(unsafe_code)]
 

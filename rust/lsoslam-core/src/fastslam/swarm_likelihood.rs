@@ -14,8 +14,8 @@
 //!   written from `(dx, dy)` and `1/q = 1/d^2` without forming `Hf`;
 //! - `sum_k r_k' S_k^-1 r_k = sum_k n_k / det_k` is kept as one fraction `N / D`
 //!   (`D = prod_k det_k`), and `sum_k log det_k = log D`: one division and one logarithm per
-//!   candidate. When `D` leaves the normal range (many landmarks), the candidate is redone
-//!   term by term.
+//!   candidate, the logarithm fdlibm's in lanes ([`crate::math::log`]). When `D` leaves the
+//!   normal range (many landmarks), the candidate is redone term by term.
 //!
 //! The value differs from the factor-by-factor sum only by rounding. Each lane is a pure
 //! function of its candidate (padding lanes are copies), so how the candidates are grouped,
@@ -29,12 +29,14 @@ use nalgebra::Matrix2;
 use super::association::Associated;
 use super::map::LandmarkMap;
 use crate::math::angle::wrap_angle_lanes;
+use crate::math::log::ln_lanes;
 use crate::math::trig::atan2_lanes;
 use crate::Pose;
 
-/// Candidates per group: two AVX-512 registers' worth of doubles, enough independent work to
-/// hide the latency of the divisions and the square root.
-pub(crate) const LANES: usize = 8;
+/// Candidates per group: four AVX2 registers' worth of doubles, enough independent work to
+/// hide the latency of the divisions and the square root (measured: 8 and 4 lanes cost 10%
+/// and 45% more instructions).
+pub(crate) const LANES: usize = 16;
 
 /// `ln(2 pi)`: the normaliser of a 2-D Gaussian is `-(ln(2 pi) + ln(det) / 2)`.
 const LN_2PI: f64 = 1.837_877_066_409_345_5;
@@ -369,18 +371,15 @@ impl<const L: usize> Fraction<L> {
     /// (under- or overflow of the product) are redone by `fallback`.
     #[inline(always)]
     fn finish(&self, count: usize, fallback: impl Fn(usize) -> f64) -> [f64; L] {
-        self.finish_with(count, |l| self.log_denominator(l), fallback)
+        let log_d = ln_lanes(self.denominator);
+        self.finish_with(count, |l| log_d[l], fallback)
     }
 
-    /// `ln D` of lane `l` (0 where `D` is not a positive normal number: that lane is redone).
+    /// `ln D` of lane `l` (garbage where `D` is not a positive normal number: that lane is
+    /// redone).
     #[inline(always)]
     fn log_denominator(&self, l: usize) -> f64 {
-        let d = self.denominator[l];
-        if d.is_normal() && d > 0.0 {
-            d.ln()
-        } else {
-            0.0
-        }
+        ln_lanes([self.denominator[l]])[0]
     }
 
     /// [`Fraction::finish`] with `ln D` of each lane from `log_d`.

@@ -3,4 +3,5 @@
 
 pub mod angle;
 pub(crate) mod gaussian;
+pub mod log;
 pub mod trig;
