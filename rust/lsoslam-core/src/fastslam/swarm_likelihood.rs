@@ -68,10 +68,10 @@ struct RowLanes<const L: usize> {
 
 impl<const L: usize> RowLanes<L> {
     #[inline(always)]
-    fn gather(rows: &[&[Row]; L], k: usize) -> Self {
+    fn gather(rows: &[Row], starts: &[usize; L], k: usize) -> Self {
         let mut g = Self::broadcast(&Row::default());
         for l in 0..L {
-            let r = &rows[l][k];
+            let r = &rows[starts[l] + k];
             g.mx[l] = r.mx;
             g.my[l] = r.my;
             g.a[l] = r.a;
@@ -163,6 +163,19 @@ impl Gathered {
     pub(crate) fn rows(&self, owner: usize) -> &[Row] {
         &self.rows[self.starts[owner]..self.starts[owner + 1]]
     }
+
+    /// Every particle's rows, one after another.
+    #[inline]
+    pub(crate) fn all(&self) -> &[Row] {
+        &self.rows
+    }
+
+    /// Where particle `owner`'s rows start in [`Gathered::all`], and how many it has.
+    #[inline]
+    pub(crate) fn span(&self, owner: usize) -> (usize, usize) {
+        let start = self.starts[owner];
+        (start, self.starts[owner + 1] - start)
+    }
 }
 
 /// Rows gathered on the stack by [`log_likelihood_of`]; more go to the heap.
@@ -192,29 +205,39 @@ pub(crate) fn log_likelihood_of(
 /// The log-likelihood of one pose (heading already wrapped): [`log_likelihood_lanes`] with
 /// one lane.
 pub(crate) fn log_likelihood(noise: &Noise, rows: &[Row], pose: &Pose) -> f64 {
-    log_likelihood_lanes::<1>(noise, [rows], [pose[0]], [pose[1]], [pose[2]])[0]
+    log_likelihood_lanes::<1>(
+        noise,
+        rows,
+        [0],
+        rows.len(),
+        [pose[0]],
+        [pose[1]],
+        [pose[2]],
+    )[0]
 }
 
-/// The log-likelihood of `L` poses (headings wrapped), lane `l` under `rows[l]`; every
-/// `rows[l]` has the same length. `-inf` where an `S_k` is not positive definite (as a
-/// factor without a density); NaN only from NaN input.
+/// The log-likelihood of `L` poses (headings wrapped), lane `l` under the `count` rows from
+/// `rows[starts[l]]`. `-inf` where an `S_k` is not positive definite (as a factor without a
+/// density); NaN only from NaN input.
 #[inline(always)]
 pub(crate) fn log_likelihood_lanes<const L: usize>(
     noise: &Noise,
-    rows: [&[Row]; L],
+    rows: &[Row],
+    starts: [usize; L],
+    count: usize,
     x: [f64; L],
     y: [f64; L],
     heading: [f64; L],
 ) -> [f64; L] {
-    let count = rows[0].len();
     let mut fraction = Fraction::<L>::new();
     for k in 0..count {
-        let row = RowLanes::gather(&rows, k);
+        let row = RowLanes::gather(rows, &starts, k);
         let position = position_part(noise, &row, &x, &y);
         fraction.add(&heading_part(&row, &position, &heading));
     }
     fraction.finish(count, |l| {
-        term_by_term(noise, rows[l], x[l], y[l], heading[l])
+        let own = &rows[starts[l]..starts[l] + count];
+        term_by_term(noise, own, x[l], y[l], heading[l])
     })
 }
 

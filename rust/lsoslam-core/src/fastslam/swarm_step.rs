@@ -137,20 +137,28 @@ impl SlamObjective<'_, '_> {
 
     #[inline(always)]
     fn evaluate_rows_lanes(&self, candidates: &[f64], owners: &[usize], out: &mut [f64]) {
+        let all = self.gathered.all();
         let mut k = 0;
         while k < owners.len() {
-            let first = self.gathered.rows(owners[k]);
+            let (first, count) = self.gathered.span(owners[k]);
+            let mut starts = [first; LANES];
             let mut end = k + 1;
-            while end < owners.len()
-                && end - k < LANES
-                && self.gathered.rows(owners[end]).len() == first.len()
-            {
+            while end < owners.len() && end - k < LANES {
+                let (start, n) = self.gathered.span(owners[end]);
+                if n != count {
+                    break;
+                }
+                starts[end - k] = start;
                 end += 1;
+            }
+            // Padding lanes repeat the group's last candidate.
+            for l in end - k..LANES {
+                starts[l] = starts[end - k - 1];
             }
             let mut x = [0.0; LANES];
             let mut y = [0.0; LANES];
             let mut heading = [0.0; LANES];
-            let mut rows = [first; LANES];
+            let (x0, y0) = (candidates[3 * k].to_bits(), candidates[3 * k + 1].to_bits());
             let mut one_position = true;
             for l in 0..LANES {
                 let j = (k + l).min(end - 1);
@@ -158,15 +166,21 @@ impl SlamObjective<'_, '_> {
                 x[l] = c[0];
                 y[l] = c[1];
                 heading[l] = wrap_angle(c[2]);
-                rows[l] = self.gathered.rows(owners[j]);
-                one_position &= owners[j] == owners[k]
-                    && c[0].to_bits() == candidates[3 * k].to_bits()
-                    && c[1].to_bits() == candidates[3 * k + 1].to_bits();
+                one_position &= starts[l] == first && c[0].to_bits() == x0 && c[1].to_bits() == y0;
             }
             let like = if one_position {
-                swarm_likelihood::log_likelihood_headings(&self.noise, first, x[0], y[0], heading)
+                let rows = &all[first..first + count];
+                swarm_likelihood::log_likelihood_headings(&self.noise, rows, x[0], y[0], heading)
             } else {
-                swarm_likelihood::log_likelihood_lanes(&self.noise, rows, x, y, heading)
+                swarm_likelihood::log_likelihood_lanes(
+                    &self.noise,
+                    all,
+                    starts,
+                    count,
+                    x,
+                    y,
+                    heading,
+                )
             };
             for (l, j) in (k..end).enumerate() {
                 out[j] = if self.with_prior {
