@@ -445,3 +445,54 @@ fn term_by_term(noise: &Noise, rows: &[Row], x: f64, y: f64, heading: f64) -> f6
     }
     total
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Sixteen lanes, the heading-only form and one lane give the same bits for every
+    /// candidate: random landmarks, covariances, measurements and poses (headings across the
+    /// branch cut, residuals of any size).
+    #[test]
+    fn every_grouping_gives_the_same_bits() {
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut uniform = move || {
+            state = crate::rng::mix64(state);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let noise = Noise::new(&Matrix2::new(0.01, 0.0, 0.0, 0.0003));
+        for trial in 0..200 {
+            let count = trial % 5;
+            let rows: Vec<Row> = (0..16 * count)
+                .map(|_| Row {
+                    mx: 60.0 * uniform() - 30.0,
+                    my: 60.0 * uniform() - 30.0,
+                    a: 0.01 + uniform(),
+                    b: 0.02 * uniform() - 0.01,
+                    e: 0.01 + uniform(),
+                    range: 30.0 * uniform(),
+                    bearing: 6.4 * uniform() - 3.2,
+                })
+                .collect();
+            let starts: [usize; LANES] = std::array::from_fn(|l| l * count);
+            let x: [f64; LANES] = std::array::from_fn(|_| 10.0 * uniform() - 5.0);
+            let y: [f64; LANES] = std::array::from_fn(|_| 10.0 * uniform() - 5.0);
+            let h: [f64; LANES] =
+                std::array::from_fn(|_| crate::wrap_angle(6.3 * uniform() - 3.15));
+            let lanes = log_likelihood_lanes(&noise, &rows, starts, count, x, y, h);
+            let own = &rows[..count];
+            let headings = log_likelihood_headings(&noise, own, x[0], y[0], h);
+            for l in 0..LANES {
+                let rows_l = &rows[starts[l]..starts[l] + count];
+                let one = log_likelihood(&noise, rows_l, &Pose::new(x[l], y[l], h[l]));
+                assert_eq!(lanes[l].to_bits(), one.to_bits(), "trial {trial} lane {l}");
+                let at_first = log_likelihood(&noise, own, &Pose::new(x[0], y[0], h[l]));
+                assert_eq!(
+                    headings[l].to_bits(),
+                    at_first.to_bits(),
+                    "trial {trial} lane {l}"
+                );
+            }
+        }
+    }
+}
