@@ -31,6 +31,7 @@ use super::map::LandmarkMap;
 use crate::math::angle::wrap_angle_lanes;
 use crate::math::log::ln_lanes;
 use crate::math::trig::atan2_lanes;
+#[cfg(test)]
 use crate::Pose;
 
 /// Candidates per group: four AVX2 registers' worth of doubles, enough independent work to
@@ -159,7 +160,7 @@ impl Gathered {
     }
 
     /// Particle `owner`'s rows.
-    #[inline]
+    #[cfg(test)]
     pub(crate) fn rows(&self, owner: usize) -> &[Row] {
         &self.rows[self.starts[owner]..self.starts[owner + 1]]
     }
@@ -178,32 +179,9 @@ impl Gathered {
     }
 }
 
-/// Rows gathered on the stack by [`log_likelihood_of`]; more go to the heap.
-const STACK_ROWS: usize = 16;
-
-/// The log-likelihood of `pose` under `map` and `assoc`, gathering the rows on the fly.
-pub(crate) fn log_likelihood_of(
-    noise: &Noise,
-    map: &LandmarkMap,
-    assoc: &Associated,
-    pose: &Pose,
-) -> f64 {
-    if assoc.known.len() <= STACK_ROWS {
-        let mut buffer = [Row::default(); STACK_ROWS];
-        let mut count = 0;
-        for (slot, row) in buffer.iter_mut().zip(rows_of(map, assoc)) {
-            *slot = row;
-            count += 1;
-        }
-        log_likelihood(noise, &buffer[..count], pose)
-    } else {
-        let rows: Vec<Row> = rows_of(map, assoc).collect();
-        log_likelihood(noise, &rows, pose)
-    }
-}
-
 /// The log-likelihood of one pose (heading already wrapped): [`log_likelihood_lanes`] with
 /// one lane.
+#[cfg(test)]
 pub(crate) fn log_likelihood(noise: &Noise, rows: &[Row], pose: &Pose) -> f64 {
     log_likelihood_lanes::<1>(
         noise,

@@ -10,14 +10,13 @@ use rand_distr::StandardNormal;
 
 use super::association::{Associated, FeatureManagement};
 use super::config::{Proposal, Weighting};
-use super::landmark_ekf::{self, Innovation};
+use super::landmark_ekf::{self, Innovation, Landmark};
 use super::map::LandmarkMap;
 use super::particle::Particle;
 use super::prediction::SharedPrior;
-use super::swarm_likelihood;
 use crate::math::angle::wrap_angle;
 use crate::math::gaussian::{self, log_density3};
-use crate::models::RangeBearing;
+use crate::models::{ObservationModel, RangeBearing};
 use crate::{Measurement, Pose};
 
 /// The per-particle part of an observation update, shared read-only by all workers.
@@ -33,6 +32,16 @@ pub(crate) struct ParticleUpdate<'a> {
     pub(super) new_landmark_log_likelihood: Option<f64>,
     /// Maximum-likelihood association: feature management, if configured.
     pub(super) feature_management: Option<FeatureManagement>,
+}
+
+/// What a landmark's likelihood factor needs from a position: range and world-frame
+/// direction of the landmark, and the innovation covariance `Hf Pf Hf' + R`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct PositionTerm {
+    pub range: f64,
+    pub direction: f64,
+    /// `N(0, Hf Pf Hf' + R)`, or `None` when that is not positive definite.
+    pub density: Option<gaussian::Gaussian2>,
 }
 
 /// The FastSLAM 2.0 proposal of one particle at one update, kept between the sampling and
@@ -62,11 +71,42 @@ pub(crate) struct Proposed {
 
 impl ParticleUpdate<'_> {
     /// `sum log N(z - h(pose, m); 0, Hf Pf Hf' + R)` over the particle's associated
-    /// observations (Bailey's `likelihood_given_xv`); also the swarm's fitness, whose batched
-    /// evaluation (`swarm_likelihood`) gives the same bits.
+    /// observations (Bailey's `likelihood_given_xv`), factor by factor: the bits of FastSLAM
+    /// 2.0's likelihood from its landmark updates, so a swarm step that moves nothing weights
+    /// exactly as FastSLAM 2.0. The swarm's fitness is the same quantity evaluated in batches
+    /// (`swarm_likelihood`), equal up to rounding.
     pub(crate) fn log_likelihood(&self, map: &LandmarkMap, pose: &Pose, assoc: &Associated) -> f64 {
-        let noise = swarm_likelihood::Noise::new(self.observation_cov);
-        swarm_likelihood::log_likelihood_of(&noise, map, assoc, pose)
+        let mut total = 0.0;
+        for (z, slot) in &assoc.known {
+            total += self.factor(&self.position_term(&map[*slot], pose), z, pose[2]);
+        }
+        total
+    }
+
+    /// The heading-free part of a landmark's likelihood factor at `pose`'s position (`Hf`
+    /// depends on the position only), so candidates that differ only in heading share it.
+    #[inline]
+    pub(crate) fn position_term(&self, landmark: &Landmark, pose: &Pose) -> PositionTerm {
+        let (range, direction, hf) = self.sensor.position_part(pose[0], pose[1], &landmark.mean);
+        let cov = landmark_ekf::innovation_cov(
+            &hf,
+            &(landmark.cov * hf.transpose()),
+            self.observation_cov,
+        );
+        PositionTerm {
+            range,
+            direction,
+            density: gaussian::Gaussian2::new(&cov),
+        }
+    }
+
+    /// `log N(z - h; 0, Sf)` from a [`PositionTerm`] and the heading.
+    #[inline]
+    pub(crate) fn factor(&self, term: &PositionTerm, z: &Measurement, heading: f64) -> f64 {
+        let predicted = self.sensor.at_heading(term.range, term.direction, heading);
+        let residual = self.sensor.residual(z, &predicted);
+        term.density
+            .map_or(f64::NEG_INFINITY, |g| g.log_density(&residual))
     }
 
     /// Steps 1-3 of FastSLAM 2.0 for a particle with mapped observations: Bailey's
