@@ -71,7 +71,10 @@ pub(crate) struct Proposed {
 
 impl ParticleUpdate<'_> {
     /// `sum log N(z - h(pose, m); 0, Hf Pf Hf' + R)` over the particle's associated
-    /// observations (Bailey's `likelihood_given_xv`); also the swarm's fitness.
+    /// observations (Bailey's `likelihood_given_xv`), factor by factor: the bits of FastSLAM
+    /// 2.0's likelihood from its landmark updates, so a swarm step that moves nothing weights
+    /// exactly as FastSLAM 2.0. The swarm's fitness is the same quantity evaluated in batches
+    /// (`swarm_likelihood`), equal up to rounding.
     pub(crate) fn log_likelihood(&self, map: &LandmarkMap, pose: &Pose, assoc: &Associated) -> f64 {
         let mut total = 0.0;
         for (z, slot) in &assoc.known {

@@ -205,4 +205,41 @@ mod tests {
         let huge = wrap_angle(1e300);
         assert!((-PI..PI).contains(&huge));
     }
+
+    /// The lanes give `wrap_angle`'s bits across the edges of the select path (a turn either
+    /// side of the range, a few ulps around each edge), beyond it, and on non-finite input.
+    #[test]
+    fn lanes_equal_wrap_angle_bit_for_bit() {
+        let mut values = vec![f64::NAN, f64::INFINITY, -f64::INFINITY, 1e300, -0.0, 0.0];
+        for edge in [
+            -3.0 * PI,
+            -PI,
+            PI,
+            3.0 * PI,
+            -TAU - PI,
+            2.0 * TAU - PI,
+            5.0 * PI,
+        ] {
+            let (mut up, mut down) = (edge, edge);
+            for _ in 0..6 {
+                up = up.next_up();
+                down = down.next_down();
+                values.extend([edge, up, down]);
+            }
+        }
+        let steps = 100_003;
+        for k in 0..=steps {
+            values.push(-7.0 * PI + 14.0 * PI * f64::from(k) / f64::from(steps));
+        }
+        for chunk in values.chunks_exact(4) {
+            let lanes = wrap_angle_lanes([chunk[0], chunk[1], chunk[2], chunk[3]]);
+            for (v, w) in chunk.iter().zip(lanes) {
+                let one = wrap_angle(*v);
+                assert!(
+                    w.to_bits() == one.to_bits() || (w.is_nan() && one.is_nan()),
+                    "{v}: {w} vs {one}"
+                );
+            }
+        }
+    }
 }

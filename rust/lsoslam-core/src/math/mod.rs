@@ -4,4 +4,5 @@
 pub mod angle;
 pub(crate) mod gaussian;
 pub(crate) mod normal;
+pub mod log;
 pub mod trig;
