@@ -6,7 +6,8 @@ log with seed ``first_seed + r`` and every configuration runs on it with the sam
 so differences to FastSLAM 2.0 are paired; the PCRB, EKF-SLAM and the batch smoother run once
 per log. On MRCLAM Dataset 7 (with ``mrclam=PATH``) the runs are (robot, seed) pairs on the
 five robot-runs with the platform odometry model, scored where Vicon has a pose; the PCRB needs
-the true controls, which real data does not have, so its row is empty there.
+the true controls, which real data does not have, so its row is empty there, and the smoother
+starts from FastSLAM 2.0's estimate rather than from dead reckoning.
 
 Example::
 
@@ -244,8 +245,14 @@ def _mrclam(folder, configurations, particles, seeds, duration, first_seed, prog
         res = registry.get(algorithm).make(n, s, **params).run(logs[i])
         wall = time.perf_counter() - t0
         samples.setdefault((label, n), {})[(i, s)] = (metrics.evaluate(logs[i], res), wall)
+    # The smoother starts from FastSLAM 2.0's estimate (100 particles, the first seed): from
+    # dead reckoning, a minute-long run's rotation leaves Gauss-Newton in a worse minimum.
+    def smoothed(log):
+        start = registry.get("fastslam2").make(100, first_seed).run(log).estimates
+        return metrics.evaluate(log, smoother.smooth(log, initial=start))["mean_localization_error"]
+
     refs = {"ekf-slam": [metrics.evaluate(log, EkfSlam().run(log))["mean_localization_error"] for log in logs],
-            "smoother": [metrics.evaluate(log, smoother.smooth(log))["mean_localization_error"] for log in logs]}
+            "smoother": [smoothed(log) for log in logs]}
     name = "MRCLAM " + folder.name
     floor.append({"scenario": name, "reference": "pcrb", "mean_localization_error": math.nan, "mean_localization_error_ci95": math.nan})
     for ref, values in refs.items():
