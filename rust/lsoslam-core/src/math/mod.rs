@@ -3,6 +3,6 @@
 
 pub mod angle;
 pub(crate) mod gaussian;
-pub(crate) mod normal;
 pub mod log;
+pub(crate) mod normal;
 pub mod trig;
