@@ -35,7 +35,7 @@ from .. import metrics
 from .._progress import bar
 from ..optimizer import LITERAL_READING
 from ..stats import mean_ci
-from .experiments import run_experiment
+from .experiments import REFERENCES, run_experiment
 from .report import jsonable, num, pm, text_table, write_csv
 
 #: The scenarios simulated by default.
@@ -220,10 +220,10 @@ def _simulated(scenario, configurations, particles, runs, first_seed, workers, p
     for k, (label, algorithm, params) in enumerate(configurations):
         res = run_experiment(particles=particles, runs=runs, algorithms=(algorithm,), preset=scenario,
                              first_seed=first_seed, workers=workers, params={algorithm: params} if params else None,
-                             progress=progress, references=("pcrb", "ekf-slam", "smoother") if k == 0 else ())
+                             progress=progress, references=REFERENCES if k == 0 else ())
         for r in res.runs:
             samples.setdefault((label, r["particles"]), {})[r["run"]] = (r, res.elapsed[(algorithm, r["particles"], r["run"])])
-        for name in ("pcrb", "ekf-slam", "smoother") if k == 0 else ():
+        for name in REFERENCES if k == 0 else ():
             values = np.array([x["mean_localization_error"] for x in res.references if x["reference"] == name], dtype=float)
             mean, half = mean_ci(values)
             floor.append({"scenario": scenario, "reference": name, "mean_localization_error": mean, "mean_localization_error_ci95": half})

@@ -7,8 +7,8 @@
 // The constants are written as fdlibm publishes them, so they can be checked against it.
 #![allow(clippy::excessive_precision)]
 
-const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-01;
-const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+pub(crate) const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-01;
+pub(crate) const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
 const LG1: f64 = 6.666_666_666_666_735_130e-01;
 const LG2: f64 = 3.999_999_999_940_941_908e-01;
 const LG3: f64 = 2.857_142_874_366_239_149e-01;
@@ -41,11 +41,7 @@ fn ln_normal(x: f64) -> f64 {
     let f = f64::from_bits(normalised) - 1.0;
     let s = f / (2.0 + f);
     let dk = f64::from(k);
-    let z = s * s;
-    let w = z * z;
-    let t1 = w * (LG2 + w * (LG4 + w * LG6));
-    let t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)));
-    let r = t2 + t1;
+    let r = log_polynomial(s);
     let hfsq = 0.5 * f * f;
     // fdlibm's k == 0 forms are these with dk = 0 (the same bits: a product with 0 adds 0,
     // and its negations are exact).
@@ -56,6 +52,17 @@ fn ln_normal(x: f64) -> f64 {
     } else {
         small
     }
+}
+
+/// fdlibm's `R(z)` of `log(1 + f)` for `s = f / (2 + f)`: `t2 + t1`, its two halves in even
+/// and odd powers of `w = s^4` (the order of operations is fdlibm's, so the bits are too).
+#[inline(always)]
+pub(crate) fn log_polynomial(s: f64) -> f64 {
+    let z = s * s;
+    let w = z * z;
+    let t1 = w * (LG2 + w * (LG4 + w * LG6));
+    let t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)));
+    t2 + t1
 }
 
 #[cfg(test)]

@@ -17,20 +17,8 @@
 //! Every operation is IEEE arithmetic, a square root or a bit operation, so a pair has the
 //! same bits on every CPU and whatever the vector width.
 
-// The constants are written as fdlibm publishes them, so they can be checked against it.
-#![allow(clippy::excessive_precision)]
-
+use super::log::{log_polynomial, LN2_HI, LN2_LO};
 use super::trig::{by_quadrant, sin_cos_quarter};
-
-const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-01;
-const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
-const LG1: f64 = 6.666_666_666_666_735_130e-01;
-const LG2: f64 = 3.999_999_999_940_941_908e-01;
-const LG3: f64 = 2.857_142_874_366_239_149e-01;
-const LG4: f64 = 2.222_219_843_214_978_396e-01;
-const LG5: f64 = 1.818_357_216_161_805_012e-01;
-const LG6: f64 = 1.531_383_769_920_937_332e-01;
-const LG7: f64 = 1.479_819_860_511_658_591e-01;
 
 /// The bits of 1.0, and the mask of a double's 52 mantissa bits.
 const ONE: u64 = 0x3ff0_0000_0000_0000;
@@ -53,11 +41,7 @@ pub(crate) fn ln_unit(x: f64) -> f64 {
     let k = f64::from_bits(MAGIC_BITS + (bits >> 52) + halve) - MAGIC - 1023.0;
     let f = m - 1.0;
     let s = f / (2.0 + f);
-    let z = s * s;
-    let w = z * z;
-    let t1 = w * (LG2 + w * (LG4 + w * LG6));
-    let t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)));
-    let r = t2 + t1;
+    let r = log_polynomial(s);
     let hfsq = 0.5 * f * f;
     k * LN2_HI - ((hfsq - (s * (hfsq + r) + k * LN2_LO)) - f)
 }

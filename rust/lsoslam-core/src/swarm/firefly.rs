@@ -16,7 +16,8 @@
 use rand::{Rng, RngExt};
 
 use super::{
-    argmax, bounding_box, summarise, Objective, Observer, Population, PopulationOptimizer,
+    argmax, bounding_box, keep_improvements, observe_iteration, Objective, Observer, Population,
+    PopulationOptimizer,
 };
 use crate::error::{Error, Result};
 
@@ -155,10 +156,11 @@ impl PopulationOptimizer for FireflyOptimizer {
         let mut values = vec![f64::NEG_INFINITY; n];
         let mut evaluations = 0;
         let mut step = cfg.randomness;
+        let mut start = current.clone();
         for t in 0..cfg.iterations {
             // Attraction toward the fireflies brighter at the start of the iteration, at
             // their positions then (so the order of the members does not matter).
-            let start = current.clone();
+            start.copy_from_slice(&current);
             for i in 0..n {
                 for j in 0..n {
                     // Only strictly brighter ones attract (a NaN brightness attracts nothing).
@@ -199,26 +201,18 @@ impl PopulationOptimizer for FireflyOptimizer {
             }
             objective.evaluate(&current, &owners, &mut values);
             evaluations += n;
-            for (i, &value) in values.iter().enumerate() {
-                brightness[i] = value;
-                if value > best_fitness[i] {
-                    best_fitness[i] = value;
-                    best_positions[i * dims..(i + 1) * dims]
-                        .copy_from_slice(&current[i * dims..(i + 1) * dims]);
-                }
-            }
+            brightness.copy_from_slice(&values);
+            keep_improvements(&values, &current, best_positions, best_fitness, dims);
             step *= cfg.randomness_decay;
-            if let Some(obs) = observer.as_deref_mut() {
-                obs.observe(&summarise(
-                    space,
-                    best_positions,
-                    best_fitness,
-                    t,
-                    evaluations,
-                ));
-                if obs.should_stop() {
-                    break;
-                }
+            if observe_iteration(
+                &mut observer,
+                space,
+                best_positions,
+                best_fitness,
+                t,
+                evaluations,
+            ) {
+                break;
             }
         }
         evaluations
@@ -295,19 +289,17 @@ mod tests {
         let mut positions = vec![0.0, 0.0, 1.0, 0.0, 2.0, 0.0, 3.0, 0.0];
         // Brightness rises with x: firefly 3 is the brightest.
         let mut fitness = vec![0.0, 1.0, 2.0, 3.0];
-        let mut moved = Vec::new();
-        let mut objective = |c: &[f64], _: &[usize], out: &mut [f64]| {
-            moved = c.to_vec();
-            for (k, v) in out.iter_mut().enumerate() {
-                *v = c[2 * k];
-            }
-        };
-        struct Capture<'a, F: FnMut(&[f64], &[usize], &mut [f64])>(&'a mut F);
-        impl<F: FnMut(&[f64], &[usize], &mut [f64])> Objective for Capture<'_, F> {
-            fn evaluate(&mut self, c: &[f64], owners: &[usize], out: &mut [f64]) {
-                (self.0)(c, owners, out);
+        /// Fitness x; remembers the candidates it was given.
+        struct Recording(Vec<f64>);
+        impl Objective for Recording {
+            fn evaluate(&mut self, c: &[f64], _: &[usize], out: &mut [f64]) {
+                self.0 = c.to_vec();
+                for (k, v) in out.iter_mut().enumerate() {
+                    *v = c[2 * k];
+                }
             }
         }
+        let mut objective = Recording(Vec::new());
         let population = Population {
             space: &Space::euclidean(2),
             positions: &mut positions,
@@ -317,12 +309,12 @@ mod tests {
         };
         let evaluations = fa.optimize(
             population,
-            &mut Capture(&mut objective),
+            &mut objective,
             &mut stream(1, Domain::Optimizer),
             None,
         );
         assert_eq!(evaluations, 4);
-        assert_eq!(moved, vec![3.0, 0.0, 3.0, 0.0, 3.0, 0.0, 3.0, 0.0]);
+        assert_eq!(objective.0, vec![3.0, 0.0, 3.0, 0.0, 3.0, 0.0, 3.0, 0.0]);
         Ok(())
     }
 

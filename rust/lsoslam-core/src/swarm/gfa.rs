@@ -20,7 +20,9 @@
 
 use rand::{Rng, RngExt};
 
-use super::{argmax, summarise, Objective, Observer, Population, PopulationOptimizer, Space};
+use super::{
+    argmax, observe_iteration, Objective, Observer, Population, PopulationOptimizer, Space,
+};
 use crate::error::{Error, Result};
 
 /// Parameters of the GFA step.
@@ -231,11 +233,8 @@ impl GfaOptimizer {
                         .copy_from_slice(&candidates[dims * k..dims * (k + 1)]);
                 }
             }
-            if let Some(obs) = observer.as_deref_mut() {
-                obs.observe(&summarise(space, positions, fitness, t, evaluations));
-                if obs.should_stop() {
-                    break;
-                }
+            if observe_iteration(&mut observer, space, positions, fitness, t, evaluations) {
+                break;
             }
         }
         evaluations

@@ -23,7 +23,8 @@ use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
 
 use super::{
-    argmax, bounding_box, offsets, summarise, Objective, Observer, Population, PopulationOptimizer,
+    argmax, bounding_box, observe_iteration, offsets, Objective, Observer, Population,
+    PopulationOptimizer,
 };
 use crate::error::{Error, Result};
 
@@ -572,11 +573,8 @@ impl LsoOptimizer {
                     previous_king = g;
                 }
             }
-            if let Some(obs) = observer.as_deref_mut() {
-                obs.observe(&summarise(space, positions, fitness, t, evaluations));
-                if obs.should_stop() {
-                    break;
-                }
+            if observe_iteration(&mut observer, space, positions, fitness, t, evaluations) {
+                break;
             }
         }
         evaluations

@@ -347,6 +347,49 @@ pub(crate) fn summarise(
     }
 }
 
+/// Reports iteration `iteration` to `observer`, if any; true when it asks the optimiser to
+/// stop.
+pub(crate) fn observe_iteration(
+    observer: &mut Option<&mut dyn Observer>,
+    space: &Space,
+    positions: &[f64],
+    fitness: &[f64],
+    iteration: usize,
+    evaluations: usize,
+) -> bool {
+    match observer.as_deref_mut() {
+        Some(obs) => {
+            obs.observe(&summarise(
+                space,
+                positions,
+                fitness,
+                iteration,
+                evaluations,
+            ));
+            obs.should_stop()
+        }
+        None => false,
+    }
+}
+
+/// Per member `i`, `candidates`' row `i` becomes its best position where `values[i]` beats
+/// its best fitness (the swarms that move every member once per iteration: PSO, firefly).
+pub(crate) fn keep_improvements(
+    values: &[f64],
+    candidates: &[f64],
+    best_positions: &mut [f64],
+    best_fitness: &mut [f64],
+    dims: usize,
+) {
+    for (i, &value) in values.iter().enumerate() {
+        if value > best_fitness[i] {
+            best_fitness[i] = value;
+            best_positions[i * dims..(i + 1) * dims]
+                .copy_from_slice(&candidates[i * dims..(i + 1) * dims]);
+        }
+    }
+}
+
 /// Index of the largest fitness (NaN counts as worst; ties go to the lowest index).
 pub(crate) fn argmax(fitness: &[f64]) -> usize {
     let mut best = 0;

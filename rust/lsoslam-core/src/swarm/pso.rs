@@ -17,7 +17,8 @@
 use rand::{Rng, RngExt};
 
 use super::{
-    argmax, bounding_box, summarise, Objective, Observer, Population, PopulationOptimizer,
+    argmax, bounding_box, keep_improvements, observe_iteration, Objective, Observer, Population,
+    PopulationOptimizer,
 };
 use crate::error::{Error, Result};
 
@@ -175,24 +176,16 @@ impl PopulationOptimizer for PsoOptimizer {
             }
             objective.evaluate(&current, &owners, &mut values);
             evaluations += n;
-            for (i, &value) in values.iter().enumerate() {
-                if value > best_fitness[i] {
-                    best_fitness[i] = value;
-                    best_positions[i * dims..(i + 1) * dims]
-                        .copy_from_slice(&current[i * dims..(i + 1) * dims]);
-                }
-            }
-            if let Some(obs) = observer.as_deref_mut() {
-                obs.observe(&summarise(
-                    space,
-                    best_positions,
-                    best_fitness,
-                    t,
-                    evaluations,
-                ));
-                if obs.should_stop() {
-                    break;
-                }
+            keep_improvements(&values, &current, best_positions, best_fitness, dims);
+            if observe_iteration(
+                &mut observer,
+                space,
+                best_positions,
+                best_fitness,
+                t,
+                evaluations,
+            ) {
+                break;
             }
         }
         evaluations
