@@ -127,3 +127,29 @@ def test_bound_below_filter_errors_and_positive_definite():
     fs2 = [lsoslam.metrics.evaluate(log, lsoslam.FastSlam2(n_particles=100, seed=s).run(log))["rmse_position"] for s, log in enumerate(logs, 1)]
     assert bound < np.mean(ekf), (bound, ekf)
     assert bound < np.mean(fs2), (bound, fs2)
+
+
+def test_pcrb_mean_error_is_the_expected_norm_of_the_bound_gaussian(monkeypatch):
+    """Against closed forms (isotropic: sqrt(pi/2) sigma; one axis: sqrt(2/pi) sigma) and a
+    Monte Carlo mean for an elongated, rotated covariance."""
+    rot = np.array([[np.cos(0.7), -np.sin(0.7)], [np.sin(0.7), np.cos(0.7)]])
+    cases = np.zeros((3, 3, 3))
+    cases[0, :2, :2] = 4.0 * np.eye(2)
+    cases[1, 0, 0] = 9.0
+    cases[2, :2, :2] = rot @ np.diag([5.0, 0.2]) @ rot.T
+    monkeypatch.setattr(bounds, "pcrb", lambda log, **kw: cases)
+    got = bounds.pcrb_mean_error(None)
+    assert got.shape == (3,)
+    assert got[0] == pytest.approx(np.sqrt(np.pi / 2) * 2.0, rel=1e-12)
+    assert got[1] == pytest.approx(np.sqrt(2 / np.pi) * 3.0, rel=1e-3)
+    z = np.random.default_rng(3).standard_normal((400_000, 2)) @ np.linalg.cholesky(cases[2, :2, :2]).T
+    assert got[2] == pytest.approx(np.linalg.norm(z, axis=1).mean(), rel=5e-3)
+
+
+def test_pcrb_mean_error_lies_below_the_rms_bound_on_the_paper_preset():
+    """The expected norm is at most the RMS (Jensen) and at least sqrt(2/pi) times it."""
+    log = lsoslam.Simulator(preset="paper", seed=1).run()
+    mean_err, rms = bounds.pcrb_mean_error(log), bounds.pcrb_position_error(log)
+    assert np.all(mean_err <= rms + 1e-12)
+    assert np.all(mean_err >= np.sqrt(2 / np.pi) * rms - 1e-12)
+    assert 2.2 < mean_err.mean() < 2.45

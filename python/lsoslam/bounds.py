@@ -20,7 +20,7 @@ from . import _core
 from ._validate import as_noise
 from .log import Log
 
-__all__ = ["pcrb", "pcrb_position_error"]
+__all__ = ["pcrb", "pcrb_mean_error", "pcrb_position_error"]
 
 
 def pcrb(log: Log, *, motion_noise: Any = None, observation_noise: Any = None) -> np.ndarray:
@@ -58,3 +58,27 @@ def pcrb_position_error(log: Log, **kwargs: Any) -> np.ndarray:
     RMS position error of any unbiased estimator at each step."""
     b = pcrb(log, **kwargs)
     return np.sqrt(np.clip(b[:, 0, 0] + b[:, 1, 1], 0.0, None))
+
+
+def pcrb_mean_error(log: Log, **kwargs: Any) -> np.ndarray:
+    """Expected position error norm of an estimator whose errors are Gaussian with the
+    covariance of :func:`pcrb`, shape (T,) (m): what "mean localization error" would be for an
+    efficient unbiased filter, step by step.
+
+    For a position error ``e ~ N(0, C)`` with eigenvalues ``l1, l2`` of ``C``,
+    ``E|e| = sqrt(pi / 2) * mean over theta of sqrt(l1 cos^2 theta + l2 sin^2 theta)``
+    (``|e|`` is a Rayleigh radius times the ellipse's radius in a uniform direction); the mean
+    over the direction is taken on 64 equally spaced angles, exact to rounding for a periodic
+    smooth integrand. This is the floor a causal filter is measured against; a smoother, which
+    uses later measurements too, can go below it.
+    """
+    b = pcrb(log, **kwargs)
+    eig = np.clip(np.linalg.eigvalsh(b[:, :2, :2]), 0.0, None)
+    theta = (np.arange(_DIRECTIONS) + 0.5) * (2.0 * np.pi / _DIRECTIONS)
+    radius = np.sqrt(eig[:, :1] * np.cos(theta) ** 2 + eig[:, 1:] * np.sin(theta) ** 2)
+    return np.sqrt(np.pi / 2.0) * radius.mean(axis=1)
+
+
+# Directions of the quadrature in pcrb_mean_error: far more than a smooth periodic integrand
+# of a 2x2 covariance needs (the error falls geometrically with the count).
+_DIRECTIONS = 64
