@@ -1,0 +1,26 @@
+"""The scripts the docs quote for their tables run and print the rows the docs show."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+
+
+def test_floor_runs_prints_every_estimator_and_the_causal_floor():
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in [str(SCRIPTS.parent / "python"), env.get("PYTHONPATH", "")] if p)
+    out = subprocess.run(
+        [sys.executable, str(SCRIPTS / "floor_runs.py"), "--runs", "2", "--particles", "20", "--workers", "1"],
+        capture_output=True, text=True, check=True, env=env, timeout=600,
+    ).stdout
+    rows = {line.split("|")[1].strip(): line for line in out.splitlines() if line.startswith("| ") and "---" not in line}
+    for name in ("batch smoother", "FastSLAM 2.0, N = 20", "GFA-FastSLAM 2.0, N = 20", "EKF-SLAM",
+                 "PCRB expected error (causal floor)"):
+        assert name in rows, out
+    # The causal floor on the paper preset (one value for every seed) is the one the docs quote.
+    floor = float(rows["PCRB expected error (causal floor)"].split("|")[2])
+    assert 2.2 < floor < 2.45
