@@ -2,7 +2,7 @@
 the same runs: the batch smoother and the causal bound (the table "How far the filters are from
 the floor" of docs/experiment.md).
 
-    python scripts/floor_runs.py [--preset paper] [--runs 100] [--particles 100 300 1000] [--workers 2]
+    python scripts/floor_runs.py [--preset paper] [--runs 100] [--first-seed 1] [--particles 100 300 1000] [--workers 2]
 
 Prints, per estimator, the mean localization error with its 95% interval, its ratio to the
 smoother's mean, the paired difference to the smoother and the mean fraction of steps whose pose
@@ -22,7 +22,7 @@ from lsoslam import bounds, metrics, smoother
 from lsoslam.stats import mean_ci
 
 
-def one_run(preset: str, seed: int, particles: tuple[int, ...]) -> dict:
+def one_run(preset: str, seed: int, particles: tuple[int, ...], first_seed: int) -> dict:
     log = lsoslam.Simulator(preset=preset, seed=seed).run()
     out = {"batch smoother": (metrics.evaluate(log, smoother.smooth(log))["mean_localization_error"], np.nan)}
     runs = [(f"FastSLAM 2.0, N = {n}", lsoslam.FastSlam2(n, seed=seed)) for n in particles]
@@ -31,7 +31,7 @@ def one_run(preset: str, seed: int, particles: tuple[int, ...]) -> dict:
     for name, slam in runs:
         m = metrics.evaluate(log, slam.run(log))
         out[name] = (m["mean_localization_error"], m["nees_in_band"])
-    if seed == 1:
+    if seed == first_seed:
         out["PCRB expected error"] = (float(bounds.pcrb_mean_error(log).mean()), np.nan)
     return out
 
@@ -40,15 +40,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--preset", default="paper", choices=lsoslam.simulator.PRESETS)
     parser.add_argument("--runs", type=int, default=100)
+    parser.add_argument("--first-seed", type=int, default=1, help="runs use seeds first-seed .. first-seed + runs - 1")
     parser.add_argument("--particles", type=int, nargs="+", default=[100, 300, 1000])
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
-    seeds = range(1, args.runs + 1)
+    seeds = range(args.first_seed, args.first_seed + args.runs)
     with ProcessPoolExecutor(args.workers) as pool:
-        rows = list(pool.map(one_run, [args.preset] * args.runs, seeds, [tuple(args.particles)] * args.runs))
+        rows = list(pool.map(one_run, [args.preset] * args.runs, seeds, [tuple(args.particles)] * args.runs,
+                             [args.first_seed] * args.runs))
     floor = np.array([r["batch smoother"][0] for r in rows])
     mean, half = mean_ci(floor)
-    print(f"{args.preset}, {args.runs} runs (seeds 1-{args.runs})")
+    print(f"{args.preset}, {args.runs} runs (seeds {seeds[0]}-{seeds[-1]})")
     print("| estimator | mean localization error (m) | / smoother | paired difference to the smoother | pose NEES in its 95% band |")
     print("|---|---|---|---|---|")
     print(f"| batch smoother | {mean:.2f} +- {half:.2f} | 1 | | |")

@@ -14,9 +14,10 @@ def test_floor_runs_prints_every_estimator_and_the_causal_floor():
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(p for p in [str(SCRIPTS.parent / "python"), env.get("PYTHONPATH", "")] if p)
     out = subprocess.run(
-        [sys.executable, str(SCRIPTS / "floor_runs.py"), "--runs", "2", "--particles", "20", "--workers", "1"],
+        [sys.executable, str(SCRIPTS / "floor_runs.py"), "--runs", "2", "--first-seed", "3", "--particles", "20", "--workers", "1"],
         capture_output=True, text=True, check=True, env=env, timeout=600,
     ).stdout
+    assert "seeds 3-4" in out.splitlines()[0]
     rows = {line.split("|")[1].strip(): line for line in out.splitlines() if line.startswith("| ") and "---" not in line}
     for name in ("batch smoother", "FastSLAM 2.0, N = 20", "GFA-FastSLAM 2.0, N = 20", "EKF-SLAM",
                  "PCRB expected error (causal floor)"):
