@@ -68,9 +68,10 @@ def pcrb_mean_error(log: Log, **kwargs: Any) -> np.ndarray:
     For a position error ``e ~ N(0, C)`` with eigenvalues ``l1, l2`` of ``C``,
     ``E|e| = sqrt(pi / 2) * mean over theta of sqrt(l1 cos^2 theta + l2 sin^2 theta)``
     (``|e|`` is a Rayleigh radius times the ellipse's radius in a uniform direction); the mean
-    over the direction is taken on 64 equally spaced angles, exact to rounding for a periodic
-    smooth integrand. This is the floor a causal filter is measured against; a smoother, which
-    uses later measurements too, can go below it.
+    over the direction is taken on 64 equally spaced angles: a relative error of 5e-9 for an
+    ellipse of axis ratio 5, 4e-4 for a degenerate one (``l2 = 0``). It is the floor to compare
+    a causal filter's mean error with, for Gaussian errors; a smoother, which uses later
+    measurements too, can go below it.
     """
     b = pcrb(log, **kwargs)
     eig = np.clip(np.linalg.eigvalsh(b[:, :2, :2]), 0.0, None)
@@ -79,6 +80,6 @@ def pcrb_mean_error(log: Log, **kwargs: Any) -> np.ndarray:
     return np.sqrt(np.pi / 2.0) * radius.mean(axis=1)
 
 
-# Directions of the quadrature in pcrb_mean_error: far more than a smooth periodic integrand
+# Directions of the quadrature in pcrb_mean_error: more than a smooth periodic integrand
 # of a 2x2 covariance needs (the error falls geometrically with the count).
 _DIRECTIONS = 64
