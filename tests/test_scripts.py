@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -11,12 +10,14 @@ SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 
 
 def test_floor_runs_prints_every_estimator_and_the_causal_floor():
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(p for p in [str(SCRIPTS.parent / "python"), env.get("PYTHONPATH", "")] if p)
-    out = subprocess.run(
-        [sys.executable, str(SCRIPTS / "floor_runs.py"), "--runs", "2", "--first-seed", "3", "--particles", "20", "--workers", "1"],
-        capture_output=True, text=True, check=True, env=env, timeout=600,
-    ).stdout
+    # The script imports lsoslam as the tests do (the installed package, or PYTHONPATH's).
+    done = subprocess.run(
+        [sys.executable, str(SCRIPTS / "floor_runs.py"), "--runs", "2", "--first-seed", "3", "--particles", "20",
+         "--workers", "1"],
+        capture_output=True, text=True, timeout=600,
+    )
+    assert done.returncode == 0, done.stderr
+    out = done.stdout
     assert "seeds 3-4" in out.splitlines()[0]
     rows = {line.split("|")[1].strip(): line for line in out.splitlines() if line.startswith("| ") and "---" not in line}
     for name in ("batch smoother", "FastSLAM 2.0, N = 20", "GFA-FastSLAM 2.0, N = 20", "EKF-SLAM",
