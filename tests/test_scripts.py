@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+DATA = Path(os.environ.get("LSOSLAM_DATA", SCRIPTS.parents[1] / "shared" / "data"))
 
 
 def test_floor_runs_prints_every_estimator_and_the_causal_floor():
@@ -26,3 +30,19 @@ def test_floor_runs_prints_every_estimator_and_the_causal_floor():
     # The causal floor on the paper preset (one value for every seed) is the one the docs quote.
     floor = float(rows["PCRB expected error (causal floor)"].split("|")[2])
     assert 2.2 < floor < 2.45
+
+
+def test_mrclam_smoother_prints_a_row_per_robot():
+    folder = DATA / "utias_mrclam" / "MRCLAM_Dataset7"
+    if not folder.is_dir():
+        pytest.skip(f"MRCLAM Dataset 7 not found at {folder} (set LSOSLAM_DATA)")
+    done = subprocess.run(
+        [sys.executable, str(SCRIPTS / "mrclam_smoother.py"), str(folder), "--robots", "1", "2", "--duration", "60",
+         "--max-iterations", "3"],
+        capture_output=True, text=True, timeout=600,
+    )
+    assert done.returncode == 0, done.stderr
+    rows = [line.split("|")[1:-1] for line in done.stdout.splitlines()[2:]]
+    assert [r[0].strip() for r in rows] == ["1", "2"], done.stdout
+    for row in rows:
+        assert float(row[1]) > 0 and float(row[2].split("(")[0]) > 0 and float(row[3].split("(")[0]) > 0

@@ -221,7 +221,9 @@ def smooth(
     initial : array_like, shape (T, 3), optional
         Initial guess of the poses, e.g. a filter's ``estimates``. Default: dead reckoning
         (:meth:`Log.dead_reckoning`). Landmarks start from their first observation at these
-        poses.
+        poses. On real logs, whose dead reckoning drifts by metres, start from a filter: from
+        dead reckoning the solver stops in a local minimum (see docs/datasets.md, "The batch
+        smoother on Dataset 7").
     max_iterations : int
         Most linear solves (accepted or rejected Levenberg-Marquardt steps). Default 30.
     tolerance : float
