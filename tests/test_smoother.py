@@ -207,6 +207,8 @@ def _consistent_log(model="bicycle", params=None, control=(2.0, 0.0)):
     "model,params,control",
     [("bicycle", {}, (2.0, 0.0)), ("bicycle", {}, (2.0, 0.3)), ("unicycle", {}, (2.0, 0.4)), ("ackermann", ACKERMANN_PARAMS, (2.0, 0.3))],
 )
+# tolerance=0 runs every solve: at the exact optimum rounding keeps the cost from reaching 0.
+@pytest.mark.filterwarnings("ignore:smoother. not converged:RuntimeWarning")
 def test_recovers_the_truth_of_consistent_noise_free_data(model, params, control):
     log = _consistent_log(model, params, control)
     assert abs(log.true_poses[-1, 2]) > 0.1 or control[1] == 0.0  # a curved track where asked
@@ -299,3 +301,9 @@ def test_validation(short_log):
         smoother.smooth(short_log, motion_noise=[0.0, 0.0])
     with pytest.raises(ValueError, match="max_iterations"):
         smoother.smooth(short_log, max_iterations=-1)
+
+
+def test_a_run_that_does_not_converge_says_so(short_log):
+    with pytest.warns(RuntimeWarning, match="not converged after 1 linear solves"):
+        res = smoother.smooth(short_log, max_iterations=1, tolerance=0.0)
+    assert not res.stats["converged"]

@@ -9,6 +9,7 @@ filters are measured against: the best any estimator can do with the log's data 
 from __future__ import annotations
 
 import time
+import warnings
 from typing import Any
 
 import numpy as np
@@ -240,7 +241,8 @@ def smooth(
         (L,) in first-seen order; ``algorithm="smoother"``, ``n_particles=1``, ``seed=0``;
         ``neff``, ``neff_steps``, ``resampled`` empty. ``stats``: ``iterations`` (linear
         solves), ``initial_cost``, ``final_cost``, ``costs`` (the cost after each accepted
-        step, starting with the initial one; non-increasing), ``converged``, ``eps``.
+        step, starting with the initial one; non-increasing), ``converged``, ``eps``. A run that
+        ends without converging also emits a ``RuntimeWarning`` that says so.
 
         ``covariances`` (T, 3, 3) and ``landmark_covariances`` (L, 2, 2) are **all zero,
         meaning "not computed"**: the marginals of a 26k-unknown problem need a selected
@@ -344,6 +346,14 @@ def smooth(
             break
         r, jac = prob.residuals(*prob.split(x), jacobian=True)
 
+    if not converged:
+        warnings.warn(
+            f"smoother: not converged after {iterations} linear solves (cost {cost:.4g}, from {costs[0]:.4g}); "
+            "raise max_iterations, or start from a filter's estimates (initial=result.estimates), which on real "
+            "logs also keeps the solver out of the local minima dead reckoning leads it to",
+            RuntimeWarning,
+            stacklevel=2,
+        )
     poses, landmarks = prob.split(x)
     n_l = prob.n_landmarks
     elapsed = time.perf_counter() - start_time
