@@ -167,3 +167,28 @@ def test_the_platform_model_is_what_dataset_7_measures():
         assert abs(fit.speed_scale - model.speed_scale) < 0.02
         assert abs(fit.turn_scale - model.turn_scale) < 0.015
         assert abs(fit.lag - model.lag) < 0.05
+
+
+def test_smooth_adds_the_smoother_started_from_each_run(tmp_path, fake_loader, capsys):
+    folder = _mrclam_folder(tmp_path, "MRCLAM_Dataset7", [1, 3])
+    assert cli.main(["dataset", "mrclam", str(folder), "--robot", "all", "--particles", "10", "--smooth", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "then the batch smoother from its estimates" in out and "smoothed APE mean m" in out
+    # One robot-run: the per-seed figures, against the smoother run here from the same start.
+    assert cli.main(["dataset", "mrclam", str(folder), "--robot", "3", "--particles", "10", "--smooth", "--quiet"]) == 0
+    lines = {ln.split()[0]: ln.split() for ln in capsys.readouterr().out.splitlines()[1:] if ln.strip()}
+    log = datasets.load_mrclam(folder, robot=3)
+    res = lsoslam.FastSlam2(10, seed=1).run(log)
+    smoothed = lsoslam.smoother.smooth(log, initial=res.estimates, max_iterations=dataset_runs.SMOOTHER_ITERATIONS)
+    expected = lsoslam.metrics.ape(log, smoothed)["mean"]
+    assert float(lines["smoothed_ape_mean"][1]) == pytest.approx(expected, abs=5e-4)
+    assert float(lines["smoother_converged"][1]) in (0.0, 1.0)
+
+
+@pytest.mark.parametrize("extra, message", [(["--association", "ml"], "needs known association"),
+                                            (["--localisation"], "without --localisation")])
+def test_smooth_refuses_what_the_smoother_cannot_do(tmp_path, fake_loader, extra, message):
+    folder = _mrclam_folder(tmp_path, "MRCLAM_Dataset7", [1])
+    with pytest.raises(ValueError, match=f"^--smooth: .*{message}"):
+        dataset_runs.run(cli.build_parser().parse_args(["dataset", "mrclam", str(folder), "--smooth", *extra]))
+    assert fake_loader == []   # refused before any log is read

@@ -304,6 +304,9 @@ def test_validation(short_log):
 
 
 def test_a_run_that_does_not_converge_says_so(short_log):
-    with pytest.warns(RuntimeWarning, match="not converged after 1 linear solves"):
+    with pytest.warns(RuntimeWarning, match="not converged after 1 linear solves .*initial=result.estimates"):
         res = smoother.smooth(short_log, max_iterations=1, tolerance=0.0)
     assert not res.stats["converged"]
+    # Started from a guess already, the remedy is more iterations only.
+    with pytest.warns(RuntimeWarning, match=r"linear solves \(cost [^)]*\); raise max_iterations$"):
+        smoother.smooth(short_log, initial=res.estimates, max_iterations=1, tolerance=0.0)

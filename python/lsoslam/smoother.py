@@ -347,13 +347,11 @@ def smooth(
         r, jac = prob.residuals(*prob.split(x), jacobian=True)
 
     if not converged:
-        warnings.warn(
-            f"smoother: not converged after {iterations} linear solves (cost {cost:.4g}, from {costs[0]:.4g}); "
-            "raise max_iterations, or start from a filter's estimates (initial=result.estimates), which on real "
-            "logs also keeps the solver out of the local minima dead reckoning leads it to",
-            RuntimeWarning,
-            stacklevel=2,
-        )
+        remedy = ("raise max_iterations" if initial is not None else
+                  "raise max_iterations, or start from a filter's estimates (initial=result.estimates), which on "
+                  "real logs also keeps the solver out of the local minima dead reckoning leads it to")
+        warnings.warn(f"smoother: not converged after {iterations} linear solves (cost {cost:.4g}, from "
+                      f"{costs[0]:.4g}); {remedy}", RuntimeWarning, stacklevel=2)
     poses, landmarks = prob.split(x)
     n_l = prob.n_landmarks
     elapsed = time.perf_counter() - start_time

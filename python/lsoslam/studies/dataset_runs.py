@@ -6,7 +6,8 @@ alignment beyond the known start; also after a rigid alignment of the trajectory
 over the steps with a ground truth, whose share is ``ape_coverage``), against a position reference such as GPS, the landmark
 error against the landmark ground truth (by id with known association, one-to-one within 5 m
 with "ml"), the number of landmarks mapped and the time; with more than one seed, each
-figure's mean and 95% interval over seeds.
+figure's mean and 95% interval over seeds. With ``--smooth``, the batch smoother started from
+each run's estimates too (``smoothed_ape_*``): what all the data of the run allow.
 
 ``lsoslam dataset mrclam PATH --robot all`` runs every robot of a ``MRCLAM_DatasetN``
 folder (PATH may also be a folder of such folders) and prints one row per robot-run, each
@@ -26,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from .. import algorithms as registry
-from .. import datasets, io, metrics
+from .. import datasets, io, metrics, smoother
 from .._progress import bar
 from ..log import Log
 from ..stats import mean_ci
@@ -34,14 +35,22 @@ from . import checks
 from .report import num, pm, text_table
 
 
+# Linear solves of ``--smooth``: from FastSLAM 2.0's estimates four of Dataset 7's five
+# robot-runs (55,000-62,000 steps) converged within 35, robot 4 not within 100 (docs/datasets.md).
+SMOOTHER_ITERATIONS = 100
+
+
 def run_dataset(log: Log, algorithm: str = "fastslam2", n_particles: int = 100, seeds: int = 1, first_seed: int = 1, *,
-                progress: bool = True, **filter_kwargs: Any) -> list[dict]:
+                progress: bool = True, smooth: bool = False, **filter_kwargs: Any) -> list[dict]:
     """One row of figures per seed (see the module docstring), with the run's result.
 
     ``algorithm`` is any name :func:`lsoslam.algorithms.get` accepts; ``filter_kwargs`` go
     to :meth:`~lsoslam.algorithms.Algorithm.make` (filter arguments such as
     ``data_association``, or optimiser parameters). ``progress``: a bar on stderr over the
-    seeds (only when stderr is a terminal).
+    seeds (only when stderr is a terminal). ``smooth``: also run :func:`lsoslam.smoother.smooth`
+    from each run's estimates (known association; the start that keeps it out of the local
+    minima dead reckoning leads to on real data) and add ``smoothed_ape_*``,
+    ``smoother_converged`` (1 or 0) and ``smoother_time_s``.
     """
     entry = registry.get(algorithm)
     rows = []
@@ -57,6 +66,13 @@ def run_dataset(log: Log, algorithm: str = "fastslam2", n_particles: int = 100, 
             if metrics.coverage(log)["steps"] >= 2:
                 aligned = metrics.aligned_ape(log, res)
                 row.update({f"aligned_ape_{k}": aligned[k] for k in ("rmse", "mean", "max")})
+        if smooth:
+            start = time.perf_counter()
+            smoothed = smoother.smooth(log, initial=res.estimates, max_iterations=SMOOTHER_ITERATIONS)
+            row["smoother_time_s"] = time.perf_counter() - start
+            row["smoother_converged"] = float(smoothed.stats["converged"])
+            if log.true_poses is not None:
+                row.update({f"smoothed_ape_{k}": v for k, v in metrics.ape(log, smoothed).items() if k in ("rmse", "mean", "max")})
         if log.reference is not None:
             row.update({f"{log.reference['name']}_{k}": v for k, v in metrics.error_statistics(metrics.reference_errors(log, res)).items()})
         if len(log.landmarks):
@@ -103,6 +119,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         p.add_argument("--association", choices=("known", "ml"), default=default_association, help="data association")
         p.add_argument("--feature-management", action="store_true", help="with --association ml: delete landmarks not seen when expected")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
+        p.add_argument("--smooth", action="store_true",
+                       help="also run the batch smoother from each run's estimates (known association): what all "
+                            "the data allow")
         if name in ("mrclam", "freiburg"):
             p.add_argument("--localisation", action="store_true",
                            help="localise against the data set's surveyed landmark map (fixed) instead of SLAM")
@@ -238,6 +257,7 @@ _TABLE = (
     ("ape_mean", "APE mean m"),
     ("aligned_ape_rmse", "aligned APE rmse m"),
     ("dead_reckoning_ape_rmse", "dead reckoning m"),
+    ("smoothed_ape_mean", "smoothed APE mean m"),
     ("ape_coverage", "coverage"),
     ("landmark_rmse", "landmark rmse m"),
     ("aligned_landmark_rmse", "aligned landmark rmse m"),
@@ -297,6 +317,13 @@ def run(args: argparse.Namespace) -> int:
     platform = getattr(args, "odometry", "recorded") == "platform"
     if calibrate is not None and platform:
         raise ValueError("--calibrate: fits the odometry itself; give it without --odometry platform")
+    smooth = getattr(args, "smooth", False)
+    if smooth and args.association != "known":
+        raise ValueError("--smooth: the batch smoother needs known association; give it with --association known")
+    if smooth and localise:
+        raise ValueError("--smooth: the smoother maps the landmarks itself; give it without --localisation")
+    if smooth:
+        kwargs["smooth"] = True
     logs = _load(args, pairs)
     if calibrate is not None:
         logs = [(name, _calibrated(log, calibrate)) for name, log in logs]
@@ -304,7 +331,8 @@ def run(args: argparse.Namespace) -> int:
                f"{', feature management' if args.feature_management else ''}"
                f"{', localisation on the surveyed map' if localise else ''}"
                f"{', platform odometry model' if platform else ''}"
-               f"{f', odometry calibrated on the first {calibrate:g} s (scored after them)' if calibrate else ''}")
+               f"{f', odometry calibrated on the first {calibrate:g} s (scored after them)' if calibrate else ''}"
+               f"{', then the batch smoother from its estimates' if smooth else ''}")
 
     def log_kwargs(log: Log) -> dict[str, Any]:
         return {**kwargs, "landmark_map": (log.landmark_ids, log.landmarks)} if localise else kwargs
