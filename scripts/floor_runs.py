@@ -7,7 +7,8 @@ the floor" of docs/experiment.md).
 Prints, per estimator, the mean localization error with its 95% interval, its ratio to the
 smoother's mean, the paired difference to the smoother and the mean fraction of steps whose pose
 NEES is in its 95% band; then the PCRB's expected error (`bounds.pcrb_mean_error`, the mean error
-of an efficient unbiased filter, one value because every seed drives the same true trajectory).
+of an efficient unbiased filter), averaged over the runs (on the paper and mine presets every seed
+drives the same true trajectory past the same map, so it is one value).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from lsoslam import bounds, metrics, smoother
 from lsoslam.stats import mean_ci
 
 
-def one_run(preset: str, seed: int, particles: tuple[int, ...], first_seed: int) -> dict:
+def one_run(preset: str, seed: int, particles: tuple[int, ...]) -> dict:
     log = lsoslam.Simulator(preset=preset, seed=seed).run()
     out = {"batch smoother": (metrics.evaluate(log, smoother.smooth(log))["mean_localization_error"], np.nan)}
     runs = [(f"FastSLAM 2.0, N = {n}", lsoslam.FastSlam2(n, seed=seed)) for n in particles]
@@ -31,8 +32,7 @@ def one_run(preset: str, seed: int, particles: tuple[int, ...], first_seed: int)
     for name, slam in runs:
         m = metrics.evaluate(log, slam.run(log))
         out[name] = (m["mean_localization_error"], m["nees_in_band"])
-    if seed == first_seed:
-        out["PCRB expected error"] = (float(bounds.pcrb_mean_error(log).mean()), np.nan)
+    out["PCRB expected error"] = (float(bounds.pcrb_mean_error(log).mean()), np.nan)
     return out
 
 
@@ -46,8 +46,7 @@ def main() -> None:
     args = parser.parse_args()
     seeds = range(args.first_seed, args.first_seed + args.runs)
     with ProcessPoolExecutor(args.workers) as pool:
-        rows = list(pool.map(one_run, [args.preset] * args.runs, seeds, [tuple(args.particles)] * args.runs,
-                             [args.first_seed] * args.runs))
+        rows = list(pool.map(one_run, [args.preset] * args.runs, seeds, [tuple(args.particles)] * args.runs))
     floor = np.array([r["batch smoother"][0] for r in rows])
     mean, half = mean_ci(floor)
     print(f"{args.preset}, {args.runs} runs (seeds {seeds[0]}-{seeds[-1]})")
@@ -62,7 +61,7 @@ def main() -> None:
         m, h = mean_ci(err)
         d, dh = mean_ci(err - floor)
         print(f"| {key} | {m:.2f} +- {h:.2f} | {m / mean:.3f} | {d:+.2f} +- {dh:.2f} | {100 * band.mean():.0f}% |")
-    pcrb = rows[0]["PCRB expected error"][0]
+    pcrb = float(np.mean([r["PCRB expected error"][0] for r in rows]))
     print(f"| PCRB expected error (causal floor) | {pcrb:.2f} | {pcrb / mean:.3f} | | |")
 
 

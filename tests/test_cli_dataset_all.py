@@ -182,7 +182,7 @@ def test_smooth_adds_the_smoother_started_from_each_run(tmp_path, fake_loader, c
     smoothed = lsoslam.smoother.smooth(log, initial=res.estimates, max_iterations=dataset_runs.SMOOTHER_ITERATIONS)
     expected = lsoslam.metrics.ape(log, smoothed)["mean"]
     assert float(lines["smoothed_ape_mean"][1]) == pytest.approx(expected, abs=5e-4)
-    assert float(lines["smoother_converged"][1]) in (0.0, 1.0)
+    assert float(lines["smoother_converged"][1]) == float(smoothed.stats["converged"])
 
 
 @pytest.mark.parametrize("extra, message", [(["--association", "ml"], "needs known association"),

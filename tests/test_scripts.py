@@ -9,6 +9,9 @@ from pathlib import Path
 
 import pytest
 
+import lsoslam
+from lsoslam import datasets, metrics
+
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 DATA = Path(os.environ.get("LSOSLAM_DATA", SCRIPTS.parents[1] / "shared" / "data"))
 
@@ -34,8 +37,7 @@ def test_floor_runs_prints_every_estimator_and_the_causal_floor():
 
 def test_mrclam_smoother_prints_a_row_per_robot():
     folder = DATA / "utias_mrclam" / "MRCLAM_Dataset7"
-    if not folder.is_dir():
-        pytest.skip(f"MRCLAM Dataset 7 not found at {folder} (set LSOSLAM_DATA)")
+    assert folder.is_dir(), f"MRCLAM Dataset 7 not found at {folder} (set LSOSLAM_DATA)"
     done = subprocess.run(
         [sys.executable, str(SCRIPTS / "mrclam_smoother.py"), str(folder), "--robots", "1", "2", "--duration", "60",
          "--max-iterations", "3"],
@@ -44,5 +46,8 @@ def test_mrclam_smoother_prints_a_row_per_robot():
     assert done.returncode == 0, done.stderr
     rows = [line.split("|")[1:-1] for line in done.stdout.splitlines()[2:]]
     assert [r[0].strip() for r in rows] == ["1", "2"], done.stdout
-    for row in rows:
-        assert float(row[1]) > 0 and float(row[2].split("(")[0]) > 0 and float(row[3].split("(")[0]) > 0
+    for robot, row in zip((1, 2), rows):
+        # The filter column is FastSLAM 2.0 (100 particles, seed 1) on the same window.
+        log = datasets.load_mrclam(folder, robot=robot, odometry="platform", duration=60)
+        assert float(row[1]) == pytest.approx(metrics.ape(log, lsoslam.FastSlam2(100, seed=1).run(log))["mean"], abs=5e-4)
+        assert float(row[2].split("(")[0]) > 0 and float(row[3].split("(")[0]) > 0
