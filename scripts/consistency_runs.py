@@ -1,6 +1,6 @@
 """FastSLAM 2.0 and GFA-FastSLAM 2.0 against the batch smoother on the same runs, with and
-without `observation_noise_scale` (the table "Over 100 runs, and a consistent FastSLAM 2.0" of
-docs/experiment.md).
+without `observation_noise_scale`, and FastSLAM 2.0 with systematic resampling (the table "Over 100
+runs, and a consistent FastSLAM 2.0" of docs/experiment.md).
 
     python scripts/consistency_runs.py [--preset paper] [--runs 100] [--workers 2]
 
@@ -21,16 +21,25 @@ from lsoslam import metrics, smoother
 from lsoslam.stats import mean_ci
 
 SCALES = (1.0, 1.5, 2.0)
+# FastSLAM 2.0 with systematic resampling at these scales (1.25 was chosen on seeds 101-200,
+# then run on the table's seeds).
+SYSTEMATIC_SCALES = (1.25, 1.5, 2.0)
 
 
 def one_run(preset: str, seed: int) -> dict:
     log = lsoslam.Simulator(preset=preset, seed=seed).run()
     out = {"smoother": (metrics.evaluate(log, smoother.smooth(log))["mean_localization_error"], np.nan)}
+    runs = []
     for scale in SCALES:
-        for name, optimizer in (("FastSLAM 2.0", None), ("GFA-FastSLAM 2.0", lsoslam.GfaOptimizer(seed=seed))):
-            res = lsoslam.FastSlam2(100, seed=seed, optimizer=optimizer, observation_noise_scale=scale).run(log)
-            m = metrics.evaluate(log, res)
-            out[f"{name}, observation_noise_scale={scale:g}"] = (m["mean_localization_error"], m["nees_in_band"])
+        runs.append((f"FastSLAM 2.0, observation_noise_scale={scale:g}", {"observation_noise_scale": scale}))
+        runs.append((f"GFA-FastSLAM 2.0, observation_noise_scale={scale:g}",
+                     {"observation_noise_scale": scale, "optimizer": lsoslam.GfaOptimizer(seed=seed)}))
+    for scale in SYSTEMATIC_SCALES:
+        runs.append((f"FastSLAM 2.0, systematic, observation_noise_scale={scale:g}",
+                     {"observation_noise_scale": scale, "resampling": "systematic"}))
+    for name, options in runs:
+        m = metrics.evaluate(log, lsoslam.FastSlam2(100, seed=seed, **options).run(log))
+        out[name] = (m["mean_localization_error"], m["nees_in_band"])
     return out
 
 
@@ -52,7 +61,7 @@ def main() -> None:
         band = np.array([r[key][1] for r in rows])
         m, h = mean_ci(err)
         d, dh = mean_ci(err - floor)
-        print(f"{key:48s} {m:.3f} +- {h:.3f} m  x{m / mean:.3f}  paired {d:+.3f} +- {dh:.3f}  NEES in band {band.mean():.3f}")
+        print(f"{key:62s} {m:.3f} +- {h:.3f} m  x{m / mean:.3f}  paired {d:+.3f} +- {dh:.3f}  NEES in band {band.mean():.3f}")
 
 
 if __name__ == "__main__":

@@ -35,6 +35,18 @@ def test_inflating_the_sensor_noise_makes_fastslam2_consistent(logs):
     assert band[2.0] > 0.8 and band[2.0] > band[1.0] + 0.2
 
 
+def test_systematic_resampling_with_a_smaller_scale_is_consistent_and_more_accurate(logs):
+    # docs/experiment.md: on the paper preset, systematic resampling with a factor of 1.5.
+    runs = {}
+    for name, options in (("plain", {}), ("tuned", {"resampling": "systematic", "observation_noise_scale": 1.5})):
+        runs[name] = [lsoslam.metrics.evaluate(log, lsoslam.FastSlam2(100, seed=s, **options).run(log))
+                      for s, log in enumerate(logs, 1)]
+    band = {k: np.mean([m["nees_in_band"] for m in v]) for k, v in runs.items()}
+    error = {k: np.mean([m["mean_localization_error"] for m in v]) for k, v in runs.items()}
+    assert band["tuned"] > 0.8 and band["tuned"] > band["plain"] + 0.2
+    assert error["tuned"] < error["plain"]
+
+
 def test_the_scale_survives_pickling_and_is_checked(logs):
     log = logs[0]
     f = lsoslam.FastSlam2(10, seed=1, observation_noise_scale=1.5)

@@ -51,3 +51,21 @@ def test_mrclam_smoother_prints_a_row_per_robot():
         log = datasets.load_mrclam(folder, robot=robot, odometry="platform", duration=60)
         assert float(row[1]) == pytest.approx(metrics.ape(log, lsoslam.FastSlam2(100, seed=1).run(log))["mean"], abs=5e-4)
         assert float(row[2].split("(")[0]) > 0 and float(row[3].split("(")[0]) > 0
+
+
+def test_consistency_runs_prints_each_option_with_the_value_of_a_direct_run():
+    done = subprocess.run(
+        [sys.executable, str(SCRIPTS / "consistency_runs.py"), "--runs", "2", "--workers", "1"],
+        capture_output=True, text=True, timeout=600,
+    )
+    assert done.returncode == 0, done.stderr
+    rows = {line[:62].strip(): line[62:].split() for line in done.stdout.splitlines()[1:]}
+    assert len(rows) == 9, done.stdout
+    name = "FastSLAM 2.0, systematic, observation_noise_scale=1.25"
+    errors = []
+    for seed in (1, 2):
+        log = lsoslam.Simulator(preset="paper", seed=seed).run()
+        res = lsoslam.FastSlam2(100, seed=seed, resampling="systematic", observation_noise_scale=1.25).run(log)
+        errors.append(metrics.evaluate(log, res)["mean_localization_error"])
+    assert float(rows[name][0]) == pytest.approx(sum(errors) / 2, abs=5e-4)
+    assert 0.0 <= float(rows[name][-1]) <= 1.0
