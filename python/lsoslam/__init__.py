@@ -50,7 +50,7 @@ __all__ = [
 # Submodules that load on first use (``lsoslam.smoother``, ``lsoslam.studies``, ...): they
 # are reachable after a plain ``import lsoslam`` but cost nothing until touched, so the
 # import stays quick and does not load what only the studies or the figures need.
-_LAZY_SUBMODULES = ("cli", "datasets", "io", "smoother", "stats", "studies", "viz")
+_LAZY_SUBMODULES = ("anchored", "cli", "datasets", "io", "smoother", "stats", "studies", "viz")
 
 
 def __getattr__(name: str):

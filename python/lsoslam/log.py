@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -228,6 +230,76 @@ class Log:
             pose = _core.motion_predict(self.motion_model, self.wheelbase, self.motion_params, pose, self.controls[k], float(self.dts[k]))
             poses[k] = pose
         return poses
+
+    def window(self, start: int, stop: int | None = None, *, start_pose: Any = None) -> "Log":
+        """Steps ``start .. stop - 1`` as a log of their own.
+
+        The controls, step lengths, times, ground truth and its mask are those steps'; the
+        observations are the rows of those steps, renumbered from 0, with their own times; a
+        ``reference`` keeps the samples inside the window's time span. The map, models and
+        noise are the log's. ``metadata`` gets ``"window": [start, stop]``.
+
+        Parameters
+        ----------
+        start, stop : int
+            ``0 <= start < stop <= T``; ``stop`` defaults to ``T``.
+        start_pose : array_like, shape (3,), optional
+            The pose before the window's first step. Default: the log's own start pose for
+            ``start = 0``; otherwise ``true_poses[start - 1]``, or the dead-reckoning pose
+            there when the log has no ground truth.
+
+        Raises
+        ------
+        ValueError
+            For a ``start`` or ``stop`` that is not an integer in range, or a bad
+            ``start_pose``.
+        """
+        t = len(self)
+        stop = t if stop is None else stop
+        for name, value in (("start", start), ("stop", stop)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+                raise ValueError(f"window: {name}: expected an integer, got {type(value).__name__}")
+        start, stop = int(start), int(stop)
+        if not 0 <= start < stop <= t:
+            raise ValueError(f"window: expected 0 <= start < stop <= {t}, got start={start}, stop={stop}")
+        if start_pose is not None:
+            pose = as_array(start_pose, "start_pose", (3,))
+        elif start == 0:
+            pose = np.array(self.start_pose, dtype=float)
+        elif self.true_poses is not None:
+            pose = np.array(self.true_poses[start - 1], dtype=float)
+        else:
+            pose = self.window(0, start).dead_reckoning()[-1]
+        steps = self.observations[:, 0]
+        lo, hi = np.searchsorted(steps, [start, stop])
+        observations = np.array(self.observations[lo:hi], dtype=float)
+        observations[:, 0] -= start
+        reference = None
+        if self.reference is not None:
+            begin, end = self.times[start] - self.dts[start], self.times[stop - 1]
+            at = np.asarray(self.reference["times"])
+            keep = (at >= begin) & (at <= end)
+            reference = {**self.reference, "times": at[keep], "positions": np.asarray(self.reference["positions"])[keep]}
+            if not keep.any():
+                reference = None
+
+        def part(a: np.ndarray | None) -> np.ndarray | None:
+            return None if a is None else np.array(a[start:stop])
+
+        return dataclasses.replace(
+            self,
+            times=part(self.times),
+            dts=part(self.dts),
+            true_poses=part(self.true_poses),
+            controls=part(self.controls),
+            true_controls=part(self.true_controls),
+            observations=observations,
+            observation_times=None if self.observation_times is None else np.array(self.observation_times[lo:hi]),
+            truth_valid=part(self.truth_valid),
+            start_pose=pose,
+            reference=reference,
+            metadata={**self.metadata, "window": [start, stop]},
+        )
 
     @classmethod
     def _from_core(cls, d: dict, metadata: dict) -> "Log":

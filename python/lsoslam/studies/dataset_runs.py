@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from .. import algorithms as registry
-from .. import datasets, io, metrics, smoother
+from .. import anchored, datasets, io, metrics, smoother
 from .._progress import bar
 from ..log import Log
 from ..stats import mean_ci
@@ -41,7 +41,8 @@ SMOOTHER_ITERATIONS = 100
 
 
 def run_dataset(log: Log, algorithm: str = "fastslam2", n_particles: int = 100, seeds: int = 1, first_seed: int = 1, *,
-                progress: bool = True, smooth: bool = False, **filter_kwargs: Any) -> list[dict]:
+                progress: bool = True, smooth: bool = False, anchor_every: float | None = None,
+                **filter_kwargs: Any) -> list[dict]:
     """One row of figures per seed (see the module docstring), with the run's result.
 
     ``algorithm`` is any name :func:`lsoslam.algorithms.get` accepts; ``filter_kwargs`` go
@@ -50,13 +51,15 @@ def run_dataset(log: Log, algorithm: str = "fastslam2", n_particles: int = 100, 
     seeds (only when stderr is a terminal). ``smooth``: also run :func:`lsoslam.smoother.smooth`
     from each run's estimates (known association; the start that keeps it out of the local
     minima dead reckoning leads to on real data) and add ``smoothed_ape_*``,
-    ``smoother_converged`` (1 or 0) and ``smoother_time_s``.
+    ``smoother_converged`` (1 or 0) and ``smoother_time_s``. ``anchor_every``: run each filter
+    through :func:`lsoslam.anchored.run` with segments of that many seconds instead.
     """
     entry = registry.get(algorithm)
     rows = []
     for seed in bar(range(first_seed, first_seed + seeds), desc=f"{entry.name} seeds", unit="seed", enabled=progress):
         start = time.perf_counter()
-        res = entry.make(n_particles, seed, **filter_kwargs).run(log)
+        slam = entry.make(n_particles, seed, **filter_kwargs)
+        res = slam.run(log) if anchor_every is None else anchored.run(slam, log, every=anchor_every)
         wall = time.perf_counter() - start
         m = metrics.evaluate(log, res)
         row: dict[str, Any] = {"seed": seed, "time_s": wall, "landmarks_mapped": m["n_landmarks_mapped"], "result": res}
@@ -122,6 +125,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         p.add_argument("--smooth", action="store_true",
                        help="also run the batch smoother from each run's estimates (known association): what all "
                             "the data allow")
+        p.add_argument("--anchor-every", type=float, default=None, metavar="SECONDS",
+                       help="restart the filter every SECONDS from the batch smoother's solution of the data so far "
+                            "(lsoslam.anchored.run; known association, particle filters)")
         if name in ("mrclam", "freiburg"):
             p.add_argument("--localisation", action="store_true",
                            help="localise against the data set's surveyed landmark map (fixed) instead of SLAM")
@@ -324,6 +330,14 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--smooth: the smoother maps the landmarks itself; give it without --localisation")
     if smooth:
         kwargs["smooth"] = True
+    anchor_every = getattr(args, "anchor_every", None)
+    if anchor_every is not None:
+        if not anchor_every > 0:
+            raise ValueError(f"--anchor-every: expected a duration > 0 s, got {anchor_every!r}")
+        if args.association != "known" or localise or args.algorithm == "ekf-slam":
+            raise ValueError("--anchor-every: re-anchors a particle filter with known association on a map of its own; "
+                             "give it without --association ml, --localisation and ekf-slam")
+        kwargs["anchor_every"] = anchor_every
     logs = _load(args, pairs)
     if calibrate is not None:
         logs = [(name, _calibrated(log, calibrate)) for name, log in logs]
@@ -332,6 +346,7 @@ def run(args: argparse.Namespace) -> int:
                f"{', localisation on the surveyed map' if localise else ''}"
                f"{', platform odometry model' if platform else ''}"
                f"{f', odometry calibrated on the first {calibrate:g} s (scored after them)' if calibrate else ''}"
+               f"{f', re-anchored by the smoother every {anchor_every:g} s' if anchor_every else ''}"
                f"{', then the batch smoother from its estimates' if smooth else ''}")
 
     def log_kwargs(log: Log) -> dict[str, Any]:
