@@ -2,13 +2,16 @@
 the same runs: the batch smoother and the causal bound (the table "How far the filters are from
 the floor" of docs/experiment.md).
 
-    python scripts/floor_runs.py [--preset paper] [--runs 100] [--first-seed 1] [--particles 100 300 1000] [--workers 2]
+    python scripts/floor_runs.py [--preset paper] [--runs 100] [--first-seed 1] [--particles 100 300 1000]
+                                 [--anchor-every 20] [--workers 2]
 
 Prints, per estimator, the mean localization error with its 95% interval, its ratio to the
 smoother's mean, the paired difference to the smoother and the mean fraction of steps whose pose
-NEES is in its 95% band; then the PCRB's expected error (`bounds.pcrb_mean_error`, the mean error
-of an efficient unbiased filter), averaged over the runs (on the paper and mine presets every seed
-drives the same true trajectory past the same map, so it is one value).
+NEES is in its 95% band (one of the estimators is FastSLAM 2.0 at the first particle count
+re-anchored by the smoother, `lsoslam.anchored.run`); then the PCRB's expected error
+(`bounds.pcrb_mean_error`, the mean error of an efficient unbiased filter), averaged over the runs
+(on the paper and mine presets every seed drives the same true trajectory past the same map, so it
+is one value).
 """
 
 from __future__ import annotations
@@ -19,11 +22,11 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 import lsoslam
-from lsoslam import bounds, metrics, smoother
+from lsoslam import anchored, bounds, metrics, smoother
 from lsoslam.stats import mean_ci
 
 
-def one_run(preset: str, seed: int, particles: tuple[int, ...]) -> dict:
+def one_run(preset: str, seed: int, particles: tuple[int, ...], anchor_every: float) -> dict:
     log = lsoslam.Simulator(preset=preset, seed=seed).run()
     out = {"batch smoother": (metrics.evaluate(log, smoother.smooth(log))["mean_localization_error"], np.nan)}
     runs = [(f"FastSLAM 2.0, N = {n}", lsoslam.FastSlam2(n, seed=seed)) for n in particles]
@@ -32,6 +35,9 @@ def one_run(preset: str, seed: int, particles: tuple[int, ...]) -> dict:
     for name, slam in runs:
         m = metrics.evaluate(log, slam.run(log))
         out[name] = (m["mean_localization_error"], m["nees_in_band"])
+    n = particles[0]
+    m = metrics.evaluate(log, anchored.run(lsoslam.FastSlam2(n, seed=seed), log, every=anchor_every))
+    out[f"FastSLAM 2.0, N = {n}, re-anchored every {anchor_every:g} s"] = (m["mean_localization_error"], m["nees_in_band"])
     out["PCRB expected error"] = (float(bounds.pcrb_mean_error(log).mean()), np.nan)
     return out
 
@@ -42,11 +48,13 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=100)
     parser.add_argument("--first-seed", type=int, default=1, help="runs use seeds first-seed .. first-seed + runs - 1")
     parser.add_argument("--particles", type=int, nargs="+", default=[100, 300, 1000])
+    parser.add_argument("--anchor-every", type=float, default=20.0, help="segment length of the re-anchored row (s)")
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
     seeds = range(args.first_seed, args.first_seed + args.runs)
     with ProcessPoolExecutor(args.workers) as pool:
-        rows = list(pool.map(one_run, [args.preset] * args.runs, seeds, [tuple(args.particles)] * args.runs))
+        rows = list(pool.map(one_run, [args.preset] * args.runs, seeds, [tuple(args.particles)] * args.runs,
+                             [args.anchor_every] * args.runs))
     floor = np.array([r["batch smoother"][0] for r in rows])
     mean, half = mean_ci(floor)
     print(f"{args.preset}, {args.runs} runs (seeds {seeds[0]}-{seeds[-1]})")

@@ -6,7 +6,8 @@ MRCLAM Dataset 7's robot 1 does), its particles come to agree on that rotation a
 after the data have fixed it. :func:`run` stops the filter every ``every`` seconds, solves
 the batch smoother (:func:`lsoslam.smoother.smooth`) on everything measured so far, and
 restarts the filter from the smoothed pose and map. Each estimate still uses only the data up
-to its own time, as a filter's does; the smoother has only the past at each anchor.
+to its own time, as a filter's does; the smoother has only the past at each anchor. Each anchor
+solves every step so far, so a run costs time growing with the square of its length.
 """
 
 from __future__ import annotations
