@@ -40,9 +40,8 @@ def segment_seed(seed: int, segment: int) -> int:
 def _restarted(template: FastSlam2 | FastSlam1, **changes: Any) -> FastSlam2 | FastSlam1:
     """A new filter of the template's class with its constructor arguments and ``changes``."""
     cls = type(template)
-    # FastSlam1 refuses FastSLAM 2.0's options even at their defaults.
-    only_fs2 = ("weighting", "optimizer", "swarm_fitness") if cls is FastSlam1 else ()
-    kwargs = {k: getattr(template, k) for k in constructor_keywords(cls) if hasattr(template, k) and k not in only_fs2}
+    refused = FastSlam1.FASTSLAM2_ONLY if cls is FastSlam1 else ()
+    kwargs = {k: getattr(template, k) for k in constructor_keywords(cls) if hasattr(template, k) and k not in refused}
     kwargs.update(changes)
     return cls(**kwargs)
 
@@ -62,8 +61,9 @@ def run(
     smoother solves all the steps so far (started from the previous anchor's solution and the
     filter's estimates since), and the next segment is a new filter of ``slam``'s class and
     parameters that starts at the smoothed pose, with the smoothed landmarks as its given map
-    (covariance ``landmark_variance`` times the identity, refined as it observes them; new
-    landmarks are mapped as usual), and its own seed (:func:`segment_seed`).
+    (each with the covariance the ending segment's filter had for it, or ``landmark_variance``
+    times the identity; refined as it observes them; new landmarks are mapped as usual), and
+    its own seed (:func:`segment_seed`).
 
     Parameters
     ----------
@@ -73,9 +73,9 @@ def run(
     log : Log
     every : float
         Segment length (s, > 0). Longer than the log: the result is ``slam.run(log)``.
-    landmark_variance : float
+    landmark_variance : float, optional
         Variance of each smoothed landmark's coordinates in the next segment's map (m^2,
-        >= 0). Default 0.01 (a 0.1 m deviation).
+        >= 0). Default None: the covariance the filter had for that landmark at the anchor.
     max_iterations : int
         The smoother's limit of linear solves at each anchor (>= 1).
 
@@ -136,8 +136,8 @@ def run(
         parts.append(part)
         if b == len(log):
             break
-        # The previous anchor's solution, then the filter's estimates since.
-        initial = np.vstack([solved, np.vstack([p.estimates for p in parts])[len(solved):]])
+        # The previous anchor's solution (steps before `a`), then this segment's estimates.
+        initial = np.vstack([solved, part.estimates])
         t0 = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
@@ -182,7 +182,7 @@ def run(
         n_particles=slam.n_particles,
         seed=slam.seed,
         elapsed=time.perf_counter() - started,
-        swarm_history=np.vstack(history) if history else np.zeros((0, 5)),
+        swarm_history=np.vstack(history),
         data_association="known",
         stats=stats,
     )

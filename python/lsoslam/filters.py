@@ -481,9 +481,11 @@ class FastSlam1(_ParticleFilter):
     """
 
     _algorithm = "fastslam1"
+    #: Constructor keywords of FastSlam2 that FastSLAM 1.0 refuses, even at their defaults.
+    FASTSLAM2_ONLY = ("weighting", "optimizer", "swarm_fitness")
 
     def __init__(self, n_particles: int = 100, **kwargs: Any) -> None:
-        for key in ("weighting", "optimizer", "swarm_fitness"):
+        for key in self.FASTSLAM2_ONLY:
             if key in kwargs:
                 raise ValueError(f"{key}: applies to FastSlam2 only")
         super().__init__(n_particles, **kwargs)

@@ -279,9 +279,8 @@ class Log:
             begin, end = self.times[start] - self.dts[start], self.times[stop - 1]
             at = np.asarray(self.reference["times"])
             keep = (at >= begin) & (at <= end)
-            reference = {**self.reference, "times": at[keep], "positions": np.asarray(self.reference["positions"])[keep]}
-            if not keep.any():
-                reference = None
+            if keep.any():
+                reference = {**self.reference, "times": at[keep], "positions": np.asarray(self.reference["positions"])[keep]}
 
         def part(a: np.ndarray | None) -> np.ndarray | None:
             return None if a is None else np.array(a[start:stop])
