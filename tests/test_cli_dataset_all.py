@@ -13,6 +13,7 @@ from lsoslam import cli, datasets, io
 from lsoslam.studies import dataset_runs
 
 import _ref
+from _data import needs
 
 
 def _mrclam_folder(root, name, robots):
@@ -100,7 +101,7 @@ def test_a_robot_that_fails_to_load_stops_before_any_run(tmp_path, monkeypatch, 
 DATA = Path(os.environ.get("LSOSLAM_DATA", Path(__file__).resolve().parent.parent.parent / "shared" / "data"))
 
 
-@pytest.mark.skipif(not (DATA / "utias_mrclam").is_dir(), reason="no MRCLAM data")
+@needs(DATA / "utias_mrclam")
 def test_a_folder_of_data_sets_runs_that_robot_of_each_on_real_data(capsys):
     # Dataset 1 has no pose ground truth in the shared copy, Dataset 7 has: the table shows
     # APE for one and '-' for the other, and the mean over the runs that have it.
@@ -116,7 +117,7 @@ def test_a_folder_of_data_sets_runs_that_robot_of_each_on_real_data(capsys):
     assert mean[:col].split()[-1] == d7[:col].split()[-1]  # the only run with an APE
 
 
-@pytest.mark.skipif(not (DATA / "utias_mrclam").is_dir(), reason="no MRCLAM data")
+@needs(DATA / "utias_mrclam")
 def test_localisation_keeps_the_surveyed_map_fixed(capsys):
     path = str(DATA / "utias_mrclam" / "MRCLAM_Dataset7")
     args = ["dataset", "mrclam", path, "--robot", "1", "--duration", "120", "--particles", "20", "--quiet"]
@@ -129,7 +130,7 @@ def test_localisation_keeps_the_surveyed_map_fixed(capsys):
     assert "--localisation" in capsys.readouterr().err
 
 
-@pytest.mark.skipif(not (DATA / "utias_mrclam").is_dir(), reason="no MRCLAM data")
+@needs(DATA / "utias_mrclam")
 def test_calibration_scores_only_after_its_window():
     log = datasets.load_mrclam(DATA / "utias_mrclam" / "MRCLAM_Dataset7", robot=1, duration=200)
     out = dataset_runs._calibrated(log, 60.0)
@@ -156,7 +157,7 @@ def test_platform_odometry_reaches_the_reader_and_excludes_calibrate(tmp_path, m
     assert "--calibrate" in capsys.readouterr().err
 
 
-@pytest.mark.skipif(not (DATA / "utias_mrclam").is_dir(), reason="no MRCLAM data")
+@needs(DATA / "utias_mrclam")
 def test_the_platform_model_is_what_dataset_7_measures():
     # Each robot's whole-run fit against Vicon lies near the platform constants (the median
     # of the five fits): the constant describes the robots, not one of them.

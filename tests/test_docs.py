@@ -129,8 +129,7 @@ def test_snippets_run(path, tmp_path):
     blocks = python_blocks(path)
     env = {**os.environ, "MPLBACKEND": "Agg"}
     if any("LSOSLAM_DATA" in src for _, src in blocks):
-        if not DATA.is_dir():
-            pytest.skip(f"{path.name} reads the shared data, not found at {DATA} (set LSOSLAM_DATA)")
+        assert DATA.is_dir(), f"{path.name} reads the shared data, not found at {DATA} (set LSOSLAM_DATA)"
         env["LSOSLAM_DATA"] = str(DATA)
     if any("from lsoslam.viz import rerun" in src for _, src in blocks):
         pytest.importorskip("rerun", reason="the rerun snippets need the viz extra")

@@ -19,6 +19,7 @@ import lsoslam
 from lsoslam import _progress, algorithms, cli
 from lsoslam.result import UpdateReport
 from _ref import truncate_log
+from _data import needs
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = Path(os.environ.get("LSOSLAM_DATA", ROOT.parent / "shared" / "data"))
@@ -169,7 +170,7 @@ def test_logs_with_identities_pass(anonymous_log):
     assert len(lsoslam.FastSlam2(10, seed=1).run(plain)) == len(plain)
 
 
-@pytest.mark.skipif(not (DATA / "victoria_park").is_dir(), reason="the shared Victoria Park data is absent")
+@needs(DATA / "victoria_park")
 def test_the_victoria_park_reader_says_what_the_check_reads():
     log = lsoslam.datasets.load_victoria_park(DATA / "victoria_park", stop=20.0)
     with pytest.raises(ValueError, match="ml"):

@@ -908,20 +908,7 @@ def _finite_or_rejected(call, name):
 HUGE_CASES = [(k, a, i) for k, a in KERNEL_ARRAY_ARGS for i in range(np.asarray(KERNELS[k][1][a]).size)] + [
     (k, a, None) for k, a in KERNEL_SCALAR_ARGS
 ]
-# Observed failing (inf/NaN output, no error) when this file was written.
-# Fixed: the kernels bound their inputs as the filters do (see lsoslam.kernels).
-HUGE_BUGS: set = set()
-HUGE_XFAIL = pytest.mark.xfail(
-    strict=True,
-    reason="BUG: kernels accept a finite 1e300 component (the filters reject > 1e6) and return "
-    "inf/NaN instead of raising a ValueError naming the argument",
-)
-
-
-@pytest.mark.parametrize(
-    "kernel, arg, index",
-    [pytest.param(*c, marks=[HUGE_XFAIL] if c in HUGE_BUGS else []) for c in HUGE_CASES],
-)
+@pytest.mark.parametrize("kernel, arg, index", HUGE_CASES)
 def test_kernels_huge_finite_inputs(kernel, arg, index):
     if index is None:
         bad = 1e300

@@ -23,6 +23,7 @@ from lsoslam import datasets, metrics
 from lsoslam import io as lio
 from lsoslam.datasets import _mat, _text
 from lsoslam.calibration import OdometryModel, apply_odometry_calibration
+from _data import needs
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = Path(os.environ.get("LSOSLAM_DATA", ROOT.parent / "shared" / "data"))
@@ -31,7 +32,7 @@ VICTORIA = DATA / "victoria_park"
 FREIBURG = DATA / "freiburg_slam_course"
 FINDINGS = ROOT / "fuzz" / "findings"
 
-needs_data = pytest.mark.skipif(not MRCLAM.is_dir(), reason=f"no shared data at {DATA}")
+needs_data = needs(MRCLAM)
 
 
 # ------------------------------------------------------------------------------------------
@@ -320,7 +321,7 @@ def test_read_tum_bom_comment_and_ascii_only(tmp_path: Path) -> None:
 # ------------------------------------------------------------------------------------------
 
 
-@pytest.mark.skipif(not FREIBURG.is_dir(), reason=f"no shared data at {DATA}")
+@needs(FREIBURG)
 @pytest.mark.parametrize(
     "variant",
     [
@@ -341,7 +342,7 @@ def test_freiburg_published_variants_load_the_same(tmp_path: Path, variant) -> N
     np.testing.assert_array_equal(log.controls, base.controls)
 
 
-@pytest.mark.skipif(not FREIBURG.is_dir(), reason=f"no shared data at {DATA}")
+@needs(FREIBURG)
 def test_freiburg_refuses_non_ascii_digits(tmp_path: Path) -> None:
     folder = tmp_path / "fr"
     shutil.copytree(FREIBURG, folder)
@@ -357,7 +358,7 @@ def test_freiburg_refuses_non_ascii_digits(tmp_path: Path) -> None:
 # ------------------------------------------------------------------------------------------
 
 
-@pytest.mark.skipif(not VICTORIA.is_dir(), reason=f"no shared data at {DATA}")
+@needs(VICTORIA)
 @pytest.mark.parametrize("finding", sorted(p.name for p in FINDINGS.glob("*.raw.mat")) or ["none"])
 def test_victoria_park_fuzz_findings_are_one_line_value_errors(tmp_path: Path, finding: str) -> None:
     """scipy.io.loadmat crashed (SIGSEGV, SIGBUS) or hung on these; run in a child so that a
@@ -433,7 +434,7 @@ def test_mat_reader_refuses_random_corruptions_with_one_line(tmp_path: Path, edi
         assert str(exc).startswith(f"{p}: expected") and "\n" not in str(exc)
 
 
-@pytest.mark.skipif(not VICTORIA.is_dir(), reason=f"no shared data at {DATA}")
+@needs(VICTORIA)
 def test_mat_reader_matches_scipy_on_the_published_files() -> None:
     scipy_io = pytest.importorskip("scipy.io")
     for name, names in (
@@ -464,7 +465,7 @@ def _vp_with(tmp_path: Path, **changes) -> Path:
     return folder
 
 
-@pytest.mark.skipif(not VICTORIA.is_dir(), reason=f"no shared data at {DATA}")
+@needs(VICTORIA)
 def test_victoria_park_refuses_what_no_filter_takes(tmp_path: Path) -> None:
     import scipy.io
 
@@ -486,7 +487,7 @@ def test_victoria_park_refuses_what_no_filter_takes(tmp_path: Path) -> None:
         assert f"VictoriaParkSinSincronizar.mat: {why}" in str(info.value), str(info.value)
 
 
-@pytest.mark.skipif(not VICTORIA.is_dir(), reason=f"no shared data at {DATA}")
+@needs(VICTORIA)
 def test_victoria_park_controls_from_the_original_dr_file_or_transposed(tmp_path: Path) -> None:
     """The published variants: the derived file without time/u beside the original
     aa3_dr.mat (time in ms), and u saved N x 2; both give the same log."""

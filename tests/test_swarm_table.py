@@ -13,6 +13,7 @@ import pytest
 from lsoslam import cli
 from lsoslam.studies import swarm_table
 from lsoslam.studies.experiments import run_experiment
+from _data import needs
 
 CONFIGS = (
     ("FastSLAM 2.0", "fastslam2", {}),
@@ -81,7 +82,7 @@ def test_the_command_runs_every_configuration(tmp_path, capsys):
 DATA = Path(os.environ.get("LSOSLAM_DATA", Path(__file__).resolve().parent.parent.parent / "shared" / "data"))
 
 
-@pytest.mark.skipif(not (DATA / "utias_mrclam" / "MRCLAM_Dataset7").is_dir(), reason="no MRCLAM data")
+@needs(DATA / "utias_mrclam" / "MRCLAM_Dataset7")
 def test_mrclam_robot_runs_are_a_scenario():
     t = swarm_table.run_swarm_table(scenarios=(), particles=(5,), runs=1, mrclam=DATA / "utias_mrclam" / "MRCLAM_Dataset7",
                                     mrclam_seeds=1, mrclam_duration=20.0, configurations=CONFIGS[:2], progress=False)
