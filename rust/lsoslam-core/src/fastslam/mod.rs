@@ -19,15 +19,18 @@ mod config;
 mod filter;
 mod heading;
 pub mod landmark_ekf;
+mod landmark_lanes;
 pub mod map;
 mod particle;
 mod prediction;
+mod proposal_lanes;
 mod results;
 mod run;
 mod state;
 mod swarm_likelihood;
 mod swarm_step;
 mod update;
+mod update_group;
 mod update_pass;
 
 pub use association::{Associated, FeatureManagement, KnownAssociation, MaximumLikelihood};

@@ -130,7 +130,7 @@ impl ParticleUpdate<'_> {
     /// Steps 1-2: the proposal by sequential EKF updates of the pose, and one draw from it.
     /// `log_likelihood` is left at 0 and `increment` is the marginal likelihood (Weighting::
     /// Marginal's weight; computed only then).
-    fn sample_proposal(
+    pub(super) fn sample_proposal(
         &self,
         p: &Particle,
         rng: &mut impl rand::Rng,
@@ -190,7 +190,12 @@ impl ParticleUpdate<'_> {
         }
     }
 
-    fn sample_weight(&self, proposed: &Proposed, pose: &Pose, log_likelihood: f64) -> f64 {
+    pub(super) fn sample_weight(
+        &self,
+        proposed: &Proposed,
+        pose: &Pose,
+        log_likelihood: f64,
+    ) -> f64 {
         let prior = self.prior_log_density(proposed, pose);
         let proposal = match proposed.sample_log_density {
             Some(at_sample) if *pose == proposed.sample => at_sample,
@@ -237,7 +242,7 @@ impl ParticleUpdate<'_> {
 
     /// Initialises the new landmarks from the particle's pose (credited with the
     /// new-landmark likelihood under maximum-likelihood association), then manages features.
-    fn add_new_landmarks(&self, p: &mut Particle, log_w: &mut f64, assoc: &Associated) {
+    pub(super) fn add_new_landmarks(&self, p: &mut Particle, log_w: &mut f64, assoc: &Associated) {
         let first_new = p.map.len();
         if !assoc.new.is_empty() {
             let map = &mut p.map;

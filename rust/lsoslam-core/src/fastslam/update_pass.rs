@@ -5,6 +5,7 @@ use super::association::Associated;
 use super::config::{DataAssociation, Proposal};
 use super::filter::ParticleFilter;
 use super::heading::{Heading, Headings};
+use super::landmark_lanes::GROUP;
 use super::particle::Particle;
 use super::prediction::{SharedPrediction, SharedPrior};
 use super::results::UpdateReport;
@@ -14,11 +15,11 @@ use super::update::ParticleUpdate;
 use crate::error::{Error, Result};
 use crate::models::MotionModel;
 use crate::parallel::{
-    for_each_particle, for_each_particle_ahead, map_particles, map_particles_ahead,
-    map_particles_mut, PARALLEL_MIN_UPDATE, PREFETCH_MIN_PARTICLES,
+    for_each_particle, for_each_particle_ahead, map_particle_groups_ahead, map_particles,
+    map_particles_ahead, map_particles_mut, PARALLEL_MIN_UPDATE, PREFETCH_MIN_PARTICLES,
 };
 use crate::rng::{Domain, KeyedStreams};
-use crate::Measurement;
+use crate::{Measurement, Pose};
 
 impl<M: MotionModel + Clone> ParticleFilter<M> {
     pub(super) fn update_particles(
@@ -116,7 +117,47 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                 };
                 let (pool, particles) = (self.pool.as_deref(), &mut self.particles);
                 let log_weights = &mut self.log_weights;
-                if step.proposal == Proposal::Optimal {
+                if per_particle.is_empty() {
+                    // Known association: one table for all, so the landmark updates run
+                    // across the particles of a group (the same bits as one at a time).
+                    let update_group = |first: usize, ps: &mut [Particle], ws: &mut [f64]| {
+                        let n = ps.len();
+                        let mut frames = [None; GROUP];
+                        for (k, p) in ps.iter_mut().enumerate() {
+                            let trig = headings.sin_cos(first + k, &p.pose);
+                            frames[k] = pending.as_ref().and_then(|pd| pd.apply_to(p, trig));
+                        }
+                        let mut rngs: [_; GROUP] =
+                            std::array::from_fn(|k| streams.get((first + k) as u64));
+                        count(step.apply_group(ps, ws, &mut rngs[..n], &shared, &frames[..n]));
+                    };
+                    if step.proposal == Proposal::Optimal {
+                        // The new poses' sines and cosines, as below.
+                        let fresh = map_particle_groups_ahead(
+                            pool,
+                            parallel,
+                            particles,
+                            log_weights,
+                            GROUP,
+                            prefetch,
+                            |first, ps, ws, out| {
+                                update_group(first, ps, ws);
+                                out.extend(ps.iter().map(|p| Heading::new(p.pose[2])));
+                            },
+                        );
+                        self.headings = Headings::from(fresh);
+                    } else {
+                        map_particle_groups_ahead(
+                            pool,
+                            parallel,
+                            particles,
+                            log_weights,
+                            GROUP,
+                            prefetch,
+                            |first, ps, ws, _: &mut Vec<()>| update_group(first, ps, ws),
+                        );
+                    }
+                } else if step.proposal == Proposal::Optimal {
                     // FastSLAM 2.0 sampled new poses: their sines and cosines, which rotate the
                     // next segment's shared prediction, are taken here while each pose is in
                     // this core's cache, rather than in a pass of their own. Resampling
@@ -151,17 +192,47 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                 // then weight and update the maps at the final poses. A particle with nothing
                 // associated keeps its sample (its fitness is flat).
                 let headings = &self.headings;
-                let proposals = map_particles_mut(
-                    self.pool.as_deref(),
-                    parallel,
-                    &mut self.particles,
-                    |i, p| {
-                        let trig = headings.sin_cos(i, &p.pose);
-                        let frame = pending.as_ref().and_then(|pd| pd.apply_to(p, trig));
-                        let mut rng = streams.get(i as u64);
-                        step.propose(p, &mut rng, associations[i], frame)
-                    },
-                );
+                let grouped = per_particle.is_empty();
+                let proposals = if grouped {
+                    // Known association: the proposals of a group at once (the same bits).
+                    let mut unused = vec![(); self.particles.len()];
+                    map_particle_groups_ahead(
+                        self.pool.as_deref(),
+                        parallel,
+                        &mut self.particles,
+                        &mut unused,
+                        GROUP,
+                        |_, _| {},
+                        |first, ps, _, out| {
+                            let n = ps.len();
+                            let mut frames = [None; GROUP];
+                            for (k, p) in ps.iter_mut().enumerate() {
+                                let trig = headings.sin_cos(first + k, &p.pose);
+                                frames[k] = pending.as_ref().and_then(|pd| pd.apply_to(p, trig));
+                            }
+                            let mut rngs: [_; GROUP] =
+                                std::array::from_fn(|k| streams.get((first + k) as u64));
+                            out.extend(step.propose_group(
+                                ps,
+                                &mut rngs[..n],
+                                &shared,
+                                &frames[..n],
+                            ));
+                        },
+                    )
+                } else {
+                    map_particles_mut(
+                        self.pool.as_deref(),
+                        parallel,
+                        &mut self.particles,
+                        |i, p| {
+                            let trig = headings.sin_cos(i, &p.pose);
+                            let frame = pending.as_ref().and_then(|pd| pd.apply_to(p, trig));
+                            let mut rng = streams.get(i as u64);
+                            step.propose(p, &mut rng, associations[i], frame)
+                        },
+                    )
+                };
                 let (moved, history) = swarm_step::move_particles(
                     swarm,
                     self.config.swarm_fitness(),
@@ -176,25 +247,64 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     parallel,
                 );
                 self.swarm_history = history;
-                for_each_particle(
-                    self.pool.as_deref(),
-                    parallel,
-                    &mut self.particles,
-                    &mut self.log_weights,
-                    |i, p, log_w| {
-                        let (proposed, pose, assoc) = (&proposals[i], moved[i], associations[i]);
-                        let increment = if pose == proposed.sample {
-                            proposed.increment
-                        } else {
-                            step.weight_at(
-                                proposed,
-                                &pose,
-                                step.log_likelihood(&p.map, &pose, assoc),
-                            )
-                        };
-                        count(proposed.failures + step.finish(p, log_w, pose, increment, assoc));
-                    },
-                );
+                // The weight at the final pose (the likelihood there unless the swarm left the
+                // sample), then the landmark updates there.
+                let increment_at = |i: usize, p: &Particle, pose: Pose| {
+                    let proposed = &proposals[i];
+                    if pose == proposed.sample {
+                        proposed.increment
+                    } else {
+                        let log_likelihood = step.log_likelihood(&p.map, &pose, associations[i]);
+                        step.weight_at(proposed, &pose, log_likelihood)
+                    }
+                };
+                if grouped {
+                    map_particle_groups_ahead(
+                        self.pool.as_deref(),
+                        parallel,
+                        &mut self.particles,
+                        &mut self.log_weights,
+                        GROUP,
+                        |_, _| {},
+                        |first, ps, ws, _: &mut Vec<()>| {
+                            let n = ps.len();
+                            let mut poses = [Pose::zeros(); GROUP];
+                            let mut increments = [0.0; GROUP];
+                            let mut failures = 0;
+                            for (k, p) in ps.iter().enumerate() {
+                                let i = first + k;
+                                poses[k] = moved[i];
+                                increments[k] = increment_at(i, p, moved[i]);
+                                failures += proposals[i].failures;
+                            }
+                            count(
+                                failures
+                                    + step.finish_group(
+                                        ps,
+                                        ws,
+                                        &poses[..n],
+                                        &increments[..n],
+                                        &shared,
+                                    ),
+                            );
+                        },
+                    );
+                } else {
+                    for_each_particle(
+                        self.pool.as_deref(),
+                        parallel,
+                        &mut self.particles,
+                        &mut self.log_weights,
+                        |i, p, log_w| {
+                            let (proposed, pose, assoc) =
+                                (&proposals[i], moved[i], associations[i]);
+                            let increment = increment_at(i, p, pose);
+                            count(
+                                proposed.failures + step.finish(p, log_w, pose, increment, assoc),
+                            );
+                        },
+                    );
+                }
                 // The poses moved: `begin_segment` finds their headings stale.
             }
         }

@@ -3,6 +3,7 @@
 
 pub mod angle;
 pub(crate) mod gaussian;
+pub(crate) mod lanes;
 pub mod log;
 pub(crate) mod normal;
 pub mod trig;

@@ -181,6 +181,59 @@ where
 
 /// `f(i, particle)` for every particle, results in particle order; on the pool when
 /// `parallel`.
+/// As [`map_particles_ahead`] over consecutive groups of at most `group` particles inside
+/// each task chunk, for kernels that work across particles: `f(index of the group's first
+/// particle, the group, its entries of `log_weights`, out)` pushes one result per particle.
+/// `ahead(particle, 0)` is called for the particles of the group after next and
+/// `ahead(particle, 1)` for those of the next group before each group.
+pub(crate) fn map_particle_groups_ahead<P, T, R, A, F>(
+    pool: Option<&rayon::ThreadPool>,
+    parallel: bool,
+    particles: &mut [P],
+    log_weights: &mut [T],
+    group: usize,
+    ahead: A,
+    f: F,
+) -> Vec<R>
+where
+    P: Send + Sync,
+    T: Send,
+    R: Send,
+    A: Fn(&P, u32) + Send + Sync,
+    F: Fn(usize, &mut [P], &mut [T], &mut Vec<R>) + Send + Sync,
+{
+    let group = group.max(1);
+    let run = |start: usize, ps: &mut [P], ws: &mut [T]| {
+        debug_assert_eq!(ps.len(), ws.len());
+        let n = ps.len().min(ws.len());
+        let mut out = Vec::with_capacity(n);
+        for first in (0..n).step_by(group) {
+            for (k, level) in [(first + 2 * group, 0), (first + group, 1)] {
+                for p in ps.iter().skip(k).take(group) {
+                    ahead(p, level);
+                }
+            }
+            let end = (first + group).min(n);
+            f(
+                start + first,
+                &mut ps[first..end],
+                &mut ws[first..end],
+                &mut out,
+            );
+        }
+        out
+    };
+    if !parallel {
+        return run(0, particles, log_weights);
+    }
+    let n = particles.len();
+    let chunks = particles
+        .chunks_mut(MIN_TASK)
+        .zip(log_weights.chunks_mut(MIN_TASK));
+    let work = || fork::map_chunks(chunks, |c, (ps, ws)| run(c * MIN_TASK, ps, ws));
+    concat_parts(in_pool(pool, work), n)
+}
+
 pub(crate) fn map_particles<P, T, F>(
     pool: Option<&rayon::ThreadPool>,
     parallel: bool,
