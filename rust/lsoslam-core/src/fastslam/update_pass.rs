@@ -91,6 +91,19 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             .config
             .optimizer()
             .filter(|s| s.iterations() > 0 && step.proposal == Proposal::Optimal && any_known);
+        // The pending shared prediction applied to a group of particles (from index
+        // `first`), with the frames of their motion priors.
+        let apply_pending = |first: usize, ps: &mut [Particle]| match pending.as_ref() {
+            Some(pd) => {
+                let n = ps.len().min(GROUP);
+                let trigs: [(f64, f64); GROUP] = std::array::from_fn(|k| match ps.get(k) {
+                    Some(p) if k < n => self.headings.sin_cos(first + k, &p.pose),
+                    _ => (0.0, 1.0),
+                });
+                pd.apply_to_group::<GROUP>(ps, &trigs[..n])
+            }
+            None => [None; GROUP],
+        };
         match swarm {
             None => {
                 let headings = &self.headings;
@@ -122,11 +135,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     // across the particles of a group (the same bits as one at a time).
                     let update_group = |first: usize, ps: &mut [Particle], ws: &mut [f64]| {
                         let n = ps.len();
-                        let mut frames = [None; GROUP];
-                        for (k, p) in ps.iter_mut().enumerate() {
-                            let trig = headings.sin_cos(first + k, &p.pose);
-                            frames[k] = pending.as_ref().and_then(|pd| pd.apply_to(p, trig));
-                        }
+                        let frames = apply_pending(first, ps);
                         let mut rngs: [_; GROUP] =
                             std::array::from_fn(|k| streams.get((first + k) as u64));
                         count(step.apply_group(ps, ws, &mut rngs[..n], &shared, &frames[..n]));
@@ -205,11 +214,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                         |_, _| {},
                         |first, ps, _, out| {
                             let n = ps.len();
-                            let mut frames = [None; GROUP];
-                            for (k, p) in ps.iter_mut().enumerate() {
-                                let trig = headings.sin_cos(first + k, &p.pose);
-                                frames[k] = pending.as_ref().and_then(|pd| pd.apply_to(p, trig));
-                            }
+                            let frames = apply_pending(first, ps);
                             let mut rngs: [_; GROUP] =
                                 std::array::from_fn(|k| streams.get((first + k) as u64));
                             out.extend(step.propose_group(

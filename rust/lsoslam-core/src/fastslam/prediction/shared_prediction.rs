@@ -26,6 +26,7 @@ use crate::fastslam::heading::Headings;
 use crate::fastslam::particle::Particle;
 use crate::math::angle::wrap_angle;
 use crate::math::gaussian::{cholesky3, symmetrised};
+use crate::math::lanes::Lanes;
 use crate::models::BodyMotion;
 use crate::parallel::chunk_results;
 use crate::Pose;
@@ -108,6 +109,106 @@ impl SharedPrediction {
         let own_was_zero = p.pose_cov == Matrix3::zeros();
         (p.pose, p.pose_cov) = self.apply(&p.pose, &p.pose_cov, trig.0, trig.1);
         own_was_zero.then_some(trig)
+    }
+
+    /// [`SharedPrediction::apply_to`] on each particle of `ps` (at most `L`), `trigs[k]` the
+    /// `(sin, cos)` of particle `k`'s heading; returns each one's frame as `apply_to` does.
+    /// The particles whose own covariance is zero (every one after a FastSLAM 2.0 update)
+    /// take the rotation of the shared covariance across the lanes, written as
+    /// `rotate_cov`'s products in nalgebra's order (so with `apply_to`'s bits); any other
+    /// goes through `apply_to`.
+    pub fn apply_to_group<const L: usize>(
+        &self,
+        ps: &mut [Particle],
+        trigs: &[(f64, f64)],
+    ) -> [Option<(f64, f64)>; L] {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return avx2::apply_to_group(self, ps, trigs);
+        }
+        self.apply_to_group_lanes(ps, trigs)
+    }
+
+    /// The body of [`SharedPrediction::apply_to_group`], compiled for each instruction set
+    /// it dispatches to.
+    #[inline(always)]
+    fn apply_to_group_lanes<const L: usize>(
+        &self,
+        ps: &mut [Particle],
+        trigs: &[(f64, f64)],
+    ) -> [Option<(f64, f64)>; L] {
+        let n = ps.len().min(trigs.len()).min(L);
+        let mut frames = [None; L];
+        if n == 0 {
+            return frames;
+        }
+        let trig = |l: usize| trigs[if l < n { l } else { 0 }];
+        let s = Lanes(std::array::from_fn(|l| trig(l).0));
+        let c = Lanes(std::array::from_fn(|l| trig(l).1));
+        let (zero, one) = (Lanes::splat(0.0), Lanes::splat(1.0));
+        let b = [[c, -s, zero], [s, c, zero], [zero, zero, one]];
+        let pk = |i: usize, j: usize| Lanes::<L>::splat(self.cov[(i, j)]);
+        let mut bp = [[zero; 3]; 3];
+        for (i, row) in bp.iter_mut().enumerate() {
+            for (j, e) in row.iter_mut().enumerate() {
+                *e = (b[i][0] * pk(0, j) + b[i][1] * pk(1, j)) + b[i][2] * pk(2, j);
+            }
+        }
+        let mut rotated = [[zero; 3]; 3];
+        for (i, row) in rotated.iter_mut().enumerate() {
+            for (j, e) in row.iter_mut().enumerate() {
+                *e = (bp[i][0] * b[j][0] + bp[i][1] * b[j][1]) + bp[i][2] * b[j][2];
+            }
+        }
+        let half = Lanes::splat(0.5);
+        let mut symmetric = [[zero; 3]; 3];
+        for (i, row) in symmetric.iter_mut().enumerate() {
+            for (j, e) in row.iter_mut().enumerate() {
+                *e = (rotated[i][j] + rotated[j][i]) * half;
+            }
+        }
+        let a = &self.offset;
+        for (l, p) in ps.iter_mut().enumerate().take(n) {
+            if p.pose_cov != Matrix3::zeros() {
+                frames[l] = self.apply_to(p, trigs[l]);
+                continue;
+            }
+            let (sin, cos) = trigs[l];
+            p.pose = Pose::new(
+                p.pose[0] + cos * a[0] - sin * a[1],
+                p.pose[1] + sin * a[0] + cos * a[1],
+                wrap_angle(p.pose[2] + a[2]),
+            );
+            p.pose_cov = Matrix3::from_fn(|i, j| symmetric[i][j].0[l]);
+            frames[l] = Some(trigs[l]);
+        }
+        frames
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+mod avx2 {
+    use super::{Particle, SharedPrediction};
+
+    /// [`SharedPrediction::apply_to_group`] compiled with AVX2 (the same bits: IEEE
+    /// operations, none fused). Callers check that the CPU has it.
+    pub(super) fn apply_to_group<const L: usize>(
+        prediction: &SharedPrediction,
+        ps: &mut [Particle],
+        trigs: &[(f64, f64)],
+    ) -> [Option<(f64, f64)>; L] {
+        // SAFETY: `apply_to_group` calls this only after `is_x86_feature_detected!("avx2")`.
+        unsafe { with_avx2(prediction, ps, trigs) }
+    }
+
+    #[target_feature(enable = "avx2")]
+    unsafe fn with_avx2<const L: usize>(
+        prediction: &SharedPrediction,
+        ps: &mut [Particle],
+        trigs: &[(f64, f64)],
+    ) -> [Option<(f64, f64)>; L] {
+        prediction.apply_to_group_lanes(ps, trigs)
     }
 }
 
@@ -382,6 +483,41 @@ mod tests {
     use crate::models::{Bicycle, MotionModel};
     use crate::Control;
     use approx::assert_relative_eq;
+
+    /// `apply_to_group` gives each particle `apply_to`'s bits and frame: zero and nonzero
+    /// own covariances, headings in every quadrant, a short group.
+    #[test]
+    fn group_equals_apply_to_bit_for_bit() {
+        let model = Bicycle::new(4.0).unwrap_or_else(|e| panic!("{e}"));
+        let mut pending = SharedPrediction::default();
+        let q = Matrix2::new(0.09, 0.0, 0.0, 0.003);
+        for k in 0..9 {
+            let step = model.body_motion(&Control::new(3.0, 0.3 - 0.07 * f64::from(k)), 0.025);
+            pending.advance(&step, &q);
+        }
+        for n in [8, 5] {
+            let mut one = particles();
+            one.extend(particles().into_iter().take(1));
+            one.truncate(n);
+            let trigs: Vec<(f64, f64)> = one.iter().map(|p| p.pose[2].sin_cos()).collect();
+            let mut group = one.clone();
+            let frames: Vec<_> = one
+                .iter_mut()
+                .zip(&trigs)
+                .map(|(p, t)| pending.apply_to(p, *t))
+                .collect();
+            let mut baseline = group.clone();
+            let grouped = pending.apply_to_group::<8>(&mut group, &trigs);
+            let base = pending.apply_to_group_lanes::<8>(&mut baseline, &trigs);
+            assert_eq!(
+                format!("{grouped:?} {group:?}"),
+                format!("{base:?} {baseline:?}")
+            );
+            assert_eq!(format!("{:?}", &grouped[..n]), format!("{frames:?}"));
+            assert_eq!(format!("{group:?}"), format!("{one:?}"));
+            assert!(frames.iter().any(Option::is_none) && frames.iter().any(Option::is_some));
+        }
+    }
 
     fn particles() -> Vec<Particle> {
         (0..7)
