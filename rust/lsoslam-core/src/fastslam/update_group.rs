@@ -36,7 +36,8 @@ impl ParticleUpdate<'_> {
     ) -> u64 {
         let n = ps.len().min(ws.len()).min(rngs.len()).min(frames.len());
         let known = &assoc.known;
-        if n == 0 || n > GROUP || known.is_empty() {
+        // One particle alone is cheaper through the scalar path.
+        if !(2..=GROUP).contains(&n) || known.is_empty() {
             return self.apply_each(ps, ws, rngs, assoc, frames);
         }
         match self.proposal {

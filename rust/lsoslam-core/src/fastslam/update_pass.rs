@@ -15,8 +15,8 @@ use super::update::ParticleUpdate;
 use crate::error::{Error, Result};
 use crate::models::MotionModel;
 use crate::parallel::{
-    for_each_particle, for_each_particle_ahead, map_particle_groups_ahead, map_particles,
-    map_particles_ahead, map_particles_mut, PARALLEL_MIN_UPDATE, PREFETCH_MIN_PARTICLES,
+    for_each_particle, map_particle_groups_ahead, map_particles, map_particles_mut,
+    PARALLEL_MIN_UPDATE, PREFETCH_MIN_PARTICLES,
 };
 use crate::rng::{Domain, KeyedStreams};
 use crate::{Measurement, Pose};
@@ -106,7 +106,6 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         };
         match swarm {
             None => {
-                let headings = &self.headings;
                 // Prefetching pays once the maps outgrow the caches; below, it is overhead.
                 // The slot of particle 0's first known observation is every particle's with
                 // known association; under maximum likelihood another particle's may differ,
@@ -122,77 +121,65 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                         ahead.map.prefetch(slot, levels);
                     }
                 };
-                let update = |i: usize, p: &mut Particle, log_w: &mut f64| {
-                    let trig = headings.sin_cos(i, &p.pose);
-                    let frame = pending.as_ref().and_then(|pd| pd.apply_to(p, trig));
-                    let mut rng = streams.get(i as u64);
-                    count(step.apply(p, log_w, &mut rng, associations[i], frame));
-                };
                 let (pool, particles) = (self.pool.as_deref(), &mut self.particles);
                 let log_weights = &mut self.log_weights;
-                if per_particle.is_empty() {
-                    // Known association: one table for all, so the landmark updates run
-                    // across the particles of a group (the same bits as one at a time).
-                    let update_group = |first: usize, ps: &mut [Particle], ws: &mut [f64]| {
-                        let n = ps.len();
-                        let frames = apply_pending(first, ps);
-                        let mut rngs: [_; GROUP] =
-                            std::array::from_fn(|k| streams.get((first + k) as u64));
-                        count(step.apply_group(ps, ws, &mut rngs[..n], &shared, &frames[..n]));
-                    };
-                    if step.proposal == Proposal::Optimal {
-                        // The new poses' sines and cosines, as below.
-                        let fresh = map_particle_groups_ahead(
-                            pool,
-                            parallel,
-                            particles,
-                            log_weights,
-                            GROUP,
-                            prefetch,
-                            |first, ps, ws, out| {
-                                update_group(first, ps, ws);
-                                out.extend(ps.iter().map(|p| Heading::new(p.pose[2])));
-                            },
-                        );
-                        self.headings = Headings::from(fresh);
-                    } else {
-                        map_particle_groups_ahead(
-                            pool,
-                            parallel,
-                            particles,
-                            log_weights,
-                            GROUP,
-                            prefetch,
-                            |first, ps, ws, _: &mut Vec<()>| update_group(first, ps, ws),
-                        );
+                // The particles of a group that share one association table (all of them
+                // under known association; under maximum likelihood, consecutive particles
+                // whose associations agree) go through the group kernels together, with the
+                // bits they would have one at a time.
+                let update_group = |first: usize, ps: &mut [Particle], ws: &mut [f64]| {
+                    let n = ps.len();
+                    let frames = apply_pending(first, ps);
+                    let mut rngs: [_; GROUP] =
+                        std::array::from_fn(|k| streams.get((first + k) as u64));
+                    let mut start = 0;
+                    while start < n {
+                        let table = associations[first + start];
+                        let end = (start + 1..n)
+                            .find(|&k| {
+                                let other = associations[first + k];
+                                !(std::ptr::eq(other, table) || *other == *table)
+                            })
+                            .unwrap_or(n);
+                        count(step.apply_group(
+                            &mut ps[start..end],
+                            &mut ws[start..end],
+                            &mut rngs[start..end],
+                            table,
+                            &frames[start..end],
+                        ));
+                        start = end;
                     }
-                } else if step.proposal == Proposal::Optimal {
+                };
+                if step.proposal == Proposal::Optimal {
                     // FastSLAM 2.0 sampled new poses: their sines and cosines, which rotate the
                     // next segment's shared prediction, are taken here while each pose is in
                     // this core's cache, rather than in a pass of their own. Resampling
                     // reorders them with the particles.
-                    let fresh = map_particles_ahead(
+                    let fresh = map_particle_groups_ahead(
                         pool,
                         parallel,
                         particles,
                         log_weights,
+                        GROUP,
                         prefetch,
-                        |i, p, w| {
-                            update(i, p, w);
-                            Heading::new(p.pose[2])
+                        |first, ps, ws, out| {
+                            update_group(first, ps, ws);
+                            out.extend(ps.iter().map(|p| Heading::new(p.pose[2])));
                         },
                     );
                     self.headings = Headings::from(fresh);
                 } else {
                     // FastSLAM 1.0's update leaves the poses, and their sines and cosines, as
                     // they were.
-                    for_each_particle_ahead(
+                    map_particle_groups_ahead(
                         pool,
                         parallel,
                         particles,
                         log_weights,
+                        GROUP,
                         prefetch,
-                        update,
+                        |first, ps, ws, _: &mut Vec<()>| update_group(first, ps, ws),
                     );
                 }
             }
