@@ -69,6 +69,35 @@ pub(crate) struct Proposed {
     pub failures: u64,
 }
 
+impl Proposed {
+    /// The proposal `N(mean, cov)` after the prior `(pose, covariance, frame)`, with one draw
+    /// from `rng`; `marginal` is the marginal likelihood (the increment of
+    /// `Weighting::Marginal`), the likelihood at the sample is left at 0.
+    #[inline]
+    pub(crate) fn draw(
+        prior: (Pose, Matrix3<f64>, Option<(f64, f64)>),
+        mean: Pose,
+        cov: Matrix3<f64>,
+        rng: &mut impl rand::Rng,
+        marginal: f64,
+        failures: u64,
+    ) -> Self {
+        let (sample, sample_log_density) = sample_pose(&mean, &cov, rng);
+        Self {
+            prior_pose: prior.0,
+            prior_cov: prior.1,
+            prior_frame: prior.2,
+            mean,
+            cov,
+            sample,
+            sample_log_density,
+            log_likelihood: 0.0,
+            increment: marginal,
+            failures,
+        }
+    }
+}
+
 impl ParticleUpdate<'_> {
     /// `sum log N(z - h(pose, m); 0, Hf Pf Hf' + R)` over the particle's associated
     /// observations (Bailey's `likelihood_given_xv`), factor by factor: the bits of FastSLAM
@@ -156,19 +185,14 @@ impl ParticleUpdate<'_> {
                 None => failures += 1,
             }
         }
-        let (sample, sample_log_density) = sample_pose(&mean, &cov, rng);
-        Proposed {
-            prior_pose,
-            prior_cov,
-            prior_frame,
+        Proposed::draw(
+            (prior_pose, prior_cov, prior_frame),
             mean,
             cov,
-            sample,
-            sample_log_density,
-            log_likelihood: 0.0,
-            increment: marginal,
+            rng,
+            marginal,
             failures,
-        }
+        )
     }
 
     /// The log weight increment of a pose: `likelihood * prior / proposal` there for
@@ -225,6 +249,24 @@ impl ParticleUpdate<'_> {
         }
         self.add_new_landmarks(p, log_w, assoc);
         failures
+    }
+
+    /// The likelihood factor of landmark `slot` for `z` at the particle's pose, for a landmark
+    /// whose update was refused (singular innovation covariance) and so is unchanged.
+    pub(super) fn unchanged_log_likelihood(
+        &self,
+        p: &Particle,
+        slot: usize,
+        z: &Measurement,
+    ) -> f64 {
+        landmark_ekf::landmark_innovation(
+            self.sensor,
+            &p.map[slot],
+            &p.pose,
+            z,
+            self.observation_cov,
+        )
+        .log_likelihood()
     }
 
     /// The landmark EKF update at the particle's pose, keeping its grid index in step.
@@ -294,14 +336,7 @@ impl ParticleUpdate<'_> {
                         Some(innovation) => innovation.log_likelihood(),
                         None => {
                             failures += 1;
-                            landmark_ekf::landmark_innovation(
-                                self.sensor,
-                                &p.map[*slot],
-                                &p.pose,
-                                z,
-                                self.observation_cov,
-                            )
-                            .log_likelihood()
+                            self.unchanged_log_likelihood(p, *slot, z)
                         }
                     };
                 }

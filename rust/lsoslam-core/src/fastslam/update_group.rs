@@ -14,12 +14,11 @@ use nalgebra::Matrix3;
 
 use super::association::Associated;
 use super::config::{Proposal, Weighting};
-use super::landmark_ekf;
 use super::landmark_ekf::Landmark;
 use super::landmark_lanes::{update_landmark_group, LandmarkLanes, UpdatedLanes, GROUP};
 use super::particle::Particle;
 use super::proposal_lanes::{pose_proposal_group, PoseLanes};
-use super::update::{sample_pose, ParticleUpdate, Proposed};
+use super::update::{ParticleUpdate, Proposed};
 use crate::{Measurement, Pose};
 
 impl ParticleUpdate<'_> {
@@ -77,15 +76,7 @@ impl ParticleUpdate<'_> {
                             out.innovation(l).log_likelihood()
                         } else {
                             failures += 1;
-                            let p = &ps[l];
-                            landmark_ekf::landmark_innovation(
-                                self.sensor,
-                                &p.map[*slot],
-                                &p.pose,
-                                z,
-                                self.observation_cov,
-                            )
-                            .log_likelihood()
+                            self.unchanged_log_likelihood(&ps[l], *slot, z)
                         };
                     }
                 }
@@ -193,19 +184,8 @@ impl ParticleUpdate<'_> {
                     }
                 }
                 let (mean, cov) = poses.get(l);
-                let (sample, sample_log_density) = sample_pose(&mean, &cov, rng);
-                Proposed {
-                    prior_pose: ps[l].pose,
-                    prior_cov: ps[l].pose_cov,
-                    prior_frame: frames[l],
-                    mean,
-                    cov,
-                    sample,
-                    sample_log_density,
-                    log_likelihood: 0.0,
-                    increment: marginal,
-                    failures,
-                }
+                let prior = (ps[l].pose, ps[l].pose_cov, frames[l]);
+                Proposed::draw(prior, mean, cov, rng, marginal, failures)
             })
             .collect()
     }

@@ -127,6 +127,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                 // under known association; under maximum likelihood, consecutive particles
                 // whose associations agree) go through the group kernels together, with the
                 // bits they would have one at a time.
+                let one_table = per_particle.is_empty();
                 let update_group = |first: usize, ps: &mut [Particle], ws: &mut [f64]| {
                     let n = ps.len();
                     let frames = apply_pending(first, ps);
@@ -135,12 +136,16 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                     let mut start = 0;
                     while start < n {
                         let table = associations[first + start];
-                        let end = (start + 1..n)
-                            .find(|&k| {
-                                let other = associations[first + k];
-                                !(std::ptr::eq(other, table) || *other == *table)
-                            })
-                            .unwrap_or(n);
+                        let end = if one_table {
+                            n
+                        } else {
+                            (start + 1..n)
+                                .find(|&k| {
+                                    let other = associations[first + k];
+                                    !(std::ptr::eq(other, table) || *other == *table)
+                                })
+                                .unwrap_or(n)
+                        };
                         count(step.apply_group(
                             &mut ps[start..end],
                             &mut ws[start..end],

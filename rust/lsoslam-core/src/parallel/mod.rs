@@ -93,7 +93,13 @@ pub(crate) fn for_each_particle<P, T, F>(
     T: Send,
     F: Fn(usize, &mut P, &mut T) + Send + Sync,
 {
-    for_each_particle_ahead(pool, parallel, particles, log_weights, |_, _| {}, f);
+    // Groups of one, and `()` results (the vector holds no memory).
+    let each = |i: usize, ps: &mut [P], ws: &mut [T], _: &mut Vec<()>| {
+        if let (Some(p), Some(w)) = (ps.first_mut(), ws.first_mut()) {
+            f(i, p, w);
+        }
+    };
+    map_particle_groups_ahead(pool, parallel, particles, log_weights, 1, |_, _| {}, each);
 }
 
 /// `f(i, particle)` for every particle, which it may change, results in particle order; on
@@ -119,71 +125,10 @@ where
     in_pool(pool, || map_task_chunks(particles.chunks_mut(MIN_TASK), &f))
 }
 
-/// As [`for_each_particle`], calling `ahead(particle k + 2, 0)` and `ahead(particle k + 1, 1)`
-/// before particle `k`: prefetches that start each particle's memory loads early.
-pub(crate) fn for_each_particle_ahead<P, T, A, F>(
-    pool: Option<&rayon::ThreadPool>,
-    parallel: bool,
-    particles: &mut [P],
-    log_weights: &mut [T],
-    ahead: A,
-    f: F,
-) where
-    P: Send + Sync,
-    T: Send,
-    A: Fn(&P, u32) + Send + Sync,
-    F: Fn(usize, &mut P, &mut T) + Send + Sync,
-{
-    // `()` results: the vectors hold no memory.
-    map_particles_ahead(pool, parallel, particles, log_weights, ahead, f);
-}
-
-/// [`for_each_particle_ahead`] that keeps `f`'s result for every particle, in particle order.
-pub(crate) fn map_particles_ahead<P, T, R, A, F>(
-    pool: Option<&rayon::ThreadPool>,
-    parallel: bool,
-    particles: &mut [P],
-    log_weights: &mut [T],
-    ahead: A,
-    f: F,
-) -> Vec<R>
-where
-    P: Send + Sync,
-    T: Send,
-    R: Send,
-    A: Fn(&P, u32) + Send + Sync,
-    F: Fn(usize, &mut P, &mut T) -> R + Send + Sync,
-{
-    let run = |start: usize, ps: &mut [P], ws: &mut [T]| {
-        debug_assert_eq!(ps.len(), ws.len());
-        let mut out = Vec::with_capacity(ps.len());
-        for k in 0..ps.len().min(ws.len()) {
-            if let Some(p) = ps.get(k + 2) {
-                ahead(p, 0);
-            }
-            if let Some(p) = ps.get(k + 1) {
-                ahead(p, 1);
-            }
-            out.push(f(start + k, &mut ps[k], &mut ws[k]));
-        }
-        out
-    };
-    if !parallel {
-        return run(0, particles, log_weights);
-    }
-    let n = particles.len();
-    let chunks = particles
-        .chunks_mut(MIN_TASK)
-        .zip(log_weights.chunks_mut(MIN_TASK));
-    let work = || fork::map_chunks(chunks, |c, (ps, ws)| run(c * MIN_TASK, ps, ws));
-    concat_parts(in_pool(pool, work), n)
-}
-
-/// `f(i, particle)` for every particle, results in particle order; on the pool when
-/// `parallel`.
-/// As [`map_particles_ahead`] over consecutive groups of at most `group` particles inside
-/// each task chunk, for kernels that work across particles: `f(index of the group's first
-/// particle, the group, its entries of `log_weights`, out)` pushes one result per particle.
+/// `f(index of the group's first particle, the group, its entries of `log_weights`, out)` over
+/// consecutive groups of at most `group` particles inside each task chunk of [`MIN_TASK`], for
+/// kernels that work across particles; `f` pushes one result per particle, and the results
+/// come in particle order. On the pool when `parallel`.
 /// `ahead(particle, 0)` is called for the particles of the group after next and
 /// `ahead(particle, 1)` for those of the next group before each group.
 pub(crate) fn map_particle_groups_ahead<P, T, R, A, F>(
