@@ -74,20 +74,27 @@ pub(crate) struct LandmarkLanes<const L: usize> {
 }
 
 impl<const L: usize> LandmarkLanes<L> {
-    /// The landmarks `lanes(l)` for `l < count`; the lanes from `count` on repeat lane 0 (at
-    /// least one lane must be given).
+    /// The landmarks `landmarks` in lanes `0, 1, ...` (at most `L` are read); the lanes after
+    /// the last one given repeat lane 0 (all zero when none is given).
     #[inline(always)]
-    pub fn gather<'a>(count: usize, lanes: impl Fn(usize) -> &'a Landmark) -> Self {
+    pub fn gather<'a>(landmarks: impl IntoIterator<Item = &'a Landmark>) -> Self {
         let mut out = Self {
             mx: [0.0; L],
             my: [0.0; L],
             cov: Mat2Lanes::ZERO,
         };
-        for l in 0..L {
-            let lm = lanes(if l < count { l } else { 0 });
+        let mut count = 0;
+        for (l, lm) in landmarks.into_iter().take(L).enumerate() {
             out.mx[l] = lm.mean[0];
             out.my[l] = lm.mean[1];
             out.cov.set(l, &lm.cov);
+            count = l + 1;
+        }
+        let (mx, my, cov) = (out.mx[0], out.my[0], out.cov.get(0));
+        for l in count.max(1)..L {
+            out.mx[l] = mx;
+            out.my[l] = my;
+            out.cov.set(l, &cov);
         }
         out
     }
@@ -353,7 +360,7 @@ mod tests {
             } else {
                 GROUP
             };
-            let lanes = LandmarkLanes::<GROUP>::gather(count, |l| &lms[l]);
+            let lanes = LandmarkLanes::<GROUP>::gather(&lms[..count]);
             let pick = |l: usize| if l < count { l } else { 0 };
             let coord = |k: usize| std::array::from_fn(|l| poses[pick(l)][k]);
             let (x, y, heading) = (coord(0), coord(1), coord(2));

@@ -344,7 +344,7 @@ mod tests {
             let noise = if case == 6 { Matrix2::zeros() } else { r };
             let lanes: Vec<LandmarkLanes<GROUP>> = marks
                 .iter()
-                .map(|lms| LandmarkLanes::gather(count, |l| &lms[l]))
+                .map(|lms| LandmarkLanes::gather(&lms[..count]))
                 .collect();
             let mut group = PoseLanes::<GROUP>::gather(count, |l| poses[l]);
             let mut baseline = group;

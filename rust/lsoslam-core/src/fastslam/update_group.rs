@@ -1,12 +1,12 @@
-//! [`ParticleUpdate::apply`] for a group of particles that share one association table
-//! (known association): the landmark EKF updates of the group go through the lane kernel of
-//! [`super::landmark_lanes`], one observation at a time for all the particles of the group,
-//! and the rest (the proposal and its draw, the weights, new landmarks) particle by particle.
+//! [`ParticleUpdate::apply`], `propose` and `finish` for a group of particles that share one
+//! association table: FastSLAM 2.0's proposal steps go through [`super::proposal_lanes`] and the
+//! landmark EKF updates through [`super::landmark_lanes`], one observation at a time for all the
+//! particles of the group; the draws, the weights and new landmarks stay particle by particle.
 //!
-//! Invariant (tested): every particle of the group ends with the bits [`ParticleUpdate::apply`]
-//! gives it alone. Each particle's own operations run in the same order (its observations in
-//! the table's order, its weight summed in that order), and the kernel's lanes have the
-//! scalar update's bits.
+//! Invariant (tested): every particle of the group ends with the bits the per-particle
+//! functions give it alone. Each particle's own operations run in the same order (its
+//! observations in the table's order, its weight summed in that order), and the kernels' lanes
+//! have the scalar steps' bits.
 
 use std::sync::Arc;
 
@@ -104,6 +104,13 @@ impl ParticleUpdate<'_> {
         assoc: &Associated,
         frames: &[Option<(f64, f64)>],
     ) -> Vec<Proposed> {
+        if ps.len() < 2 {
+            // One particle alone is cheaper through the scalar path.
+            let each = ps.iter().zip(rngs.iter_mut()).zip(frames);
+            return each
+                .map(|((p, rng), f)| self.propose(p, rng, assoc, *f))
+                .collect();
+        }
         let mut proposals = self.sample_proposals(ps, rngs, assoc, frames);
         for (p, proposed) in ps.iter().zip(proposals.iter_mut()) {
             let log_likelihood = self.log_likelihood(&p.map, &proposed.sample, assoc);
@@ -131,17 +138,21 @@ impl ParticleUpdate<'_> {
             .min(ws.len())
             .min(poses.len())
             .min(increments.len());
+        if n < 2 {
+            // One particle alone is cheaper through the scalar path.
+            return (0..n)
+                .map(|l| self.finish(&mut ps[l], &mut ws[l], poses[l], increments[l], assoc))
+                .sum();
+        }
         for l in 0..n {
             ws[l] += increments[l];
             ps[l].pose = poses[l];
             ps[l].pose_cov = Matrix3::zeros();
         }
         let mut failures = 0;
-        if n > 0 {
-            for (z, slot) in &assoc.known {
-                let out = self.landmark_step(&mut ps[..n], *slot, z);
-                failures += out.ok[..n].iter().filter(|ok| !**ok).count() as u64;
-            }
+        for (z, slot) in &assoc.known {
+            let out = self.landmark_step(&mut ps[..n], *slot, z);
+            failures += out.ok[..n].iter().filter(|ok| !**ok).count() as u64;
         }
         for (p, w) in ps.iter_mut().zip(ws.iter_mut()).take(n) {
             self.add_new_landmarks(p, w, assoc);
@@ -165,7 +176,9 @@ impl ParticleUpdate<'_> {
         let mut landmarks = Vec::with_capacity(known.len());
         let mut measurements = Vec::with_capacity(known.len());
         for (z, slot) in known {
-            landmarks.push(LandmarkLanes::<GROUP>::gather(n, |l| &ps[l].map[*slot]));
+            landmarks.push(LandmarkLanes::<GROUP>::gather(
+                ps.iter().map(|p| &p.map[*slot]),
+            ));
             measurements.push(*z);
         }
         let steps =
@@ -226,11 +239,7 @@ impl ParticleUpdate<'_> {
         for (r, p) in landmarks.iter_mut().zip(ps.iter_mut()) {
             *r = Some(p.map.get_mut(slot));
         }
-        let prior = LandmarkLanes::<GROUP>::gather(count, |l| {
-            landmarks[l]
-                .as_deref()
-                .expect("one landmark per particle of the group")
-        });
+        let prior = LandmarkLanes::<GROUP>::gather(landmarks.iter().flatten().map(|lm| &**lm));
         let out = update_landmark_group(&x, &y, &heading, &prior, z, self.observation_cov);
         for (l, lm) in landmarks.iter_mut().enumerate().take(count) {
             if let (Some(lm), true) = (lm, out.ok[l]) {

@@ -15,8 +15,7 @@ use super::update::ParticleUpdate;
 use crate::error::{Error, Result};
 use crate::models::MotionModel;
 use crate::parallel::{
-    for_each_particle, map_particle_groups_ahead, map_particles, map_particles_mut,
-    PARALLEL_MIN_UPDATE, PREFETCH_MIN_PARTICLES,
+    map_particle_groups_ahead, map_particles, PARALLEL_MIN_UPDATE, PREFETCH_MIN_PARTICLES,
 };
 use crate::rng::{Domain, KeyedStreams};
 use crate::{Measurement, Pose};
@@ -104,6 +103,34 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             }
             None => [None; GROUP],
         };
+        // The runs `start..end` of the particles `first..first + n` that share one association
+        // table: one run under known association; under maximum likelihood, consecutive
+        // particles whose associations agree. Each run goes through the group kernels
+        // together, with the bits its particles would have one at a time.
+        let one_table = per_particle.is_empty();
+        let tables: &[&Associated] = &associations;
+        let table_runs = |first: usize, n: usize| {
+            let mut start = 0;
+            std::iter::from_fn(move || {
+                if start >= n {
+                    return None;
+                }
+                let table = tables[first + start];
+                let end = if one_table {
+                    n
+                } else {
+                    (start + 1..n)
+                        .find(|&k| {
+                            let other = tables[first + k];
+                            !(std::ptr::eq(other, table) || *other == *table)
+                        })
+                        .unwrap_or(n)
+                };
+                let run = start..end;
+                start = end;
+                Some((run, table))
+            })
+        };
         match swarm {
             None => {
                 // Prefetching pays once the maps outgrow the caches; below, it is overhead.
@@ -123,37 +150,18 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                 };
                 let (pool, particles) = (self.pool.as_deref(), &mut self.particles);
                 let log_weights = &mut self.log_weights;
-                // The particles of a group that share one association table (all of them
-                // under known association; under maximum likelihood, consecutive particles
-                // whose associations agree) go through the group kernels together, with the
-                // bits they would have one at a time.
-                let one_table = per_particle.is_empty();
                 let update_group = |first: usize, ps: &mut [Particle], ws: &mut [f64]| {
-                    let n = ps.len();
                     let frames = apply_pending(first, ps);
                     let mut rngs: [_; GROUP] =
                         std::array::from_fn(|k| streams.get((first + k) as u64));
-                    let mut start = 0;
-                    while start < n {
-                        let table = associations[first + start];
-                        let end = if one_table {
-                            n
-                        } else {
-                            (start + 1..n)
-                                .find(|&k| {
-                                    let other = associations[first + k];
-                                    !(std::ptr::eq(other, table) || *other == *table)
-                                })
-                                .unwrap_or(n)
-                        };
+                    for (run, table) in table_runs(first, ps.len()) {
                         count(step.apply_group(
-                            &mut ps[start..end],
-                            &mut ws[start..end],
-                            &mut rngs[start..end],
+                            &mut ps[run.clone()],
+                            &mut ws[run.clone()],
+                            &mut rngs[run.clone()],
                             table,
-                            &frames[start..end],
+                            &frames[run],
                         ));
-                        start = end;
                     }
                 };
                 if step.proposal == Proposal::Optimal {
@@ -192,44 +200,29 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                 // LSO / GFA-FastSLAM 2.0: sample every particle, move the samples as a swarm,
                 // then weight and update the maps at the final poses. A particle with nothing
                 // associated keeps its sample (its fitness is flat).
-                let headings = &self.headings;
-                let grouped = per_particle.is_empty();
-                let proposals = if grouped {
-                    // Known association: the proposals of a group at once (the same bits).
-                    let mut unused = vec![(); self.particles.len()];
-                    map_particle_groups_ahead(
-                        self.pool.as_deref(),
-                        parallel,
-                        &mut self.particles,
-                        &mut unused,
-                        GROUP,
-                        |_, _| {},
-                        |first, ps, _, out| {
-                            let n = ps.len();
-                            let frames = apply_pending(first, ps);
-                            let mut rngs: [_; GROUP] =
-                                std::array::from_fn(|k| streams.get((first + k) as u64));
+                // The proposals of each group at once (the weights are not read: `unused`).
+                let mut unused = vec![(); self.particles.len()];
+                let proposals = map_particle_groups_ahead(
+                    self.pool.as_deref(),
+                    parallel,
+                    &mut self.particles,
+                    &mut unused,
+                    GROUP,
+                    |_, _| {},
+                    |first, ps, _, out| {
+                        let frames = apply_pending(first, ps);
+                        let mut rngs: [_; GROUP] =
+                            std::array::from_fn(|k| streams.get((first + k) as u64));
+                        for (run, table) in table_runs(first, ps.len()) {
                             out.extend(step.propose_group(
-                                ps,
-                                &mut rngs[..n],
-                                &shared,
-                                &frames[..n],
+                                &ps[run.clone()],
+                                &mut rngs[run.clone()],
+                                table,
+                                &frames[run],
                             ));
-                        },
-                    )
-                } else {
-                    map_particles_mut(
-                        self.pool.as_deref(),
-                        parallel,
-                        &mut self.particles,
-                        |i, p| {
-                            let trig = headings.sin_cos(i, &p.pose);
-                            let frame = pending.as_ref().and_then(|pd| pd.apply_to(p, trig));
-                            let mut rng = streams.get(i as u64);
-                            step.propose(p, &mut rng, associations[i], frame)
-                        },
-                    )
-                };
+                        }
+                    },
+                );
                 let (moved, history) = swarm_step::move_particles(
                     swarm,
                     self.config.swarm_fitness(),
@@ -255,53 +248,33 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                         step.weight_at(proposed, &pose, log_likelihood)
                     }
                 };
-                if grouped {
-                    map_particle_groups_ahead(
-                        self.pool.as_deref(),
-                        parallel,
-                        &mut self.particles,
-                        &mut self.log_weights,
-                        GROUP,
-                        |_, _| {},
-                        |first, ps, ws, _: &mut Vec<()>| {
-                            let n = ps.len();
-                            let mut poses = [Pose::zeros(); GROUP];
-                            let mut increments = [0.0; GROUP];
-                            let mut failures = 0;
-                            for (k, p) in ps.iter().enumerate() {
-                                let i = first + k;
-                                poses[k] = moved[i];
-                                increments[k] = increment_at(i, p, moved[i]);
-                                failures += proposals[i].failures;
-                            }
-                            count(
-                                failures
-                                    + step.finish_group(
-                                        ps,
-                                        ws,
-                                        &poses[..n],
-                                        &increments[..n],
-                                        &shared,
-                                    ),
-                            );
-                        },
-                    );
-                } else {
-                    for_each_particle(
-                        self.pool.as_deref(),
-                        parallel,
-                        &mut self.particles,
-                        &mut self.log_weights,
-                        |i, p, log_w| {
-                            let (proposed, pose, assoc) =
-                                (&proposals[i], moved[i], associations[i]);
-                            let increment = increment_at(i, p, pose);
-                            count(
-                                proposed.failures + step.finish(p, log_w, pose, increment, assoc),
-                            );
-                        },
-                    );
-                }
+                map_particle_groups_ahead(
+                    self.pool.as_deref(),
+                    parallel,
+                    &mut self.particles,
+                    &mut self.log_weights,
+                    GROUP,
+                    |_, _| {},
+                    |first, ps, ws, _: &mut Vec<()>| {
+                        let mut poses = [Pose::zeros(); GROUP];
+                        let mut increments = [0.0; GROUP];
+                        for (k, p) in ps.iter().enumerate() {
+                            let i = first + k;
+                            poses[k] = moved[i];
+                            increments[k] = increment_at(i, p, moved[i]);
+                            count(proposals[i].failures);
+                        }
+                        for (run, table) in table_runs(first, ps.len()) {
+                            count(step.finish_group(
+                                &mut ps[run.clone()],
+                                &mut ws[run.clone()],
+                                &poses[run.clone()],
+                                &increments[run],
+                                table,
+                            ));
+                        }
+                    },
+                );
                 // The poses moved: `begin_segment` finds their headings stale.
             }
         }

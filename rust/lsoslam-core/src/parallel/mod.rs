@@ -102,29 +102,6 @@ pub(crate) fn for_each_particle<P, T, F>(
     map_particle_groups_ahead(pool, parallel, particles, log_weights, 1, |_, _| {}, each);
 }
 
-/// `f(i, particle)` for every particle, which it may change, results in particle order; on
-/// the pool when `parallel`.
-pub(crate) fn map_particles_mut<P, T, F>(
-    pool: Option<&rayon::ThreadPool>,
-    parallel: bool,
-    particles: &mut [P],
-    f: F,
-) -> Vec<T>
-where
-    P: Send,
-    T: Send,
-    F: Fn(usize, &mut P) -> T + Send + Sync,
-{
-    if !parallel {
-        return particles
-            .iter_mut()
-            .enumerate()
-            .map(|(i, p)| f(i, p))
-            .collect();
-    }
-    in_pool(pool, || map_task_chunks(particles.chunks_mut(MIN_TASK), &f))
-}
-
 /// `f(index of the group's first particle, the group, its entries of `log_weights`, out)` over
 /// consecutive groups of at most `group` particles inside each task chunk of [`MIN_TASK`], for
 /// kernels that work across particles; `f` pushes one result per particle, and the results
