@@ -157,10 +157,8 @@ impl MaximumLikelihood {
             let mut best: Option<(f64, usize)> = None;
             let mut nearest = f64::INFINITY;
             let (q, _) = sensor.inverse(pose, &z);
-            if particle.index.cell() > 0.0 {
-                particle
-                    .index
-                    .near(&particle.map, &q, self.search_radius, &mut candidates);
+            if let Some(index) = particle.index.as_deref() {
+                index.near(&particle.map, &q, self.search_radius, &mut candidates);
             } else {
                 candidates.clear();
                 candidates.extend(0..particle.map.len());
@@ -233,18 +231,18 @@ impl FeatureManagement {
     /// slots) at `pose`, and deletes those below the threshold. New landmarks appended
     /// after `first_new` start at `initial`.
     /// Only landmarks within `max_range` of the pose can be predicted visible; with an
-    /// index (`index.cell() > 0`) only those are visited. Returns true when it deleted any.
+    /// index only those are visited. Returns true when it deleted any.
     pub(crate) fn apply<O: ObservationModel>(
         &self,
         sensor: &O,
         map: &mut LandmarkMap,
-        index: &GridIndex,
+        index: Option<&GridIndex>,
         pose: &Pose,
         seen: &[usize],
         first_new: usize,
     ) -> bool {
         let mut nearby = Vec::new();
-        if index.cell() > 0.0 {
+        if let Some(index) = index {
             index.near(map, &pose.xy(), self.max_range, &mut nearby);
         } else {
             nearby.extend(0..first_new);

@@ -130,8 +130,8 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
                 .feature_management()
                 .map_or(0.0, |fm| fm.initial);
             first.map = given.landmarks(evidence).collect();
-            if cell > 0.0 {
-                let index = Arc::make_mut(&mut first.index);
+            if let Some(index) = first.index.as_mut() {
+                let index = Arc::make_mut(index);
                 for (slot, lm) in first.map.iter().enumerate() {
                     index.insert(slot, &lm.mean);
                 }

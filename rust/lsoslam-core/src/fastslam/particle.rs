@@ -23,9 +23,11 @@ pub struct Particle {
     pub pose_cov: Matrix3<f64>,
     /// Landmark EKFs, indexed by the filter's landmark slot.
     pub map: LandmarkMap,
-    /// Spatial index of `map` (maximum-likelihood association only; empty, with cell size
-    /// 0, otherwise). Shared copy-on-write like the map.
-    pub index: Arc<GridIndex>,
+    /// Spatial index of `map` under maximum-likelihood association with a search radius;
+    /// `None` otherwise. Shared copy-on-write like the map. An absent index is not an `Arc`
+    /// at all: the particles would all share one, and every copy and drop of a particle
+    /// (each resampling, on every thread) would count references on that one cache line.
+    pub index: Option<Arc<GridIndex>>,
 }
 
 impl Particle {
@@ -33,7 +35,7 @@ impl Particle {
     /// (0: no index).
     pub fn with_index(pose: Pose, cell: f64) -> Self {
         Self {
-            index: Arc::new(GridIndex::new(cell)),
+            index: (cell > 0.0).then(|| Arc::new(GridIndex::new(cell))),
             ..Self::new(pose)
         }
     }
@@ -44,7 +46,7 @@ impl Particle {
             pose,
             pose_cov: Matrix3::zeros(),
             map: LandmarkMap::new(),
-            index: Arc::new(GridIndex::default()),
+            index: None,
         }
     }
 }

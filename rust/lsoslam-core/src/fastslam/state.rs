@@ -278,11 +278,11 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         };
         self.particles = state.particles;
         for p in &mut self.particles {
-            let mut index = grid::GridIndex::new(cell);
-            if cell > 0.0 {
+            p.index = (cell > 0.0).then(|| {
+                let mut index = grid::GridIndex::new(cell);
                 index.rebuild(p.map.iter());
-            }
-            p.index = Arc::new(index);
+                Arc::new(index)
+            });
         }
         self.log_weights = state.log_weights;
         self.association = association;

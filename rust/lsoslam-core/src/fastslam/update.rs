@@ -276,8 +276,8 @@ impl ParticleUpdate<'_> {
         let innovation =
             landmark_ekf::update_landmark(self.sensor, landmark, &p.pose, z, self.observation_cov);
         let after = landmark.mean;
-        if p.index.cell() > 0.0 {
-            Arc::make_mut(&mut p.index).moved(slot, &before, &after);
+        if let Some(index) = p.index.as_mut() {
+            Arc::make_mut(index).moved(slot, &before, &after);
         }
         innovation
     }
@@ -291,8 +291,8 @@ impl ParticleUpdate<'_> {
             map.extend(assoc.new.iter().map(|z| {
                 landmark_ekf::init_landmark(self.sensor, &p.pose, z, self.observation_cov)
             }));
-            if p.index.cell() > 0.0 {
-                let index = Arc::make_mut(&mut p.index);
+            if let Some(index) = p.index.as_mut() {
+                let index = Arc::make_mut(index);
                 for (slot, lm) in map.iter().enumerate().skip(first_new) {
                     index.insert(slot, &lm.mean);
                 }
@@ -304,9 +304,16 @@ impl ParticleUpdate<'_> {
         if let Some(fm) = &self.feature_management {
             let seen: Vec<usize> = assoc.known.iter().map(|(_, slot)| *slot).collect();
             let pose = p.pose;
-            let deleted = fm.apply(self.sensor, &mut p.map, &p.index, &pose, &seen, first_new);
-            if deleted && p.index.cell() > 0.0 {
-                Arc::make_mut(&mut p.index).rebuild(p.map.iter());
+            let deleted = fm.apply(
+                self.sensor,
+                &mut p.map,
+                p.index.as_deref(),
+                &pose,
+                &seen,
+                first_new,
+            );
+            if let (true, Some(index)) = (deleted, p.index.as_mut()) {
+                Arc::make_mut(index).rebuild(p.map.iter());
             }
         }
     }

@@ -248,8 +248,8 @@ impl ParticleUpdate<'_> {
             }
         }
         for (l, p) in ps.iter_mut().enumerate() {
-            if out.ok[l] && p.index.cell() > 0.0 {
-                Arc::make_mut(&mut p.index).moved(slot, &prior.mean(l), &out.landmark.mean(l));
+            if let (true, Some(index)) = (out.ok[l], p.index.as_mut()) {
+                Arc::make_mut(index).moved(slot, &prior.mean(l), &out.landmark.mean(l));
             }
         }
         out
