@@ -173,6 +173,15 @@ where
     in_pool(pool, || map_task_chunks(particles.chunks(MIN_TASK), &f))
 }
 
+/// Drops `items` on the pool, in halves split down to [`MIN_TASK`] items: the calling
+/// thread drops the first half, so on two threads each core frees what it last wrote.
+pub(crate) fn drop_on_pool<T: Send>(pool: Option<&rayon::ThreadPool>, items: Vec<T>) {
+    use rayon::prelude::*;
+    in_pool(pool, || {
+        items.into_par_iter().with_min_len(MIN_TASK).for_each(drop)
+    });
+}
+
 /// `f(i, item i)` over items given as consecutive chunks of `MIN_TASK`, results in order; on
 /// the current pool.
 pub(crate) fn map_task_chunks<C, T, F>(chunks: C, f: F) -> Vec<T>
