@@ -221,6 +221,18 @@ struct Batch {
     values: Vec<f64>,
 }
 
+/// Appends `row` to `out`. A pose's three coordinates (the filter's swarm step) are copied as
+/// a fixed-size array: a copy of unknown length is a call to `memcpy`, which for three
+/// numbers costs more than the copy, and every candidate is one (the king's line search makes
+/// 3N of them per iteration).
+#[inline(always)]
+fn extend_row(out: &mut Vec<f64>, row: &[f64]) {
+    match *row {
+        [x, y, heading] => out.extend_from_slice(&[x, y, heading]),
+        _ => out.extend_from_slice(row),
+    }
+}
+
 impl Batch {
     fn new(dims: usize) -> Self {
         Self {
@@ -232,14 +244,14 @@ impl Batch {
     }
 
     fn push(&mut self, owner: usize, position: &[f64]) {
-        self.positions.extend_from_slice(position);
+        extend_row(&mut self.positions, position);
         self.owners.push(owner);
     }
 
     /// `position` with coordinate `d` replaced by `value`, written in place.
     fn push_moved(&mut self, owner: usize, position: &[f64], d: usize, value: f64) {
         let start = self.positions.len();
-        self.positions.extend_from_slice(position);
+        extend_row(&mut self.positions, position);
         self.positions[start + d] = value;
         self.owners.push(owner);
     }
