@@ -260,7 +260,10 @@ pub(crate) fn update_landmark_group(
 ) -> UpdatedLanes<GROUP> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
-        return avx2::update(x, y, heading, landmarks, z, observation_cov);
+        // SAFETY: the CPU has AVX2 (checked just above), all the kernel's target feature needs.
+        #[allow(unsafe_code)]
+        let out = unsafe { avx2::update(x, y, heading, landmarks, z, observation_cov) };
+        return out;
     }
     update_landmark_lanes(x, y, heading, landmarks, z, observation_cov)
 }
@@ -273,21 +276,8 @@ mod avx2 {
     use nalgebra::Matrix2;
 
     /// The kernel compiled with AVX2. Callers check that the CPU has it.
-    pub(super) fn update(
-        x: &[f64; GROUP],
-        y: &[f64; GROUP],
-        heading: &[f64; GROUP],
-        landmarks: &LandmarkLanes<GROUP>,
-        z: &Measurement,
-        observation_cov: &Matrix2<f64>,
-    ) -> UpdatedLanes<GROUP> {
-        // SAFETY: `update_landmark_group` calls this only after
-        // `is_x86_feature_detected!("avx2")`.
-        unsafe { with_avx2(x, y, heading, landmarks, z, observation_cov) }
-    }
-
     #[target_feature(enable = "avx2")]
-    unsafe fn with_avx2(
+    pub(super) unsafe fn update(
         x: &[f64; GROUP],
         y: &[f64; GROUP],
         heading: &[f64; GROUP],

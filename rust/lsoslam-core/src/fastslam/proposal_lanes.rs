@@ -210,7 +210,10 @@ pub(crate) fn pose_proposal_group(
 ) -> Vec<StepLanes<GROUP>> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
-        return avx2::proposal(poses, landmarks, measurements, observation_cov);
+        // SAFETY: the CPU has AVX2 (checked just above), all the kernel's target feature needs.
+        #[allow(unsafe_code)]
+        let out = unsafe { avx2::proposal(poses, landmarks, measurements, observation_cov) };
+        return out;
     }
     proposal_steps(poses, landmarks, measurements, observation_cov)
 }
@@ -240,19 +243,8 @@ mod avx2 {
     use nalgebra::Matrix2;
 
     /// The steps compiled with AVX2. Callers check that the CPU has it.
-    pub(super) fn proposal(
-        poses: &mut PoseLanes<GROUP>,
-        landmarks: &[LandmarkLanes<GROUP>],
-        measurements: &[Measurement],
-        observation_cov: &Matrix2<f64>,
-    ) -> Vec<StepLanes<GROUP>> {
-        // SAFETY: `pose_proposal_group` calls this only after
-        // `is_x86_feature_detected!("avx2")`.
-        unsafe { with_avx2(poses, landmarks, measurements, observation_cov) }
-    }
-
     #[target_feature(enable = "avx2")]
-    unsafe fn with_avx2(
+    pub(super) unsafe fn proposal(
         poses: &mut PoseLanes<GROUP>,
         landmarks: &[LandmarkLanes<GROUP>],
         measurements: &[Measurement],

@@ -156,6 +156,8 @@ where
     concat_parts(in_pool(pool, work), n)
 }
 
+/// `f(i, particle)` for every particle, results in particle order; on the pool when
+/// `parallel`.
 pub(crate) fn map_particles<P, T, F>(
     pool: Option<&rayon::ThreadPool>,
     parallel: bool,

@@ -189,7 +189,10 @@ pub(super) fn advance_chunk<M: MotionModel>(
 ) -> Vec<PoseMoments> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
-        return avx2::chunk(motion, steps, references, chunk);
+        // SAFETY: the CPU has AVX2 (checked just above), all the kernel's target feature needs.
+        #[allow(unsafe_code)]
+        let out = unsafe { avx2::chunk(motion, steps, references, chunk) };
+        return out;
     }
     chunk_in_lanes::<M, LANES>(motion, steps, references, chunk)
 }
@@ -214,18 +217,8 @@ mod avx2 {
     use crate::Pose;
 
     /// The kernel compiled with AVX2. Callers check that the CPU has it.
-    pub(super) fn chunk<M: MotionModel>(
-        motion: &M,
-        steps: &[Step],
-        references: Option<&[Pose]>,
-        chunk: Chunk<'_>,
-    ) -> Vec<PoseMoments> {
-        // SAFETY: `advance_chunk` calls this only after `is_x86_feature_detected!("avx2")`.
-        unsafe { with_avx2(motion, steps, references, chunk) }
-    }
-
     #[target_feature(enable = "avx2")]
-    unsafe fn with_avx2<M: MotionModel>(
+    pub(super) unsafe fn chunk<M: MotionModel>(
         motion: &M,
         steps: &[Step],
         references: Option<&[Pose]>,

@@ -124,7 +124,11 @@ impl SharedPrediction {
     ) -> [Option<(f64, f64)>; L] {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
-            return avx2::apply_to_group(self, ps, trigs);
+            // SAFETY: the CPU has AVX2 (checked just above), all the kernel's target feature
+            // needs.
+            #[allow(unsafe_code)]
+            let out = unsafe { avx2::apply_to_group(self, ps, trigs) };
+            return out;
         }
         self.apply_to_group_lanes(ps, trigs)
     }
@@ -193,17 +197,8 @@ mod avx2 {
 
     /// [`SharedPrediction::apply_to_group`] compiled with AVX2 (the same bits: IEEE
     /// operations, none fused). Callers check that the CPU has it.
-    pub(super) fn apply_to_group<const L: usize>(
-        prediction: &SharedPrediction,
-        ps: &mut [Particle],
-        trigs: &[(f64, f64)],
-    ) -> [Option<(f64, f64)>; L] {
-        // SAFETY: `apply_to_group` calls this only after `is_x86_feature_detected!("avx2")`.
-        unsafe { with_avx2(prediction, ps, trigs) }
-    }
-
     #[target_feature(enable = "avx2")]
-    unsafe fn with_avx2<const L: usize>(
+    pub(super) unsafe fn apply_to_group<const L: usize>(
         prediction: &SharedPrediction,
         ps: &mut [Particle],
         trigs: &[(f64, f64)],
