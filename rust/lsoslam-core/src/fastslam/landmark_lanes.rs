@@ -290,17 +290,26 @@ mod avx2 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::fastslam::landmark_ekf::update_landmark;
     use crate::models::RangeBearing;
     use crate::rng::mix64;
     use crate::Pose;
 
-    /// Uniform on `[lo, hi)` from a counter.
-    fn uniform(state: &mut u64, lo: f64, hi: f64) -> f64 {
+    /// Uniform on `[lo, hi)` from a counter (also the proposal kernel's tests' generator).
+    pub(in crate::fastslam) fn uniform(state: &mut u64, lo: f64, hi: f64) -> f64 {
         *state = mix64(*state);
         lo + (hi - lo) * ((*state >> 11) as f64 / (1u64 << 53) as f64)
+    }
+
+    /// A pose within 50 m of the origin, its heading on both sides of the branch cut.
+    pub(in crate::fastslam) fn random_pose(state: &mut u64) -> Pose {
+        Pose::new(
+            uniform(state, -50.0, 50.0),
+            uniform(state, -50.0, 50.0),
+            uniform(state, -3.2, 3.2),
+        )
     }
 
     fn bits(m: &Matrix2<f64>) -> [u64; 4] {
@@ -319,11 +328,7 @@ mod tests {
             let mut poses = Vec::new();
             let mut lms = Vec::new();
             for _ in 0..GROUP {
-                let pose = Pose::new(
-                    uniform(&mut state, -50.0, 50.0),
-                    uniform(&mut state, -50.0, 50.0),
-                    uniform(&mut state, -3.2, 3.2),
-                );
+                let pose = random_pose(&mut state);
                 let scale = 10f64.powf(uniform(&mut state, -8.0, 1.0));
                 let (a, e) = (uniform(&mut state, 0.1, 2.0), uniform(&mut state, 0.1, 2.0));
                 let b = uniform(&mut state, -0.09, 0.09);

@@ -258,14 +258,9 @@ mod avx2 {
 mod tests {
     use super::*;
     use crate::fastslam::landmark_ekf::{update_pose_proposal, Landmark};
+    use crate::fastslam::landmark_lanes::tests::{random_pose, uniform};
     use crate::models::RangeBearing;
-    use crate::rng::mix64;
     use crate::Point;
-
-    fn uniform(state: &mut u64, lo: f64, hi: f64) -> f64 {
-        *state = mix64(*state);
-        lo + (hi - lo) * ((*state >> 11) as f64 / (1u64 << 53) as f64)
-    }
 
     /// Every lane has the bits of `update_pose_proposal` on its particle through a sequence
     /// of steps: random poses across the branch cut, covariances of rank 2 (one prediction),
@@ -283,11 +278,7 @@ mod tests {
             };
             let mut poses = Vec::new();
             for _ in 0..GROUP {
-                let pose = Pose::new(
-                    uniform(&mut state, -50.0, 50.0),
-                    uniform(&mut state, -50.0, 50.0),
-                    uniform(&mut state, -3.2, 3.2),
-                );
+                let pose = random_pose(&mut state);
                 let g = Vector2::new(
                     uniform(&mut state, -1.0, 1.0),
                     uniform(&mut state, -1.0, 1.0),
