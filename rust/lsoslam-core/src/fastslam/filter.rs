@@ -17,7 +17,7 @@ use crate::error::{Error, Result};
 use crate::math::angle::wrap_angle;
 use crate::models::{Bicycle, MotionModel, RangeBearing};
 use crate::parallel::{
-    chunk_results, drop_on_pool, for_each_particle, in_pool, map_chunk_pairs, map_task_chunks,
+    chunk_results, consume_on_pool, for_each_particle, in_pool, map_chunk_pairs, map_task_chunks,
     LANES, MIN_TASK, PARALLEL_MIN_PREDICT, PARALLEL_MIN_UPDATE,
 };
 use crate::rng::{stream, Domain};
@@ -484,19 +484,18 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             rng.random::<f64>()
         });
         if self.parallel(PARALLEL_MIN_UPDATE) {
-            // The copies, then the old set's drop (a reference count per particle, a free
-            // per map node that only the particles not drawn held), both in parallel. Dropped
-            // on this thread alone, the drop was the largest serial part of an update on two
-            // threads (at 1,000 particles, two loops: 20 ms of a 0.35 s run). In parallel the
-            // two threads sometimes wait on the allocator's locks (FastSLAM 2.0 at 1,000
-            // particles, five runs: 1,400 context switches against 180), and still gain.
+            // The copies, then the old set's drop (a reference count per particle, and the
+            // map nodes that only the particles not drawn held, kept as spares for the next
+            // update's copies), both in parallel.
             let old = std::mem::take(&mut self.particles);
             let pool = self.pool.as_deref();
             let work = || map_task_chunks(indices.chunks(MIN_TASK), |_, &i| old[i].clone());
             self.particles = in_pool(pool, work);
-            drop_on_pool(pool, old);
+            consume_on_pool(pool, old, Particle::recycle);
         } else {
-            self.particles = indices.iter().map(|&i| self.particles[i].clone()).collect();
+            let drawn = indices.iter().map(|&i| self.particles[i].clone()).collect();
+            let old = std::mem::replace(&mut self.particles, drawn);
+            old.into_iter().for_each(Particle::recycle);
         }
         self.headings.reorder(&indices);
         let n = self.particles.len() as f64;

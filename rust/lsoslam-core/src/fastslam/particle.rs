@@ -40,6 +40,12 @@ impl Particle {
         }
     }
 
+    /// Drops the particle, its map's nodes that no other particle holds kept for reuse
+    /// ([`LandmarkMap::recycle`]).
+    pub fn recycle(self) {
+        self.map.recycle();
+    }
+
     /// A particle at `pose` with an empty map.
     pub fn new(pose: Pose) -> Self {
         Self {

@@ -175,12 +175,20 @@ where
     in_pool(pool, || map_task_chunks(particles.chunks(MIN_TASK), &f))
 }
 
-/// Drops `items` on the pool, in halves split down to [`MIN_TASK`] items: the calling
-/// thread drops the first half, so on two threads each core frees what it last wrote.
-pub(crate) fn drop_on_pool<T: Send>(pool: Option<&rayon::ThreadPool>, items: Vec<T>) {
+/// `consume` of each of `items` on the pool, in halves split down to [`MIN_TASK`] items:
+/// the calling thread takes the first half, so on two threads each core frees what it last
+/// wrote.
+pub(crate) fn consume_on_pool<T: Send>(
+    pool: Option<&rayon::ThreadPool>,
+    items: Vec<T>,
+    consume: impl Fn(T) + Send + Sync,
+) {
     use rayon::prelude::*;
     in_pool(pool, || {
-        items.into_par_iter().with_min_len(MIN_TASK).for_each(drop)
+        items
+            .into_par_iter()
+            .with_min_len(MIN_TASK)
+            .for_each(consume)
     });
 }
 

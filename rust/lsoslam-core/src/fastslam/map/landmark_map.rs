@@ -11,7 +11,15 @@
 //! `i / 16`, entry `i % 16`; cloning a map clones one `Arc`. A write through
 //! [`LandmarkMap::get_mut`] copies each node on its path that another map still shares, and
 //! nothing else.
+//!
+//! Spare nodes: resampling drops the maps of the particles not drawn, and the updates after
+//! it copy shared nodes; most of the nodes the first frees, the second allocates again, of
+//! the same two sizes. [`LandmarkMap::recycle`] keeps the nodes that only the dropped map
+//! held (emptied of their children) on a bounded stack of the calling thread, and a copy on
+//! write takes its node from there before asking the allocator. A spare is only ever
+//! written over whole before it is read, so which allocation a node gets changes no result.
 
+use std::cell::RefCell;
 use std::mem::{offset_of, size_of};
 use std::sync::Arc;
 
@@ -25,11 +33,27 @@ const MASK: usize = WIDTH - 1;
 /// pointer on the way to a landmark is a likely miss. `len` comes first (`repr(C)`) so that
 /// it shares a cache line with the `Arc`'s reference counts just before it, which a write
 /// checks: one prefetch covers both.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 #[repr(C)]
 struct Leaf {
     len: usize,
     items: [Landmark; WIDTH],
+}
+
+impl Clone for Leaf {
+    fn clone(&self) -> Self {
+        Self {
+            len: self.len,
+            items: self.items,
+        }
+    }
+
+    /// Copies the entries in use only: the others are never read.
+    fn clone_from(&mut self, source: &Self) {
+        let n = source.len;
+        self.len = n;
+        self.items[..n].copy_from_slice(&source.items[..n]);
+    }
 }
 
 /// Up to 16 subtrees. A branch is its own type, not a leaf-sized enum, so the copy of a
@@ -139,13 +163,13 @@ impl LandmarkMap {
         loop {
             match node {
                 Node::Branch(branch) => {
-                    match &mut Arc::make_mut(branch).children[digit(slot, shift)] {
+                    match &mut make_mut(branch, &SPARE_BRANCHES).children[digit(slot, shift)] {
                         Some(child) => node = child,
                         None => panic!("slot {slot}: missing node (map invariant broken)"),
                     }
                     shift -= BITS;
                 }
-                Node::Leaf(leaf) => return &mut Arc::make_mut(leaf).items[slot & MASK],
+                Node::Leaf(leaf) => return &mut make_mut(leaf, &SPARE_LEAVES).items[slot & MASK],
             }
         }
     }
@@ -257,6 +281,13 @@ impl LandmarkMap {
         })
     }
 
+    /// Drops the map, keeping the nodes that no other map holds as this thread's spares
+    /// (up to [`SPARES`] of each kind; the others are freed). Resampling drops the maps of
+    /// the particles not drawn this way.
+    pub fn recycle(self) {
+        recycle_node(self.root);
+    }
+
     /// Whether two maps share their whole storage (a clone that neither has written to).
     pub fn shares_storage_with(&self, other: &Self) -> bool {
         match (&self.root, &other.root) {
@@ -288,6 +319,65 @@ fn prefetch_line(p: *const u8) {
     };
     #[cfg(not(all(target_arch = "x86_64", target_feature = "sse")))]
     let _ = p;
+}
+
+/// The most spare nodes of each kind a thread keeps: 3.6 MB of leaves and 1.1 MB of
+/// branches, about what one resampling of 10,000 particles on the webmap frees.
+const SPARES: usize = 4096;
+
+thread_local! {
+    static SPARE_LEAVES: RefCell<Vec<Arc<Leaf>>> = const { RefCell::new(Vec::new()) };
+    static SPARE_BRANCHES: RefCell<Vec<Arc<Branch>>> = const { RefCell::new(Vec::new()) };
+}
+
+type Spares<T> = std::thread::LocalKey<RefCell<Vec<Arc<T>>>>;
+
+/// [`Arc::make_mut`], with the copy of a shared node written into one of this thread's
+/// spares when it has one.
+#[inline]
+fn make_mut<'a, T: Clone>(node: &'a mut Arc<T>, spares: &'static Spares<T>) -> &'a mut T {
+    if Arc::get_mut(node).is_none() {
+        if let Some(mut spare) = spares.with_borrow_mut(Vec::pop) {
+            // A spare is unique: it was kept only after `Arc::get_mut` succeeded on it.
+            if let Some(copy) = Arc::get_mut(&mut spare) {
+                copy.clone_from(&**node);
+                *node = spare;
+            }
+        }
+    }
+    Arc::make_mut(node)
+}
+
+/// Drops `node`, keeping it (and, for a branch, the children it alone held) as a spare when
+/// no other map holds it.
+fn recycle_node(node: Node) {
+    match node {
+        Node::Leaf(mut leaf) => {
+            if Arc::get_mut(&mut leaf).is_some() {
+                keep_spare(leaf, &SPARE_LEAVES);
+            }
+        }
+        Node::Branch(mut branch) => {
+            if let Some(b) = Arc::get_mut(&mut branch) {
+                // Emptied, so that a spare holds no other node alive.
+                for child in b.children.iter_mut() {
+                    if let Some(c) = child.take() {
+                        recycle_node(c);
+                    }
+                }
+                keep_spare(branch, &SPARE_BRANCHES);
+            }
+        }
+    }
+}
+
+/// Puts a unique node on this thread's spares, or frees it when they are full.
+fn keep_spare<T>(node: Arc<T>, spares: &'static Spares<T>) {
+    spares.with_borrow_mut(|s| {
+        if s.len() < SPARES {
+            s.push(node);
+        }
+    });
 }
 
 /// The entry for `slot` in a node at `shift`: its base-16 digit there.
@@ -435,6 +525,50 @@ mod tests {
         assert_eq!(original.to_vec(), (0..10_000).map(lm).collect::<Vec<_>>());
         assert_eq!(grown[10_000], lm(10_000));
         assert_eq!(grown.iter().count(), 10_001);
+    }
+
+    /// The nodes a dropped map alone held become this thread's spares, emptied, and the next
+    /// copies on write take them: the same addresses, written over whole (no entry or child
+    /// of the recycled map shows through), and the maps that shared the rest intact.
+    #[test]
+    fn a_recycled_map_lends_its_own_nodes_to_the_next_copies() {
+        let base: LandmarkMap = (0..300).map(lm).collect();
+        let mut dropped = base.clone();
+        dropped.get_mut(5).mean = Point::new(99.0, 99.0);
+        let own: Vec<*const u8> = path(&dropped, 5).iter().map(|n| address(n)).collect();
+        assert_eq!(own.len(), 3);
+        let shared = base.clone();
+        dropped.recycle();
+        assert_eq!(base.to_vec(), (0..300).map(lm).collect::<Vec<_>>());
+        assert!(shared.shares_storage_with(&base));
+        let mut next = base.clone();
+        next.get_mut(290).evidence = 2.0;
+        let mut reused: Vec<*const u8> = path(&next, 290).iter().map(|n| address(n)).collect();
+        let mut expected = own.clone();
+        reused.sort();
+        expected.sort();
+        assert_eq!(reused, expected);
+        // Entry 5 of the reused leaf and the reused branches' children are base's again.
+        let mut want: Vec<Landmark> = (0..300).map(lm).collect();
+        want[290].evidence = 2.0;
+        assert_eq!(next.to_vec(), want);
+        assert_eq!(next[5], lm(5));
+        // Spares spent: the next copy is a new allocation.
+        let mut third = base.clone();
+        third.get_mut(100).evidence = 1.0;
+        assert!(path(&third, 100).iter().all(|n| !own.contains(&address(n))));
+        // A map that shares its root recycles nothing.
+        let before = SPARE_BRANCHES.with_borrow(Vec::len) + SPARE_LEAVES.with_borrow(Vec::len);
+        base.clone().recycle();
+        let after = SPARE_BRANCHES.with_borrow(Vec::len) + SPARE_LEAVES.with_borrow(Vec::len);
+        assert_eq!(before, after);
+    }
+
+    fn address(node: &Node) -> *const u8 {
+        match node {
+            Node::Leaf(leaf) => Arc::as_ptr(leaf).cast(),
+            Node::Branch(branch) => Arc::as_ptr(branch).cast(),
+        }
     }
 
     /// The addresses a prefetch computes from a node's address and type are those a read or
