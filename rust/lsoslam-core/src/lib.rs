@@ -27,11 +27,12 @@
 //! - an observation is `[range, bearing]` in metres and radians;
 //! - noise is given as standard deviations of independent components ([`Noise2`]).
 //!
-//! The crate's `unsafe` blocks are the cache prefetch hint of the landmark maps and the calls
-//! of the AVX2 builds of its lane kernels (FastSLAM 1.0's prediction, the shared prediction's
-//! rotation into each particle's frame, the proposal steps, the landmark updates, the swarm
-//! fitness), each right after the CPU was found to have AVX2; under the lint below any other
-//! would need an explicit allow.
+//! The crate's `unsafe` blocks are the cache prefetch hint of the landmark maps, the length
+//! set on the resampled particle set once every thread has written its copies into place
+//! (`parallel::clone_drawn`), and the calls of the AVX2 builds of its lane kernels (FastSLAM
+//! 1.0's prediction, the shared prediction's rotation into each particle's frame, the
+//! proposal steps, the landmark updates, the swarm fitness), each right after the CPU was
+//! found to have AVX2; under the lint below any other would need an explicit allow.
 
 #![deny(unsafe_code)]
 

@@ -17,8 +17,8 @@ use crate::error::{Error, Result};
 use crate::math::angle::wrap_angle;
 use crate::models::{Bicycle, MotionModel, RangeBearing};
 use crate::parallel::{
-    chunk_results, consume_on_pool, for_each_particle, in_pool, map_chunk_pairs, map_task_chunks,
-    LANES, MIN_TASK, PARALLEL_MIN_PREDICT, PARALLEL_MIN_UPDATE,
+    chunk_results, clone_drawn, consume_on_pool, for_each_particle, map_chunk_pairs, LANES,
+    PARALLEL_MIN_PREDICT, PARALLEL_MIN_UPDATE,
 };
 use crate::rng::{stream, Domain};
 use crate::swarm::IterationState;
@@ -486,11 +486,10 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         if self.parallel(PARALLEL_MIN_UPDATE) {
             // The copies, then the old set's drop (a reference count per particle, and the
             // map nodes that only the particles not drawn held, kept as spares for the next
-            // update's copies), both in parallel.
-            let old = std::mem::take(&mut self.particles);
+            // update's copies), both in parallel, each core on the half it wrote last.
             let pool = self.pool.as_deref();
-            let work = || map_task_chunks(indices.chunks(MIN_TASK), |_, &i| old[i].clone());
-            self.particles = in_pool(pool, work);
+            let drawn = clone_drawn(pool, &self.particles, &indices);
+            let old = std::mem::replace(&mut self.particles, drawn);
             consume_on_pool(pool, old, Particle::recycle);
         } else {
             let drawn = indices.iter().map(|&i| self.particles[i].clone()).collect();

@@ -175,6 +175,39 @@ where
     in_pool(pool, || map_task_chunks(particles.chunks(MIN_TASK), &f))
 }
 
+/// `items[i].clone()` for each `i` of `indices`, in order, on the pool: each claimer of a
+/// chunk writes its copies straight into their places in the result. Collected chunk by
+/// chunk and then concatenated, the copies were moved once more, by the calling thread, and
+/// the next pass's other core read its half back from this core's cache.
+pub(crate) fn clone_drawn<T: Clone + Send + Sync>(
+    pool: Option<&rayon::ThreadPool>,
+    items: &[T],
+    indices: &[usize],
+) -> Vec<T> {
+    let n = indices.len();
+    let mut out: Vec<T> = Vec::with_capacity(n);
+    let slots = &mut out.spare_capacity_mut()[..n];
+    let chunks = slots.chunks_mut(MIN_TASK).zip(indices.chunks(MIN_TASK));
+    let work = || {
+        fork::map_chunks(chunks, |_, (slots, drawn)| {
+            for (slot, &i) in slots.iter_mut().zip(drawn) {
+                slot.write(items[i].clone());
+            }
+        })
+    };
+    let chunks_done = in_pool(pool, work).len();
+    debug_assert_eq!(chunks_done, n.div_ceil(MIN_TASK));
+    // SAFETY: the first `n` slots are initialised. `map_chunks` returns only after every
+    // chunk's closure has run to its end (a panic in one is re-raised, and then this line is
+    // not reached: the copies made leak, nothing is read uninitialised), and the chunks of
+    // `slots` and `indices` have equal lengths, so each slot got one `write`.
+    #[allow(unsafe_code)]
+    unsafe {
+        out.set_len(n);
+    }
+    out
+}
+
 /// `consume` of each of `items` on the pool, in halves split down to [`MIN_TASK`] items:
 /// the calling thread takes the first half, so on two threads each core frees what it last
 /// wrote.
@@ -221,4 +254,30 @@ fn concat_parts<T>(parts: Vec<Vec<T>>, n: usize) -> Vec<T> {
         out.append(&mut part);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The copies of the drawn items, in the order drawn, for draws that repeat, skip and
+    /// run past a task's boundary, on one and on two threads; each copy is its own value
+    /// (a `String` that owns its bytes: a slot left unwritten would show as a wrong string
+    /// or a crash).
+    #[test]
+    fn clone_drawn_gives_the_drawn_items_in_order() -> Result<(), rayon::ThreadPoolBuildError> {
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()?;
+            for n in [0, 1, MIN_TASK - 1, MIN_TASK, MIN_TASK + 1, 1000] {
+                let items: Vec<String> = (0..n).map(|i| format!("item {i}")).collect();
+                let indices: Vec<usize> = (0..n).map(|j| (j * 7 / 5) % n.max(1)).collect();
+                let drawn = clone_drawn(Some(&pool), &items, &indices);
+                let expected: Vec<String> = indices.iter().map(|&i| items[i].clone()).collect();
+                assert_eq!(drawn, expected, "{threads} threads, {n} items");
+            }
+        }
+        Ok(())
+    }
 }
