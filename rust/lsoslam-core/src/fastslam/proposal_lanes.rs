@@ -207,32 +207,37 @@ pub(crate) fn pose_proposal_group(
     landmarks: &[LandmarkLanes<GROUP>],
     measurements: &[Measurement],
     observation_cov: &Matrix2<f64>,
-) -> Vec<StepLanes<GROUP>> {
+    steps: &mut Vec<StepLanes<GROUP>>,
+) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2 (checked just above), all the kernel's target feature needs.
         #[allow(unsafe_code)]
-        let out = unsafe { avx2::proposal(poses, landmarks, measurements, observation_cov) };
-        return out;
+        unsafe {
+            avx2::proposal(poses, landmarks, measurements, observation_cov, steps)
+        };
+        return;
     }
-    proposal_steps(poses, landmarks, measurements, observation_cov)
+    proposal_steps(poses, landmarks, measurements, observation_cov, steps)
 }
 
+/// The steps of [`pose_proposal_group`] into `steps` (cleared first: the caller reuses one
+/// vector from group to group rather than allocating one each time).
 #[inline(always)]
 fn proposal_steps(
     poses: &mut PoseLanes<GROUP>,
     landmarks: &[LandmarkLanes<GROUP>],
     measurements: &[Measurement],
     observation_cov: &Matrix2<f64>,
-) -> Vec<StepLanes<GROUP>> {
+    steps: &mut Vec<StepLanes<GROUP>>,
+) {
     // A loop rather than an iterator's `collect`: the kernel is inlined here, so it is
     // compiled with this function's target features (a `collect` would compile it inside the
     // standard library's generic code, on the baseline instruction set).
-    let mut out = Vec::with_capacity(landmarks.len());
+    steps.clear();
     for (lm, z) in landmarks.iter().zip(measurements) {
-        out.push(pose_proposal_lanes(poses, lm, z, observation_cov));
+        steps.push(pose_proposal_lanes(poses, lm, z, observation_cov));
     }
-    out
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -249,8 +254,9 @@ mod avx2 {
         landmarks: &[LandmarkLanes<GROUP>],
         measurements: &[Measurement],
         observation_cov: &Matrix2<f64>,
-    ) -> Vec<StepLanes<GROUP>> {
-        proposal_steps(poses, landmarks, measurements, observation_cov)
+        steps: &mut Vec<StepLanes<GROUP>>,
+    ) {
+        proposal_steps(poses, landmarks, measurements, observation_cov, steps)
     }
 }
 
@@ -331,8 +337,16 @@ mod tests {
                 .collect();
             let mut group = PoseLanes::<GROUP>::gather(count, |l| poses[l]);
             let mut baseline = group;
-            let outcomes = pose_proposal_group(&mut group, &lanes, &zs, &noise);
-            let expected = proposal_steps(&mut baseline, &lanes, &zs, &noise);
+            // Both vectors start with stale steps: each call clears what it is given.
+            let stale = StepLanes {
+                ok: [true; GROUP],
+                residual: [[9.0; GROUP]; 2],
+                cov: [[9.0; GROUP]; 4],
+            };
+            let (mut outcomes, mut expected) = (vec![stale; 3], vec![stale; 2]);
+            pose_proposal_group(&mut group, &lanes, &zs, &noise, &mut outcomes);
+            proposal_steps(&mut baseline, &lanes, &zs, &noise, &mut expected);
+            assert_eq!(outcomes.len(), steps);
             assert_eq!(format!("{outcomes:?}"), format!("{expected:?}"));
             assert_eq!(format!("{group:?}"), format!("{baseline:?}"));
             for l in 0..count {

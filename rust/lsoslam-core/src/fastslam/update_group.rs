@@ -8,6 +8,7 @@
 //! observations in the table's order, its weight summed in that order), and the kernels' lanes
 //! have the scalar steps' bits.
 
+use std::cell::RefCell;
 use std::sync::Arc;
 
 use nalgebra::Matrix3;
@@ -17,9 +18,27 @@ use super::config::{Proposal, Weighting};
 use super::landmark_ekf::Landmark;
 use super::landmark_lanes::{update_landmark_group, LandmarkLanes, UpdatedLanes, GROUP};
 use super::particle::Particle;
-use super::proposal_lanes::{pose_proposal_group, PoseLanes};
+use super::proposal_lanes::{pose_proposal_group, PoseLanes, StepLanes};
 use super::update::{ParticleUpdate, Proposed};
 use crate::{Measurement, Pose};
+
+/// The vectors of one thread's group kernels, reused from group to group: allocated and
+/// freed for each group of eight particles, they were four allocations per group (an
+/// allocation and a free per particle and update, on the hot path of every FastSLAM 2.0
+/// update).
+#[derive(Default)]
+struct GroupBuffers {
+    landmarks: Vec<LandmarkLanes<GROUP>>,
+    measurements: Vec<Measurement>,
+    steps: Vec<StepLanes<GROUP>>,
+}
+
+thread_local! {
+    static BUFFERS: RefCell<GroupBuffers> = RefCell::new(GroupBuffers::default());
+    /// [`ParticleUpdate::apply_group`]'s proposals (not in [`GroupBuffers`]: they are filled
+    /// while those are borrowed).
+    static PROPOSALS: RefCell<Vec<Proposed>> = const { RefCell::new(Vec::new()) };
+}
 
 impl ParticleUpdate<'_> {
     /// [`ParticleUpdate::apply`] on each of `ps` (at most [`GROUP`] particles) with its log
@@ -60,38 +79,53 @@ impl ParticleUpdate<'_> {
             Proposal::Optimal => {
                 // As `apply`: the proposal and its draw per particle, then the landmark
                 // updates at the drawn poses, their innovations giving the likelihood.
-                let mut proposals =
-                    self.sample_proposals(&ps[..n], &mut rngs[..n], assoc, &frames[..n]);
-                let mut failures = 0;
-                for (p, proposed) in ps.iter_mut().zip(&proposals) {
-                    failures += proposed.failures;
-                    p.pose = proposed.sample;
-                    p.pose_cov = Matrix3::zeros();
-                }
-                let mut log_likelihood = [0.0; GROUP];
-                for (z, slot) in known {
-                    let out = self.landmark_step(&mut ps[..n], *slot, z);
-                    for l in 0..n {
-                        log_likelihood[l] += if out.ok[l] {
-                            out.innovation(l).log_likelihood()
-                        } else {
-                            failures += 1;
-                            self.unchanged_log_likelihood(&ps[l], *slot, z)
-                        };
-                    }
-                }
-                for (l, proposed) in proposals.iter_mut().enumerate() {
-                    proposed.log_likelihood = log_likelihood[l];
-                    if self.weighting == Weighting::Sample {
-                        proposed.increment =
-                            self.sample_weight(proposed, &proposed.sample, log_likelihood[l]);
-                    }
-                    ws[l] += proposed.increment;
-                    self.add_new_landmarks(&mut ps[l], &mut ws[l], assoc);
-                }
-                failures
+                PROPOSALS.with_borrow_mut(|proposals| {
+                    proposals.clear();
+                    self.sample_proposals(&ps[..n], &mut rngs[..n], assoc, &frames[..n], proposals);
+                    self.finish_proposals(&mut ps[..n], &mut ws[..n], assoc, proposals)
+                })
             }
         }
+    }
+
+    /// The rest of [`ParticleUpdate::apply_group`] after the draws: each particle moves to its
+    /// sample, its landmarks are updated there and its weight takes the increment.
+    fn finish_proposals(
+        &self,
+        ps: &mut [Particle],
+        ws: &mut [f64],
+        assoc: &Associated,
+        proposals: &mut [Proposed],
+    ) -> u64 {
+        let n = ps.len();
+        let mut failures = 0;
+        for (p, proposed) in ps.iter_mut().zip(proposals.iter()) {
+            failures += proposed.failures;
+            p.pose = proposed.sample;
+            p.pose_cov = Matrix3::zeros();
+        }
+        let mut log_likelihood = [0.0; GROUP];
+        for (z, slot) in &assoc.known {
+            let out = self.landmark_step(ps, *slot, z);
+            for l in 0..n {
+                log_likelihood[l] += if out.ok[l] {
+                    out.innovation(l).log_likelihood()
+                } else {
+                    failures += 1;
+                    self.unchanged_log_likelihood(&ps[l], *slot, z)
+                };
+            }
+        }
+        for (l, proposed) in proposals.iter_mut().enumerate() {
+            proposed.log_likelihood = log_likelihood[l];
+            if self.weighting == Weighting::Sample {
+                proposed.increment =
+                    self.sample_weight(proposed, &proposed.sample, log_likelihood[l]);
+            }
+            ws[l] += proposed.increment;
+            self.add_new_landmarks(&mut ps[l], &mut ws[l], assoc);
+        }
+        failures
     }
 
     /// [`ParticleUpdate::propose`] for each particle of `ps` (1 to [`GROUP`]), with its
@@ -111,7 +145,8 @@ impl ParticleUpdate<'_> {
                 .map(|((p, rng), f)| self.propose(p, rng, assoc, *f))
                 .collect();
         }
-        let mut proposals = self.sample_proposals(ps, rngs, assoc, frames);
+        let mut proposals = Vec::with_capacity(ps.len());
+        self.sample_proposals(ps, rngs, assoc, frames, &mut proposals);
         for (p, proposed) in ps.iter().zip(proposals.iter_mut()) {
             let log_likelihood = self.log_likelihood(&p.map, &proposed.sample, assoc);
             proposed.log_likelihood = log_likelihood;
@@ -160,36 +195,40 @@ impl ParticleUpdate<'_> {
         failures
     }
 
-    /// `sample_proposal` for each particle of `ps` (1 to [`GROUP`]): the proposal's EKF steps
-    /// for the whole group through [`pose_proposal_group`], then each particle's draw from its
-    /// own stream.
+    /// `sample_proposal` for each particle of `ps` (1 to [`GROUP`]), appended to `out`: the
+    /// proposal's EKF steps for the whole group through [`pose_proposal_group`], then each
+    /// particle's draw from its own stream.
     fn sample_proposals<R: rand::Rng>(
         &self,
         ps: &[Particle],
         rngs: &mut [R],
         assoc: &Associated,
         frames: &[Option<(f64, f64)>],
-    ) -> Vec<Proposed> {
+        out: &mut Vec<Proposed>,
+    ) {
         let n = ps.len();
         let mut poses = PoseLanes::<GROUP>::gather(n, |l| (ps[l].pose, ps[l].pose_cov));
-        let known = &assoc.known;
-        let mut landmarks = Vec::with_capacity(known.len());
-        let mut measurements = Vec::with_capacity(known.len());
-        for (z, slot) in known {
-            landmarks.push(LandmarkLanes::<GROUP>::gather(
-                ps.iter().map(|p| &p.map[*slot]),
-            ));
-            measurements.push(*z);
-        }
-        let steps =
-            pose_proposal_group(&mut poses, &landmarks, &measurements, self.observation_cov);
-        let marginal_weight = self.weighting == Weighting::Marginal;
-        (0..n)
-            .zip(rngs.iter_mut())
-            .map(|(l, rng)| {
+        BUFFERS.with_borrow_mut(|b| {
+            b.landmarks.clear();
+            b.measurements.clear();
+            for (z, slot) in &assoc.known {
+                b.landmarks.push(LandmarkLanes::<GROUP>::gather(
+                    ps.iter().map(|p| &p.map[*slot]),
+                ));
+                b.measurements.push(*z);
+            }
+            pose_proposal_group(
+                &mut poses,
+                &b.landmarks,
+                &b.measurements,
+                self.observation_cov,
+                &mut b.steps,
+            );
+            let marginal_weight = self.weighting == Weighting::Marginal;
+            for (l, rng) in (0..n).zip(rngs.iter_mut()) {
                 let mut marginal = 0.0;
                 let mut failures = 0;
-                for step in &steps {
+                for step in &b.steps {
                     match step.ok[l] {
                         true if marginal_weight => marginal += step.innovation(l).log_likelihood(),
                         true => {}
@@ -198,9 +237,9 @@ impl ParticleUpdate<'_> {
                 }
                 let (mean, cov) = poses.get(l);
                 let prior = (ps[l].pose, ps[l].pose_cov, frames[l]);
-                Proposed::draw(prior, mean, cov, rng, marginal, failures)
-            })
-            .collect()
+                out.push(Proposed::draw(prior, mean, cov, rng, marginal, failures));
+            }
+        });
     }
 
     /// The scalar path, particle by particle.
