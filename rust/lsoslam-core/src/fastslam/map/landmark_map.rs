@@ -322,7 +322,10 @@ fn prefetch_line(p: *const u8) {
 }
 
 /// The most spare nodes of each kind a thread keeps: 3.6 MB of leaves and 1.1 MB of
-/// branches, about what one resampling of 10,000 particles on the webmap frees.
+/// branches. On the webmap (two loops, FastSLAM 2.0, one thread) a resampling of 1,000
+/// particles yields about 650 spares (leaves and branches together) and every copy on write
+/// takes one; one of 10,000 yields about 6,500, those beyond the cap are freed, and 95% of
+/// the copies still find a spare.
 const SPARES: usize = 4096;
 
 thread_local! {
