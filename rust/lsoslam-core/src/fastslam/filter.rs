@@ -486,7 +486,7 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
         if self.parallel(PARALLEL_MIN_UPDATE) {
             // The copies, then the old set's drop (a reference count per particle, and the
             // map nodes that only the particles not drawn held, kept as spares for the next
-            // update's copies), both in parallel, each core on the half it wrote last.
+            // update's copies), both in parallel.
             let pool = self.pool.as_deref();
             let drawn = clone_drawn(pool, &self.particles, &indices);
             let old = std::mem::replace(&mut self.particles, drawn);

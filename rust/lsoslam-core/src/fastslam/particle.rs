@@ -42,7 +42,7 @@ impl Particle {
 
     /// Drops the particle, its map's nodes that no other particle holds kept for reuse
     /// ([`LandmarkMap::recycle`]).
-    pub fn recycle(self) {
+    pub(crate) fn recycle(self) {
         self.map.recycle();
     }
 

@@ -200,8 +200,8 @@ fn entries<const L: usize, const R: usize, const C: usize>(
 
 /// Every step of a proposal for a group: `poses` updated in place by each measurement
 /// `measurements[k]` of `landmarks[k]` in turn, on the widest vector unit the CPU has (AVX2
-/// when there is one, chosen at run time; the same bits on each). Returns each step's
-/// outcome.
+/// when there is one, chosen at run time; the same bits on each). Each step's outcome goes
+/// into `steps`, cleared first (the caller keeps one vector from group to group).
 pub(crate) fn pose_proposal_group(
     poses: &mut PoseLanes<GROUP>,
     landmarks: &[LandmarkLanes<GROUP>],
@@ -221,8 +221,7 @@ pub(crate) fn pose_proposal_group(
     proposal_steps(poses, landmarks, measurements, observation_cov, steps)
 }
 
-/// The steps of [`pose_proposal_group`] into `steps` (cleared first: the caller reuses one
-/// vector from group to group rather than allocating one each time).
+/// The steps of [`pose_proposal_group`] into `steps`, cleared first.
 #[inline(always)]
 fn proposal_steps(
     poses: &mut PoseLanes<GROUP>,

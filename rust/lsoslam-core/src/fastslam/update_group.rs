@@ -22,10 +22,9 @@ use super::proposal_lanes::{pose_proposal_group, PoseLanes, StepLanes};
 use super::update::{ParticleUpdate, Proposed};
 use crate::{Measurement, Pose};
 
-/// The vectors of one thread's group kernels, reused from group to group: allocated and
-/// freed for each group of eight particles, they were four allocations per group (an
-/// allocation and a free per particle and update, on the hot path of every FastSLAM 2.0
-/// update).
+/// The vectors of one thread's group kernels, kept from group to group so that a group's
+/// update allocates nothing (at a vector each per group of eight particles, the allocator
+/// would be called about once per particle and update).
 #[derive(Default)]
 struct GroupBuffers {
     landmarks: Vec<LandmarkLanes<GROUP>>,

@@ -24,7 +24,9 @@ use std::time::{Duration, Instant};
 
 /// `f(c, item c)` for every item of `items` (typically disjoint chunks of the particle set),
 /// results in item order, on the current rayon pool (callers install into the filter's pool
-/// first). The calling thread always takes part.
+/// first). The calling thread always takes part. It returns only after `f` has returned for
+/// every item; if one panics, it re-raises the panic once every claimer has stopped
+/// (`parallel::clone_drawn`'s `unsafe` relies on both).
 ///
 /// With `T` claimers (the pool's threads, at most one per core) the items are split into `T`
 /// contiguous runs, claimer `k` taking its own run from the front and, once that is empty,

@@ -176,9 +176,9 @@ where
 }
 
 /// `items[i].clone()` for each `i` of `indices`, in order, on the pool: each claimer of a
-/// chunk writes its copies straight into their places in the result. Collected chunk by
-/// chunk and then concatenated, the copies were moved once more, by the calling thread, and
-/// the next pass's other core read its half back from this core's cache.
+/// chunk writes its copies straight into their places in the result, so no thread moves them
+/// again and each copy stays in the cache of the core that made it, which usually updates it
+/// next ([`fork::map_chunks`] gives a chunk to the same core from pass to pass).
 pub(crate) fn clone_drawn<T: Clone + Send + Sync>(
     pool: Option<&rayon::ThreadPool>,
     items: &[T],
@@ -196,7 +196,11 @@ pub(crate) fn clone_drawn<T: Clone + Send + Sync>(
         })
     };
     let chunks_done = in_pool(pool, work).len();
-    debug_assert_eq!(chunks_done, n.div_ceil(MIN_TASK));
+    assert_eq!(
+        chunks_done,
+        n.div_ceil(MIN_TASK),
+        "a chunk of copies is missing"
+    );
     // SAFETY: the first `n` slots are initialised. `map_chunks` returns only after every
     // chunk's closure has run to its end (a panic in one is re-raised, and then this line is
     // not reached: the copies made leak, nothing is read uninitialised), and the chunks of
@@ -208,9 +212,9 @@ pub(crate) fn clone_drawn<T: Clone + Send + Sync>(
     out
 }
 
-/// `consume` of each of `items` on the pool, in halves split down to [`MIN_TASK`] items:
-/// the calling thread takes the first half, so on two threads each core frees what it last
-/// wrote.
+/// `consume` of each of `items` on the pool, in halves split down to [`MIN_TASK`] items
+/// (rayon's splitting: the calling thread starts on the first half, the other threads steal
+/// the rest).
 pub(crate) fn consume_on_pool<T: Send>(
     pool: Option<&rayon::ThreadPool>,
     items: Vec<T>,

@@ -16,8 +16,9 @@
 //! it copy shared nodes; most of the nodes the first frees, the second allocates again, of
 //! the same two sizes. [`LandmarkMap::recycle`] keeps the nodes that only the dropped map
 //! held (emptied of their children) on a bounded stack of the calling thread, and a copy on
-//! write takes its node from there before asking the allocator. A spare is only ever
-//! written over whole before it is read, so which allocation a node gets changes no result.
+//! write takes its node from there before asking the allocator. A spare leaf is written up to
+//! its new `len` and every read of a leaf, `Debug` included, stops at `len`; a spare branch
+//! takes all its children anew. So which allocation a node gets changes no result.
 
 use std::cell::RefCell;
 use std::mem::{offset_of, size_of};
@@ -33,11 +34,21 @@ const MASK: usize = WIDTH - 1;
 /// pointer on the way to a landmark is a likely miss. `len` comes first (`repr(C)`) so that
 /// it shares a cache line with the `Arc`'s reference counts just before it, which a write
 /// checks: one prefetch covers both.
-#[derive(Debug)]
 #[repr(C)]
 struct Leaf {
     len: usize,
     items: [Landmark; WIDTH],
+}
+
+/// The entries in use only: past `len` a leaf holds filler or, in a spare's memory, another
+/// map's landmarks.
+impl std::fmt::Debug for Leaf {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Leaf")
+            .field("len", &self.len)
+            .field("items", &&self.items[..self.len])
+            .finish()
+    }
 }
 
 impl Clone for Leaf {
@@ -48,7 +59,7 @@ impl Clone for Leaf {
         }
     }
 
-    /// Copies the entries in use only: the others are never read.
+    /// Copies the entries in use only: no read goes past `len`.
     fn clone_from(&mut self, source: &Self) {
         let n = source.len;
         self.len = n;
@@ -72,7 +83,7 @@ enum Node {
     Branch(Arc<Branch>),
 }
 
-/// Filler for the unused entries of a leaf (never read: `len` bounds every access).
+/// Filler for the unused entries of a new leaf (never read: `len` bounds every access).
 const UNUSED: Landmark = Landmark {
     mean: nalgebra::Vector2::new(0.0, 0.0),
     cov: nalgebra::Matrix2::new(0.0, 0.0, 0.0, 0.0),
@@ -284,7 +295,7 @@ impl LandmarkMap {
     /// Drops the map, keeping the nodes that no other map holds as this thread's spares
     /// (up to [`SPARES`] of each kind; the others are freed). Resampling drops the maps of
     /// the particles not drawn this way.
-    pub fn recycle(self) {
+    pub(crate) fn recycle(self) {
         recycle_node(self.root);
     }
 
@@ -345,6 +356,8 @@ fn make_mut<'a, T: Clone>(node: &'a mut Arc<T>, spares: &'static Spares<T>) -> &
             if let Some(copy) = Arc::get_mut(&mut spare) {
                 copy.clone_from(&**node);
                 *node = spare;
+            } else {
+                debug_assert!(false, "a spare node is shared");
             }
         }
     }
@@ -551,11 +564,13 @@ mod tests {
         reused.sort();
         expected.sort();
         assert_eq!(reused, expected);
-        // Entry 5 of the reused leaf and the reused branches' children are base's again.
+        // The reused leaf holds leaf 18's entries, the reused branches their children; its
+        // old entry 5 (99, 99) shows nowhere, not even in `Debug`.
         let mut want: Vec<Landmark> = (0..300).map(lm).collect();
         want[290].evidence = 2.0;
         assert_eq!(next.to_vec(), want);
-        assert_eq!(next[5], lm(5));
+        let fresh: LandmarkMap = want.iter().copied().collect();
+        assert_eq!(format!("{next:?}"), format!("{fresh:?}"));
         // Spares spent: the next copy is a new allocation.
         let mut third = base.clone();
         third.get_mut(100).evidence = 1.0;
