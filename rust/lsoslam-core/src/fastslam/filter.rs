@@ -17,7 +17,7 @@ use crate::error::{Error, Result};
 use crate::math::angle::wrap_angle;
 use crate::models::{Bicycle, MotionModel, RangeBearing};
 use crate::parallel::{
-    chunk_results, clone_drawn, consume_on_pool, for_each_particle, map_chunk_pairs, LANES,
+    chunk_results, clone_drawn, consume_each, for_each_particle, map_chunk_pairs, LANES,
     PARALLEL_MIN_PREDICT, PARALLEL_MIN_UPDATE,
 };
 use crate::rng::{stream, Domain};
@@ -483,19 +483,13 @@ impl<M: MotionModel + Clone> ParticleFilter<M> {
             *count += 1;
             rng.random::<f64>()
         });
-        if self.parallel(PARALLEL_MIN_UPDATE) {
-            // The copies, then the old set's drop (a reference count per particle, and the
-            // map nodes that only the particles not drawn held, kept as spares for the next
-            // update's copies), both in parallel.
-            let pool = self.pool.as_deref();
-            let drawn = clone_drawn(pool, &self.particles, &indices);
-            let old = std::mem::replace(&mut self.particles, drawn);
-            consume_on_pool(pool, old, Particle::recycle);
-        } else {
-            let drawn = indices.iter().map(|&i| self.particles[i].clone()).collect();
-            let old = std::mem::replace(&mut self.particles, drawn);
-            old.into_iter().for_each(Particle::recycle);
-        }
+        // The copies, then the old set's drop (a reference count per particle, and the map
+        // nodes that only the particles not drawn held, kept as spares for the next update's
+        // copies), both in parallel from `PARALLEL_MIN_UPDATE` particles.
+        let (pool, parallel) = (self.pool.as_deref(), self.parallel(PARALLEL_MIN_UPDATE));
+        let drawn = clone_drawn(pool, parallel, &self.particles, &indices);
+        let old = std::mem::replace(&mut self.particles, drawn);
+        consume_each(pool, parallel, old, Particle::recycle);
         self.headings.reorder(&indices);
         let n = self.particles.len() as f64;
         self.log_weights.iter_mut().for_each(|w| *w = 0.0);

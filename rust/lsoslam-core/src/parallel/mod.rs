@@ -175,15 +175,20 @@ where
     in_pool(pool, || map_task_chunks(particles.chunks(MIN_TASK), &f))
 }
 
-/// `items[i].clone()` for each `i` of `indices`, in order, on the pool: each claimer of a
-/// chunk writes its copies straight into their places in the result, so no thread moves them
-/// again and each copy stays in the cache of the core that made it, which usually updates it
-/// next ([`fork::map_chunks`] gives a chunk to the same core from pass to pass).
+/// `items[i].clone()` for each `i` of `indices`, in order; on the pool when `parallel`, each
+/// claimer of a chunk writing its copies straight into their places in the result, so no
+/// thread moves them again and each copy stays in the cache of the core that made it, which
+/// usually updates it next ([`fork::map_chunks`] gives a chunk to the same core from pass to
+/// pass).
 pub(crate) fn clone_drawn<T: Clone + Send + Sync>(
     pool: Option<&rayon::ThreadPool>,
+    parallel: bool,
     items: &[T],
     indices: &[usize],
 ) -> Vec<T> {
+    if !parallel {
+        return indices.iter().map(|&i| items[i].clone()).collect();
+    }
     let n = indices.len();
     let mut out: Vec<T> = Vec::with_capacity(n);
     let slots = &mut out.spare_capacity_mut()[..n];
@@ -212,15 +217,20 @@ pub(crate) fn clone_drawn<T: Clone + Send + Sync>(
     out
 }
 
-/// `consume` of each of `items` on the pool, in halves split down to [`MIN_TASK`] items
-/// (rayon's splitting: the calling thread starts on the first half, the other threads steal
-/// the rest).
-pub(crate) fn consume_on_pool<T: Send>(
+/// `consume` of each of `items`; on the pool when `parallel`, in halves split down to
+/// [`MIN_TASK`] items (rayon's splitting: the calling thread starts on the first half, the
+/// other threads steal the rest).
+pub(crate) fn consume_each<T: Send>(
     pool: Option<&rayon::ThreadPool>,
+    parallel: bool,
     items: Vec<T>,
     consume: impl Fn(T) + Send + Sync,
 ) {
     use rayon::prelude::*;
+    if !parallel {
+        items.into_iter().for_each(consume);
+        return;
+    }
     in_pool(pool, || {
         items
             .into_par_iter()
@@ -277,7 +287,7 @@ mod tests {
             for n in [0, 1, MIN_TASK - 1, MIN_TASK, MIN_TASK + 1, 1000] {
                 let items: Vec<String> = (0..n).map(|i| format!("item {i}")).collect();
                 let indices: Vec<usize> = (0..n).map(|j| (j * 7 / 5) % n.max(1)).collect();
-                let drawn = clone_drawn(Some(&pool), &items, &indices);
+                let drawn = clone_drawn(Some(&pool), true, &items, &indices);
                 let expected: Vec<String> = indices.iter().map(|&i| items[i].clone()).collect();
                 assert_eq!(drawn, expected, "{threads} threads, {n} items");
             }
