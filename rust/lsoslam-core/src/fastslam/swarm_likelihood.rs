@@ -219,6 +219,27 @@ pub(crate) fn log_likelihood_lanes<const L: usize>(
     })
 }
 
+/// [`log_likelihood_lanes`] with every lane on the same `rows` (the king's line search): each
+/// row is broadcast instead of gathered lane by lane, the same values, so the same bits.
+#[inline(always)]
+pub(crate) fn log_likelihood_one_particle<const L: usize>(
+    noise: &Noise,
+    rows: &[Row],
+    x: [f64; L],
+    y: [f64; L],
+    heading: [f64; L],
+) -> [f64; L] {
+    let mut fraction = Fraction::<L>::new();
+    for row in rows {
+        let row = RowLanes::broadcast(row);
+        let position = position_part(noise, &row, &x, &y);
+        fraction.add(&heading_part(&row, &position, &heading));
+    }
+    fraction.finish(rows.len(), |l| {
+        term_by_term(noise, rows, x[l], y[l], heading[l])
+    })
+}
+
 /// [`log_likelihood_lanes`] for `L` headings at one position `(x, y)` (the king's search along
 /// the heading): the position's part is worked out once, with the same operations as in every
 /// lane, so each lane has the bits [`log_likelihood_lanes`] gives it.
@@ -428,9 +449,9 @@ fn term_by_term(noise: &Noise, rows: &[Row], x: f64, y: f64, heading: f64) -> f6
 mod tests {
     use super::*;
 
-    /// Sixteen lanes, the heading-only form and one lane give the same bits for every
-    /// candidate: random landmarks, covariances, measurements and poses (headings across the
-    /// branch cut, residuals of any size).
+    /// Sixteen lanes, the one-particle and heading-only forms and one lane give the same bits
+    /// for every candidate: random landmarks, covariances, measurements and poses (headings
+    /// across the branch cut, residuals of any size).
     #[test]
     fn every_grouping_gives_the_same_bits() {
         let mut state = 0x9e37_79b9_7f4a_7c15_u64;
@@ -460,10 +481,17 @@ mod tests {
             let lanes = log_likelihood_lanes(&noise, &rows, starts, count, x, y, h);
             let own = &rows[..count];
             let headings = log_likelihood_headings(&noise, own, x[0], y[0], h);
+            let one_particle = log_likelihood_one_particle(&noise, own, x, y, h);
             for l in 0..LANES {
                 let rows_l = &rows[starts[l]..starts[l] + count];
                 let one = log_likelihood(&noise, rows_l, &Pose::new(x[l], y[l], h[l]));
                 assert_eq!(lanes[l].to_bits(), one.to_bits(), "trial {trial} lane {l}");
+                let on_own = log_likelihood(&noise, own, &Pose::new(x[l], y[l], h[l]));
+                assert_eq!(
+                    one_particle[l].to_bits(),
+                    on_own.to_bits(),
+                    "trial {trial} lane {l}"
+                );
                 let at_first = log_likelihood(&noise, own, &Pose::new(x[0], y[0], h[l]));
                 assert_eq!(
                     headings[l].to_bits(),

@@ -197,7 +197,116 @@ impl SlamObjective<'_, '_> {
     }
 }
 
+impl SlamObjective<'_, '_> {
+    /// [`Objective::evaluate_moves`] for a pose, [`LANES`] moves at a time: the lanes start
+    /// as the base pose and take their moved coordinate; a group of heading moves shares the
+    /// position's part. No rows are written, and the owner's landmarks are broadcast to every
+    /// lane rather than gathered. Each lane is the operations [`SlamObjective::evaluate_rows`] applies to the
+    /// written-out row, so the bits are the same.
+    fn evaluate_moves_rows(
+        &self,
+        owner: usize,
+        base: &[f64],
+        moves: &[(usize, f64)],
+        out: &mut [f64],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            #[allow(unsafe_code)]
+            // SAFETY: the CPU has AVX2 (checked just above), all that the target feature of
+            // `evaluate_moves_avx2` requires.
+            unsafe {
+                self.evaluate_moves_avx2(owner, base, moves, out)
+            };
+            return;
+        }
+        self.evaluate_moves_lanes(owner, base, moves, out);
+    }
+
+    /// [`SlamObjective::evaluate_moves_rows`] compiled for AVX2 (no FMA, as
+    /// [`SlamObjective::evaluate_rows_avx2`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[allow(unsafe_code)]
+    unsafe fn evaluate_moves_avx2(
+        &self,
+        owner: usize,
+        base: &[f64],
+        moves: &[(usize, f64)],
+        out: &mut [f64],
+    ) {
+        self.evaluate_moves_lanes(owner, base, moves, out);
+    }
+
+    #[inline(always)]
+    fn evaluate_moves_lanes(
+        &self,
+        owner: usize,
+        base: &[f64],
+        moves: &[(usize, f64)],
+        out: &mut [f64],
+    ) {
+        let (first, count) = self.gathered.span(owner);
+        let rows = &self.gathered.all()[first..first + count];
+        let (x0, y0, heading0) = (base[0], base[1], wrap_angle(base[2]));
+        for (group, out) in moves.chunks(LANES).zip(out.chunks_mut(LANES)) {
+            let mut x = [x0; LANES];
+            let mut y = [y0; LANES];
+            let mut heading = [heading0; LANES];
+            let mut headings_only = true;
+            // Padding lanes repeat the group's last move.
+            for l in 0..LANES {
+                let (d, value) = group[l.min(group.len() - 1)];
+                match d {
+                    0 => x[l] = value,
+                    1 => y[l] = value,
+                    _ => heading[l] = wrap_angle(value),
+                }
+                headings_only &= d >= 2;
+            }
+            let like = if headings_only {
+                swarm_likelihood::log_likelihood_headings(&self.noise, rows, x0, y0, heading)
+            } else {
+                swarm_likelihood::log_likelihood_one_particle(&self.noise, rows, x, y, heading)
+            };
+            for (l, o) in out.iter_mut().enumerate() {
+                *o = if self.with_prior {
+                    let pose = Pose::new(x[l], y[l], heading[l]);
+                    self.with_prior_of(owner, &pose, like[l])
+                } else if like[l].is_nan() {
+                    f64::NEG_INFINITY
+                } else {
+                    like[l]
+                };
+            }
+        }
+    }
+}
+
 impl Objective for SlamObjective<'_, '_> {
+    fn evaluate_moves(
+        &mut self,
+        owner: usize,
+        base: &[f64],
+        moves: &[(usize, f64)],
+        fitness: &mut [f64],
+    ) {
+        if !self.parallel || moves.len() < 2 * EVALUATION_CHUNK {
+            self.evaluate_moves_rows(owner, base, moves, fitness);
+            return;
+        }
+        let this = &*self;
+        let chunks = fitness
+            .chunks_mut(EVALUATION_CHUNK)
+            .zip(moves.chunks(EVALUATION_CHUNK));
+        let work = move || {
+            fork::map_chunks(chunks, |_, (out, moves)| {
+                this.evaluate_moves_rows(owner, base, moves, out);
+            });
+        };
+        in_pool(this.pool, work);
+    }
+
     fn evaluate(&mut self, candidates: &[f64], owners: &[usize], fitness: &mut [f64]) {
         if !self.parallel || owners.len() < 2 * EVALUATION_CHUNK {
             self.evaluate_rows(candidates, owners, fitness);
@@ -386,6 +495,32 @@ mod tests {
         }
         let mut batched = vec![0.0; owners.len()];
         objective.evaluate_rows(&candidates, &owners, &mut batched);
+        // A line search's moves give the bits of their written-out rows: from a heading off
+        // the branch cut's near side (so the base's heading is wrapped), along x, y and the
+        // heading, in runs that do and do not fill a group of lanes.
+        let base = [0.4, -0.3, 3.5];
+        let moves: Vec<(usize, f64)> = (0..21)
+            .map(|j| (0, 0.4 + 0.05 * f64::from(j)))
+            .chain((0..5).map(|j| (1, -0.3 - 0.1 * f64::from(j))))
+            .chain((0..19).map(|j| (2, wrap_angle(3.5 + 0.02 * f64::from(j)))))
+            .chain([(0, -1.0), (2, 0.3)])
+            .collect();
+        for owner in [0, 1] {
+            let mut rows = Vec::new();
+            for &(d, value) in &moves {
+                let mut row = base;
+                row[d] = value;
+                rows.extend(row);
+            }
+            let mut from_rows = vec![0.0; moves.len()];
+            objective.evaluate_rows(&rows, &vec![owner; moves.len()], &mut from_rows);
+            let mut from_moves = vec![0.0; moves.len()];
+            objective.evaluate_moves_rows(owner, &base, &moves, &mut from_moves);
+            for (k, (a, b)) in from_moves.iter().zip(&from_rows).enumerate() {
+                assert!(a.is_finite(), "{owner} {k}");
+                assert_eq!(a.to_bits(), b.to_bits(), "owner {owner}, move {k}");
+            }
+        }
         for (k, &owner) in owners.iter().enumerate() {
             let pose = Pose::new(
                 candidates[3 * k],

@@ -223,8 +223,7 @@ struct Batch {
 
 /// Appends `row` to `out`. A pose's three coordinates (the filter's swarm step) are copied as
 /// a fixed-size array: a copy of unknown length is a call to `memcpy`, which for three
-/// numbers costs more than the copy, and every candidate is one (the king's line search makes
-/// 3N of them per iteration).
+/// numbers costs more than the copy, and every lioness's and cub's candidate is one.
 #[inline(always)]
 fn extend_row(out: &mut Vec<f64>, row: &[f64]) {
     match *row {
@@ -245,14 +244,6 @@ impl Batch {
 
     fn push(&mut self, owner: usize, position: &[f64]) {
         extend_row(&mut self.positions, position);
-        self.owners.push(owner);
-    }
-
-    /// `position` with coordinate `d` replaced by `value`, written in place.
-    fn push_moved(&mut self, owner: usize, position: &[f64], d: usize, value: f64) {
-        let start = self.positions.len();
-        extend_row(&mut self.positions, position);
-        self.positions[start + d] = value;
         self.owners.push(owner);
     }
 
@@ -281,6 +272,54 @@ impl Batch {
         }
         self.positions.clear();
         self.owners.clear();
+        count
+    }
+}
+
+/// The king's line search of eq. (10) in [`LsoKingSet::PerDimension`]: candidates that each
+/// move one coordinate of the king's position at the start of the phase.
+struct Moves {
+    base: Vec<f64>,
+    moves: Vec<(usize, f64)>,
+    values: Vec<f64>,
+}
+
+impl Moves {
+    fn new() -> Self {
+        Self {
+            base: Vec::new(),
+            moves: Vec::new(),
+            values: Vec::new(),
+        }
+    }
+
+    /// Evaluates the moves and keeps, in their order, each that beats the king (`owner`) so
+    /// far: the king ends on the first of the best.
+    fn accept<O: Objective + ?Sized>(
+        &mut self,
+        objective: &mut O,
+        owner: usize,
+        positions: &mut [f64],
+        fitness: &mut [f64],
+    ) -> usize {
+        let count = self.moves.len();
+        if count == 0 {
+            return 0;
+        }
+        let values = &mut self.values;
+        values.clear();
+        values.resize(count, f64::NEG_INFINITY);
+        objective.evaluate_moves(owner, &self.base, &self.moves, values);
+        let dims = self.base.len();
+        for (&(d, value), &f) in self.moves.iter().zip(values.iter()) {
+            if f > fitness[owner] {
+                fitness[owner] = f;
+                let row = &mut positions[owner * dims..(owner + 1) * dims];
+                row.copy_from_slice(&self.base);
+                row[d] = value;
+            }
+        }
+        self.moves.clear();
         count
     }
 }
@@ -354,8 +393,34 @@ impl LsoOptimizer {
         population: Population<'_>,
         objective: &mut dyn Objective,
         rng: &mut dyn Rng,
+        observer: Option<&mut dyn Observer>,
+        king_batch_values: usize,
+    ) -> usize {
+        // A pose (the filter's swarm step) as a constant: the loops over the dimensions are
+        // then unrolled.
+        match population.space.dims() {
+            3 => self.run_in(population, objective, rng, observer, king_batch_values, 3),
+            dims => self.run_in(
+                population,
+                objective,
+                rng,
+                observer,
+                king_batch_values,
+                dims,
+            ),
+        }
+    }
+
+    /// [`LsoOptimizer::run`] in a space of `dims` dimensions.
+    #[inline(always)]
+    fn run_in(
+        &self,
+        population: Population<'_>,
+        objective: &mut dyn Objective,
+        rng: &mut dyn Rng,
         mut observer: Option<&mut dyn Observer>,
         king_batch_values: usize,
+        dims: usize,
     ) -> usize {
         let Population {
             space,
@@ -366,7 +431,6 @@ impl LsoOptimizer {
         } = population;
         let cfg = &self.config;
         let n = fitness.len();
-        let dims = space.dims();
         let total = cfg.iterations;
         if n < 2 || total == 0 || dims == 0 {
             return 0;
@@ -384,14 +448,14 @@ impl LsoOptimizer {
         let mut evaluations = 0;
         let mut batch = Batch::new(dims);
         // The king's line search has 2 max(n / 2, 1) points per dimension, evaluated
-        // `king_batch` at a time; every other batch (either mode) has at most n.
+        // `king_batch` at a time; every batch has at most n + 1 (the joint king set).
         let king_batch = (king_batch_values / dims).max(1);
-        let largest = dims
-            .saturating_mul(2 * (n / 2).max(1))
-            .min(king_batch)
-            .max(n);
+        let largest = (2 * (n / 2).max(1)).max(n);
         batch.positions.reserve(dims * largest);
         batch.owners.reserve(largest);
+        let mut line = Moves::new();
+        line.moves
+            .reserve(dims.saturating_mul(2 * (n / 2).max(1)).min(king_batch));
         let mut previous_king = positions[argmax(fitness) * dims..][..dims].to_vec();
         let mut candidate = vec![0.0; dims];
         for t in 0..total {
@@ -451,25 +515,23 @@ impl LsoOptimizer {
                         .collect();
                     match cfg.king_set {
                         LsoKingSet::PerDimension => {
+                            line.base.clone_from(&g);
                             for d in 0..dims {
                                 if delta[d] <= 0.0 {
                                     continue;
                                 }
                                 for j in 1..=(n / 2).max(1) {
                                     for sign in [-1.0, 1.0] {
-                                        batch.push_moved(
-                                            king,
-                                            &g,
-                                            d,
-                                            clip(d, g[d] + sign * j as f64 * delta[d]),
-                                        );
-                                        if batch.owners.len() >= king_batch {
+                                        let value = clip(d, g[d] + sign * j as f64 * delta[d]);
+                                        line.moves.push((d, value));
+                                        if line.moves.len() >= king_batch {
                                             evaluations +=
-                                                batch.accept(objective, positions, fitness);
+                                                line.accept(objective, king, positions, fitness);
                                         }
                                     }
                                 }
                             }
+                            evaluations += line.accept(objective, king, positions, fitness);
                         }
                         LsoKingSet::Joint => {
                             if delta.iter().any(|&v| v > 0.0) {

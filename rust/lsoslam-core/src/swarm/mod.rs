@@ -140,6 +140,27 @@ pub trait Objective {
     /// `candidates` holds `owners.len()` positions of `dims` values each, row after row;
     /// candidate `k` is proposed for lion `owners[k]`. Writes one fitness per candidate.
     fn evaluate(&mut self, candidates: &[f64], owners: &[usize], fitness: &mut [f64]);
+
+    /// The points of a line search, all proposed for lion `owner`: candidate `k` is `base`
+    /// with coordinate `moves[k].0` set to `moves[k].1`. Writes one fitness per candidate,
+    /// the values [`Objective::evaluate`] gives those rows. The default writes the rows out
+    /// and calls it; an objective that shares work between such candidates overrides it
+    /// (the filter's swarm step: LSO's king searches `3N` of them per iteration).
+    fn evaluate_moves(
+        &mut self,
+        owner: usize,
+        base: &[f64],
+        moves: &[(usize, f64)],
+        fitness: &mut [f64],
+    ) {
+        let mut rows = Vec::with_capacity(moves.len() * base.len());
+        for &(d, value) in moves {
+            let start = rows.len();
+            rows.extend_from_slice(base);
+            rows[start + d] = value;
+        }
+        self.evaluate(&rows, &vec![owner; moves.len()], fitness);
+    }
 }
 
 /// One iteration's summary, passed to an [`Observer`].
@@ -237,23 +258,32 @@ impl Space {
 
     /// Mean distance from the centroid (angles about the first row's value).
     pub(crate) fn diversity(&self, positions: &[f64], n: usize) -> f64 {
-        let dims = self.dims();
+        // A pose (the filter's swarm step) as a constant, so the loops are unrolled.
+        match self.dims() {
+            3 => self.diversity_in(positions, n, 3),
+            dims => self.diversity_in(positions, n, dims),
+        }
+    }
+
+    #[inline(always)]
+    fn diversity_in(&self, positions: &[f64], n: usize, dims: usize) -> f64 {
         if n == 0 || dims == 0 {
             return 0.0;
         }
+        let circular = &self.circular[..dims];
         let rows = &positions[..n * dims];
         let first = &rows[..dims];
         // Each row's offset from the first row, dimension by dimension.
         let mut centre = vec![0.0; dims];
         for row in rows.chunks_exact(dims) {
-            for (c, o) in centre.iter_mut().zip(offsets(&self.circular, row, first)) {
+            for (c, o) in centre.iter_mut().zip(offsets(circular, row, first)) {
                 *c += o;
             }
         }
         centre.iter_mut().for_each(|c| *c /= n as f64);
         rows.chunks_exact(dims)
             .map(|row| {
-                offsets(&self.circular, row, first)
+                offsets(circular, row, first)
                     .zip(&centre)
                     .map(|(o, c)| {
                         let off = o - c;
@@ -297,19 +327,34 @@ pub(crate) fn bounding_box(
     n: usize,
     best: usize,
 ) -> (Vec<f64>, Vec<f64>) {
-    let dims = space.dims();
+    // A pose as a constant, as in `Space::diversity`.
+    match space.dims() {
+        3 => bounding_box_in(space, positions, n, best, 3),
+        dims => bounding_box_in(space, positions, n, best, dims),
+    }
+}
+
+#[inline(always)]
+fn bounding_box_in(
+    space: &Space,
+    positions: &[f64],
+    n: usize,
+    best: usize,
+    dims: usize,
+) -> (Vec<f64>, Vec<f64>) {
     let mut low = vec![f64::INFINITY; dims];
     let mut high = vec![f64::NEG_INFINITY; dims];
     if dims == 0 {
         return (low, high);
     }
+    let circular = &space.circular[..dims];
     let best_row = &positions[best * dims..(best + 1) * dims];
     for row in positions[..n * dims].chunks_exact(dims) {
-        let about_best = offsets(&space.circular, row, best_row);
+        let about_best = offsets(circular, row, best_row);
         for ((((v, b), circular), off), (lo, hi)) in row
             .iter()
             .zip(best_row)
-            .zip(&space.circular)
+            .zip(circular)
             .zip(about_best)
             .zip(low.iter_mut().zip(high.iter_mut()))
         {
