@@ -498,9 +498,10 @@ impl LsoOptimizer {
                     // root).
                     let mut far = vec![0.0f64; groups];
                     let mut d2 = vec![0.0; groups];
+                    let (circular, group_of) = (&space.circular[..dims], &space.groups[..dims]);
                     for row in positions[..n * dims].chunks_exact(dims) {
                         d2.iter_mut().for_each(|v| *v = 0.0);
-                        for (off, group) in offsets(&space.circular, row, &g).zip(&space.groups) {
+                        for (off, group) in offsets(circular, row, &g).zip(group_of) {
                             d2[*group] += off * off;
                         }
                         for (f, v) in far.iter_mut().zip(&d2) {
