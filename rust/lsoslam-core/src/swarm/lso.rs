@@ -458,8 +458,10 @@ impl LsoOptimizer {
             .reserve(dims.saturating_mul(2 * (n / 2).max(1)).min(king_batch));
         let mut previous_king = positions[argmax(fitness) * dims..][..dims].to_vec();
         let mut candidate = vec![0.0; dims];
+        let mut order: Vec<usize> = (0..n).collect();
+        let mut keys = Vec::with_capacity(n);
         for t in 0..total {
-            let order = rank_order(ranking.unwrap_or(fitness));
+            rank_again(ranking.unwrap_or(fitness), &mut order, &mut keys);
             let king = order[0];
             let n_lionesses = ((adult_fraction * n as f64).round() as usize).min(n - 1);
             let mut lionesses: Vec<usize> = order[1..1 + n_lionesses].to_vec();
@@ -664,23 +666,57 @@ fn shuffle(items: &mut [usize], rng: &mut dyn Rng) {
     }
 }
 
-/// Lion indices best first, ties by index; NaN ranks as -inf. Sorted as integers: each key
-/// is the fitness's position in `f64::total_cmp`'s order, reversed, above the index, so the
-/// order is exactly that of sorting by `(total_cmp descending, index)`.
+/// Lion indices best first, ties by index; NaN ranks as -inf (see [`rank_again`]).
+#[cfg(test)]
 fn rank_order(fitness: &[f64]) -> Vec<usize> {
-    let mut keys: Vec<u128> = fitness
-        .iter()
-        .enumerate()
-        .map(|(i, &f)| {
-            let f = if f.is_nan() { f64::NEG_INFINITY } else { f };
-            // total_cmp's key as a signed integer, shifted to unsigned order.
-            let bits = f.to_bits() as i64;
-            let ordered = (bits ^ ((((bits >> 63) as u64) >> 1) as i64)) as u64 ^ (1 << 63);
-            (u128::from(!ordered) << 64) | i as u128
-        })
-        .collect();
-    keys.sort_unstable();
-    keys.into_iter().map(|k| k as u64 as usize).collect()
+    let mut order: Vec<usize> = (0..fitness.len()).collect();
+    rank_again(fitness, &mut order, &mut Vec::new());
+    order
+}
+
+/// Shifts per lion past which [`rank_again`] stops inserting and sorts: a ranking far from
+/// the previous one costs at most this much more than a sort. It changes no result.
+const INSERTION_BUDGET: usize = 8;
+
+/// Ranks the lions again, best first, ties by index; NaN ranks as -inf. `order` holds the
+/// previous ranking (any permutation of the indices) and is overwritten with the new one.
+///
+/// The keys are sorted as integers: each is the fitness's position in `f64::total_cmp`'s
+/// order, reversed, above the index, so the order is exactly that of sorting by
+/// `(total_cmp descending, index)`. The keys are distinct, so there is one sorted order,
+/// and the result does not depend on how it is found: by insertion from the previous
+/// ranking, which an iteration's greedy moves (or weights that do not change) leave nearly
+/// sorted, so that it costs about one comparison per lion; by a sort once insertion has
+/// shifted more than [`INSERTION_BUDGET`] keys per lion.
+fn rank_again(fitness: &[f64], order: &mut [usize], keys: &mut Vec<u128>) {
+    keys.clear();
+    keys.extend(order.iter().map(|&i| {
+        let f = fitness[i];
+        let f = if f.is_nan() { f64::NEG_INFINITY } else { f };
+        // total_cmp's key as a signed integer, shifted to unsigned order.
+        let bits = f.to_bits() as i64;
+        let ordered = (bits ^ ((((bits >> 63) as u64) >> 1) as i64)) as u64 ^ (1 << 63);
+        (u128::from(!ordered) << 64) | i as u128
+    }));
+    let budget = INSERTION_BUDGET.saturating_mul(keys.len());
+    let mut shifts = 0;
+    for i in 1..keys.len() {
+        let key = keys[i];
+        let mut j = i;
+        while j > 0 && keys[j - 1] > key {
+            keys[j] = keys[j - 1];
+            j -= 1;
+        }
+        keys[j] = key;
+        shifts += i - j;
+        if shifts > budget {
+            keys.sort_unstable();
+            break;
+        }
+    }
+    for (slot, key) in order.iter_mut().zip(keys.iter()) {
+        *slot = *key as u64 as usize;
+    }
 }
 
 impl PopulationOptimizer for LsoOptimizer {

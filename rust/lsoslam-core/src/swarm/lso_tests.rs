@@ -27,6 +27,54 @@ fn rank_order_is_the_total_order_best_first_ties_by_index() {
     });
     assert_eq!(rank_order(&fitness), expected);
     assert_eq!(expected[..3], [4, 0, 5]);
+    // From any previous ranking, by insertion or (far from it) by the sort, the same order.
+    let mut keys = Vec::new();
+    let n = fitness.len();
+    for start in [
+        (0..n).rev().collect::<Vec<_>>(),
+        expected.clone(),
+        vec![3, 1, 4, 0, 5, 9, 2, 6, 8, 7],
+    ] {
+        let mut order = start;
+        rank_again(&fitness, &mut order, &mut keys);
+        assert_eq!(order, expected);
+    }
+}
+
+/// A thousand lions with repeated values, re-ranked from orders near and far from the
+/// answer (a few moves, which insertion handles, and a shuffle, which exhausts its budget).
+#[test]
+fn ranking_again_equals_a_fresh_sort() {
+    let mut rng = stream(3, Domain::Optimizer);
+    let n = 1000;
+    let mut fitness: Vec<f64> = (0..n)
+        .map(|_| (rng.random::<f64>() * 50.0).floor())
+        .collect();
+    fitness[17] = f64::NAN;
+    let rank = |f: f64| if f.is_nan() { f64::NEG_INFINITY } else { f };
+    let sorted = |fitness: &[f64]| {
+        let mut expected: Vec<usize> = (0..n).collect();
+        expected.sort_by(|&a, &b| {
+            rank(fitness[b])
+                .total_cmp(&rank(fitness[a]))
+                .then(a.cmp(&b))
+        });
+        expected
+    };
+    let mut keys = Vec::new();
+    let mut order: Vec<usize> = (0..n).collect();
+    rank_again(&fitness, &mut order, &mut keys);
+    assert_eq!(order, sorted(&fitness));
+    // An iteration's greedy moves: some lions improve.
+    for i in (0..n).step_by(7) {
+        fitness[i] += 3.0;
+    }
+    rank_again(&fitness, &mut order, &mut keys);
+    assert_eq!(order, sorted(&fitness));
+    // A shuffled previous ranking.
+    shuffle(&mut order, &mut rng);
+    rank_again(&fitness, &mut order, &mut keys);
+    assert_eq!(order, sorted(&fitness));
 }
 
 fn solve(
