@@ -201,8 +201,9 @@ impl SlamObjective<'_, '_> {
     /// [`Objective::evaluate_moves`] for a pose, [`LANES`] moves at a time: the lanes start
     /// as the base pose and take their moved coordinate; a group of heading moves shares the
     /// position's part. No rows are written, and the owner's landmarks are broadcast to every
-    /// lane rather than gathered. Each lane is the operations [`SlamObjective::evaluate_rows`] applies to the
-    /// written-out row, so the bits are the same.
+    /// lane rather than gathered. Each lane goes through the operations that
+    /// [`SlamObjective::evaluate_rows`] applies to the written-out row, so the bits are the
+    /// same.
     fn evaluate_moves_rows(
         &self,
         owner: usize,

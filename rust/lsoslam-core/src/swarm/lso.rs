@@ -448,11 +448,11 @@ impl LsoOptimizer {
         let mut evaluations = 0;
         let mut batch = Batch::new(dims);
         // The king's line search has 2 max(n / 2, 1) points per dimension, evaluated
-        // `king_batch` at a time; every batch has at most n + 1 (the joint king set).
+        // `king_batch` at a time; every other batch (the joint king set included) has at
+        // most n.
         let king_batch = (king_batch_values / dims).max(1);
-        let largest = (2 * (n / 2).max(1)).max(n);
-        batch.positions.reserve(dims * largest);
-        batch.owners.reserve(largest);
+        batch.positions.reserve(dims * n);
+        batch.owners.reserve(n);
         let mut line = Moves::new();
         line.moves
             .reserve(dims.saturating_mul(2 * (n / 2).max(1)).min(king_batch));
