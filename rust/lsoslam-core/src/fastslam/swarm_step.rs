@@ -107,6 +107,19 @@ impl SlamObjective<'_, '_> {
         }
     }
 
+    /// A candidate's fitness from its likelihood `like` at `(x, y, heading)`: the prior added
+    /// where the fitness is the posterior; NaN counts as -inf.
+    #[inline(always)]
+    fn fitness_at(&self, owner: usize, x: f64, y: f64, heading: f64, like: f64) -> f64 {
+        if self.with_prior {
+            self.with_prior_of(owner, &Pose::new(x, y, heading), like)
+        } else if like.is_nan() {
+            f64::NEG_INFINITY
+        } else {
+            like
+        }
+    }
+
     /// The fitness of `owners.len()` rows of `candidates`, [`LANES`] at a time: a group is a
     /// run of candidates whose particles have as many associated observations; a short group
     /// is padded with copies of its last candidate. A group of one particle's candidates at
@@ -183,14 +196,7 @@ impl SlamObjective<'_, '_> {
                 )
             };
             for (l, j) in (k..end).enumerate() {
-                out[j] = if self.with_prior {
-                    let pose = Pose::new(x[l], y[l], heading[l]);
-                    self.with_prior_of(owners[j], &pose, like[l])
-                } else if like[l].is_nan() {
-                    f64::NEG_INFINITY
-                } else {
-                    like[l]
-                };
+                out[j] = self.fitness_at(owners[j], x[l], y[l], heading[l], like[l]);
             }
             k = end;
         }
@@ -271,14 +277,7 @@ impl SlamObjective<'_, '_> {
                 swarm_likelihood::log_likelihood_one_particle(&self.noise, rows, x, y, heading)
             };
             for (l, o) in out.iter_mut().enumerate() {
-                *o = if self.with_prior {
-                    let pose = Pose::new(x[l], y[l], heading[l]);
-                    self.with_prior_of(owner, &pose, like[l])
-                } else if like[l].is_nan() {
-                    f64::NEG_INFINITY
-                } else {
-                    like[l]
-                };
+                *o = self.fitness_at(owner, x[l], y[l], heading[l], like[l]);
             }
         }
     }
