@@ -207,16 +207,16 @@ pub(crate) fn log_likelihood_lanes<const L: usize>(
     y: [f64; L],
     heading: [f64; L],
 ) -> [f64; L] {
-    let mut fraction = Fraction::<L>::new();
-    for k in 0..count {
-        let row = RowLanes::gather(rows, &starts, k);
-        let position = position_part(noise, &row, &x, &y);
-        fraction.add(&heading_part(&row, &position, &heading));
-    }
-    fraction.finish(count, |l| {
-        let own = &rows[starts[l]..starts[l] + count];
-        term_by_term(noise, own, x[l], y[l], heading[l])
-    })
+    sum_over_rows(
+        noise,
+        count,
+        |k| RowLanes::gather(rows, &starts, k),
+        [x, y, heading],
+        |l| {
+            let own = &rows[starts[l]..starts[l] + count];
+            term_by_term(noise, own, x[l], y[l], heading[l])
+        },
+    )
 }
 
 /// [`log_likelihood_lanes`] with every lane on the same `rows` (the king's line search): each
@@ -229,15 +229,33 @@ pub(crate) fn log_likelihood_one_particle<const L: usize>(
     y: [f64; L],
     heading: [f64; L],
 ) -> [f64; L] {
+    sum_over_rows(
+        noise,
+        rows.len(),
+        |k| RowLanes::broadcast(&rows[k]),
+        [x, y, heading],
+        |l| term_by_term(noise, rows, x[l], y[l], heading[l]),
+    )
+}
+
+/// The fraction of `count` landmarks' factors at the poses `[x, y, heading]`, landmark `k` of
+/// every lane from `row(k)`, finished; a lane whose `D` is not a normal number is redone by
+/// `fallback`.
+#[inline(always)]
+fn sum_over_rows<const L: usize>(
+    noise: &Noise,
+    count: usize,
+    row: impl Fn(usize) -> RowLanes<L>,
+    [x, y, heading]: [[f64; L]; 3],
+    fallback: impl Fn(usize) -> f64,
+) -> [f64; L] {
     let mut fraction = Fraction::<L>::new();
-    for row in rows {
-        let row = RowLanes::broadcast(row);
+    for k in 0..count {
+        let row = row(k);
         let position = position_part(noise, &row, &x, &y);
         fraction.add(&heading_part(&row, &position, &heading));
     }
-    fraction.finish(rows.len(), |l| {
-        term_by_term(noise, rows, x[l], y[l], heading[l])
-    })
+    fraction.finish(count, fallback)
 }
 
 /// [`log_likelihood_lanes`] for `L` headings at one position `(x, y)` (the king's search along

@@ -4,6 +4,7 @@
 //! optimiser moves them, every heading wrapped after each move, and the filter then weights
 //! and updates the maps at the final poses.
 
+use std::ops::Range;
 use std::sync::Arc;
 
 use nalgebra::Vector3;
@@ -283,6 +284,26 @@ impl SlamObjective<'_, '_> {
     }
 }
 
+impl SlamObjective<'_, '_> {
+    /// `eval(range, out)` over ranges of candidate indices that cover `fitness`, `out` being
+    /// the range's part of it: one call on this thread, or, when parallel and there are at
+    /// least two chunks, one per chunk of [`EVALUATION_CHUNK`] on the pool.
+    fn in_chunks(&self, fitness: &mut [f64], eval: impl Fn(Range<usize>, &mut [f64]) + Sync) {
+        let n = fitness.len();
+        if !self.parallel || n < 2 * EVALUATION_CHUNK {
+            eval(0..n, fitness);
+            return;
+        }
+        let work = || {
+            fork::map_chunks(fitness.chunks_mut(EVALUATION_CHUNK), |c, out| {
+                let start = c * EVALUATION_CHUNK;
+                eval(start..start + out.len(), out);
+            });
+        };
+        in_pool(self.pool, work);
+    }
+}
+
 impl Objective for SlamObjective<'_, '_> {
     fn evaluate_moves(
         &mut self,
@@ -291,38 +312,16 @@ impl Objective for SlamObjective<'_, '_> {
         moves: &[(usize, f64)],
         fitness: &mut [f64],
     ) {
-        if !self.parallel || moves.len() < 2 * EVALUATION_CHUNK {
-            self.evaluate_moves_rows(owner, base, moves, fitness);
-            return;
-        }
-        let this = &*self;
-        let chunks = fitness
-            .chunks_mut(EVALUATION_CHUNK)
-            .zip(moves.chunks(EVALUATION_CHUNK));
-        let work = move || {
-            fork::map_chunks(chunks, |_, (out, moves)| {
-                this.evaluate_moves_rows(owner, base, moves, out);
-            });
-        };
-        in_pool(this.pool, work);
+        self.in_chunks(fitness, |range, out| {
+            self.evaluate_moves_rows(owner, base, &moves[range], out);
+        });
     }
 
     fn evaluate(&mut self, candidates: &[f64], owners: &[usize], fitness: &mut [f64]) {
-        if !self.parallel || owners.len() < 2 * EVALUATION_CHUNK {
-            self.evaluate_rows(candidates, owners, fitness);
-            return;
-        }
-        let this = &*self;
-        let chunks = fitness
-            .chunks_mut(EVALUATION_CHUNK)
-            .zip(owners.chunks(EVALUATION_CHUNK))
-            .zip(candidates.chunks(3 * EVALUATION_CHUNK));
-        let work = move || {
-            fork::map_chunks(chunks, |_, ((out, owners), candidates)| {
-                this.evaluate_rows(candidates, owners, out);
-            });
-        };
-        in_pool(this.pool, work);
+        self.in_chunks(fitness, |range, out| {
+            let rows = &candidates[3 * range.start..3 * range.end];
+            self.evaluate_rows(rows, &owners[range], out);
+        });
     }
 }
 

@@ -666,14 +666,6 @@ fn shuffle(items: &mut [usize], rng: &mut dyn Rng) {
     }
 }
 
-/// Lion indices best first, ties by index; NaN ranks as -inf (see [`rank_again`]).
-#[cfg(test)]
-fn rank_order(fitness: &[f64]) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..fitness.len()).collect();
-    rank_again(fitness, &mut order, &mut Vec::new());
-    order
-}
-
 /// Shifts per lion past which [`rank_again`] stops inserting and sorts: a ranking far from
 /// the previous one costs at most this much more than a sort. It changes no result.
 const INSERTION_BUDGET: usize = 8;

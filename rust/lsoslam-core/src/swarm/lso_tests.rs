@@ -4,6 +4,13 @@ use super::*;
 use crate::rng::{stream, Domain};
 use crate::swarm::{objectives, Minimum, Space};
 
+/// Lion indices best first, ties by index; NaN ranks as -inf: [`rank_again`] from `0..n`.
+fn rank_order(fitness: &[f64]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..fitness.len()).collect();
+    rank_again(fitness, &mut order, &mut Vec::new());
+    order
+}
+
 #[test]
 fn rank_order_is_the_total_order_best_first_ties_by_index() {
     let fitness = [
