@@ -22,11 +22,12 @@
 use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
 
+use super::lso_candidates::{Batch, Moves};
 use super::{
-    argmax, bounding_box, observe_iteration, offsets, Objective, Observer, Population,
-    PopulationOptimizer,
+    argmax, observe_iteration, Objective, Observer, Population, PopulationOptimizer, Space, Survey,
 };
 use crate::error::{Error, Result};
+use crate::math::angle::wrap_angle;
 
 /// Which set of movement rules.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -213,117 +214,6 @@ pub struct LsoOptimizer {
     config: LsoConfig,
 }
 
-/// Candidates of one phase, with the lion each is proposed for.
-struct Batch {
-    dims: usize,
-    positions: Vec<f64>,
-    owners: Vec<usize>,
-    values: Vec<f64>,
-}
-
-/// Appends `row` to `out`. A pose's three coordinates (the filter's swarm step) are copied as
-/// a fixed-size array: a copy of unknown length is a call to `memcpy`, which for three
-/// numbers costs more than the copy, and every lioness's and cub's candidate is one.
-#[inline(always)]
-fn extend_row(out: &mut Vec<f64>, row: &[f64]) {
-    match *row {
-        [x, y, heading] => out.extend_from_slice(&[x, y, heading]),
-        _ => out.extend_from_slice(row),
-    }
-}
-
-impl Batch {
-    fn new(dims: usize) -> Self {
-        Self {
-            dims,
-            positions: Vec::new(),
-            owners: Vec::new(),
-            values: Vec::new(),
-        }
-    }
-
-    fn push(&mut self, owner: usize, position: &[f64]) {
-        extend_row(&mut self.positions, position);
-        self.owners.push(owner);
-    }
-
-    /// Evaluates the batch and keeps, per lion, the best candidate that beats it.
-    fn accept<O: Objective + ?Sized>(
-        &mut self,
-        objective: &mut O,
-        positions: &mut [f64],
-        fitness: &mut [f64],
-    ) -> usize {
-        let count = self.owners.len();
-        if count == 0 {
-            return 0;
-        }
-        let values = &mut self.values;
-        values.clear();
-        values.resize(count, f64::NEG_INFINITY);
-        objective.evaluate(&self.positions, &self.owners, values);
-        let d = self.dims;
-        for (k, &owner) in self.owners.iter().enumerate() {
-            if values[k] > fitness[owner] {
-                fitness[owner] = values[k];
-                positions[owner * d..(owner + 1) * d]
-                    .copy_from_slice(&self.positions[k * d..(k + 1) * d]);
-            }
-        }
-        self.positions.clear();
-        self.owners.clear();
-        count
-    }
-}
-
-/// The king's line search of eq. (10) in [`LsoKingSet::PerDimension`]: candidates that each
-/// move one coordinate of the king's position at the start of the phase.
-struct Moves {
-    base: Vec<f64>,
-    moves: Vec<(usize, f64)>,
-    values: Vec<f64>,
-}
-
-impl Moves {
-    fn new() -> Self {
-        Self {
-            base: Vec::new(),
-            moves: Vec::new(),
-            values: Vec::new(),
-        }
-    }
-
-    /// Evaluates the moves and keeps, in their order, each that beats the king (`owner`) so
-    /// far: the king ends on the first of the best.
-    fn accept<O: Objective + ?Sized>(
-        &mut self,
-        objective: &mut O,
-        owner: usize,
-        positions: &mut [f64],
-        fitness: &mut [f64],
-    ) -> usize {
-        let count = self.moves.len();
-        if count == 0 {
-            return 0;
-        }
-        let values = &mut self.values;
-        values.clear();
-        values.resize(count, f64::NEG_INFINITY);
-        objective.evaluate_moves(owner, &self.base, &self.moves, values);
-        let dims = self.base.len();
-        for (&(d, value), &f) in self.moves.iter().zip(values.iter()) {
-            if f > fitness[owner] {
-                fitness[owner] = f;
-                let row = &mut positions[owner * dims..(owner + 1) * dims];
-                row.copy_from_slice(&self.base);
-                row[d] = value;
-            }
-        }
-        self.moves.clear();
-        count
-    }
-}
-
 impl LsoOptimizer {
     /// An optimiser; every parameter is checked against its documented domain.
     pub fn new(config: LsoConfig) -> Result<Self> {
@@ -446,45 +336,48 @@ impl LsoOptimizer {
             LsoLionesses::Drawn => 0.5 * (1.0 - rng.random::<f64>()),
         };
         let mut evaluations = 0;
-        let mut batch = Batch::new(dims);
         // The king's line search has 2 max(n / 2, 1) points per dimension, evaluated
         // `king_batch` at a time; every other batch (the joint king set included) has at
         // most n.
         let king_batch = (king_batch_values / dims).max(1);
-        batch.positions.reserve(dims * n);
-        batch.owners.reserve(n);
-        let mut line = Moves::new();
-        line.moves
-            .reserve(dims.saturating_mul(2 * (n / 2).max(1)).min(king_batch));
+        let mut batch = Batch::with_capacity(dims, n);
+        let mut line =
+            Moves::with_capacity(dims.saturating_mul(2 * (n / 2).max(1)).min(king_batch));
         let mut previous_king = positions[argmax(fitness) * dims..][..dims].to_vec();
         let mut candidate = vec![0.0; dims];
         let mut order: Vec<usize> = (0..n).collect();
         let mut keys = Vec::with_capacity(n);
+        // Kept across the iterations: the roles, the survey about the king, the per-dimension
+        // steps and the king's position.
+        let mut lionesses: Vec<usize> = Vec::with_capacity(n);
+        let mut survey = Survey::default();
+        let (mut step, mut delta, mut g) = (vec![0.0; dims], vec![0.0; dims], vec![0.0; dims]);
+        // The paper's king step needs the survey's reach even where the bounds give the box.
+        let surveyed = bounds.is_none() || cfg.mode == LsoMode::Paper;
         for t in 0..total {
             rank_again(ranking.unwrap_or(fitness), &mut order, &mut keys);
             let king = order[0];
             let n_lionesses = ((adult_fraction * n as f64).round() as usize).min(n - 1);
-            let mut lionesses: Vec<usize> = order[1..1 + n_lionesses].to_vec();
-            let cubs: Vec<usize> = order[1 + n_lionesses..].to_vec();
+            lionesses.clear();
+            lionesses.extend_from_slice(&order[1..1 + n_lionesses]);
+            let cubs = &order[1 + n_lionesses..];
+            if surveyed {
+                survey.measure(space, positions, n, king);
+            }
             let (low, high) = match bounds {
-                Some((l, h)) => (l.to_vec(), h.to_vec()),
-                None => bounding_box(space, positions, n, king),
+                Some((l, h)) => (l, h),
+                None => (&survey.low[..], &survey.high[..]),
             };
-            let step: Vec<f64> = (0..dims)
-                .map(|d| cfg.step_fraction * (high[d] - low[d]))
-                .collect();
+            for d in 0..dims {
+                step[d] = cfg.step_fraction * (high[d] - low[d]);
+            }
             let elapsed = match cfg.cub_schedule {
                 LsoCubSchedule::FromZero => t,
                 LsoCubSchedule::FromOne => t + 1,
             };
             let remaining = (total - elapsed) as f64 / total as f64;
-            let g: Vec<f64> = positions[king * dims..][..dims].to_vec();
-            let clip = |d: usize, v: f64| -> f64 {
-                match bounds {
-                    Some((l, h)) if !space.circular[d] => v.clamp(l[d], h[d]),
-                    _ => space.normalise(d, v),
-                }
-            };
+            g.copy_from_slice(&positions[king * dims..][..dims]);
+            let clip = |d: usize, v: f64| Clip::new(space, bounds, d).apply(v);
             let perturb = |c: f64, alpha: f64, gamma: f64| -> f64 {
                 match cfg.variant {
                     LsoVariant::Faithful => c * (1.0 + alpha * gamma),
@@ -494,40 +387,26 @@ impl LsoOptimizer {
             match cfg.mode {
                 LsoMode::Paper => {
                     // King, eq. (10): line search of N/2 steps each way along every dimension.
-                    let groups = space.groups.iter().copied().max().map_or(0, |m| m + 1);
-                    // The farthest lion per group: the largest squared distance, then one
-                    // square root (sqrt is monotone, so the bits are those of the largest
-                    // root).
-                    let mut far = vec![0.0f64; groups];
-                    let mut d2 = vec![0.0; groups];
-                    let (circular, group_of) = (&space.circular[..dims], &space.groups[..dims]);
-                    for row in positions[..n * dims].chunks_exact(dims) {
-                        d2.iter_mut().for_each(|v| *v = 0.0);
-                        for (off, group) in offsets(circular, row, &g).zip(group_of) {
-                            d2[*group] += off * off;
-                        }
-                        for (f, v) in far.iter_mut().zip(&d2) {
-                            *f = f.max(*v);
-                        }
+                    // The farthest lion per group: the largest squared distance (the survey),
+                    // then one square root (sqrt is monotone, so the bits are those of the
+                    // largest root).
+                    for (delta, group) in delta.iter_mut().zip(&space.groups[..dims]) {
+                        let far = survey.reach_sq[*group].sqrt();
+                        *delta = (far * cfg.king_step_fraction).min(cfg.king_step_max);
                     }
-                    far.iter_mut().for_each(|f| *f = f.sqrt());
-                    let delta: Vec<f64> = (0..dims)
-                        .map(|d| {
-                            (far[space.groups[d]] * cfg.king_step_fraction).min(cfg.king_step_max)
-                        })
-                        .collect();
                     match cfg.king_set {
                         LsoKingSet::PerDimension => {
-                            line.base.clone_from(&g);
+                            line.start_from(&g);
                             for d in 0..dims {
                                 if delta[d] <= 0.0 {
                                     continue;
                                 }
+                                let (centre, delta) = (g[d], delta[d]);
+                                let clip = Clip::new(space, bounds, d);
                                 for j in 1..=(n / 2).max(1) {
                                     for sign in [-1.0, 1.0] {
-                                        let value = clip(d, g[d] + sign * j as f64 * delta[d]);
-                                        line.moves.push((d, value));
-                                        if line.moves.len() >= king_batch {
+                                        let value = clip.apply(centre + sign * j as f64 * delta);
+                                        if line.push(d, value) >= king_batch {
                                             evaluations +=
                                                 line.accept(objective, king, positions, fitness);
                                         }
@@ -585,8 +464,8 @@ impl LsoOptimizer {
                     }
                     evaluations += batch.accept(objective, positions, fitness);
                     // Cubs, eq. (13): toward the king, disturbance shrinking over the iterations.
-                    let g: Vec<f64> = positions[king * dims..][..dims].to_vec();
-                    for &i in &cubs {
+                    g.copy_from_slice(&positions[king * dims..][..dims]);
+                    for &i in cubs {
                         for d in 0..dims {
                             let centre = space.lerp(d, positions[i * dims + d], g[d], 0.5);
                             let gamma: f64 = rng.sample(StandardNormal);
@@ -625,7 +504,7 @@ impl LsoOptimizer {
                         batch.push(i, &candidate);
                     }
                     // Cubs, eq. (9): toward the king, a lioness, or away (g' = low + high - g).
-                    for &i in &cubs {
+                    for &i in cubs {
                         let q: f64 = rng.random();
                         let lioness = if lionesses.is_empty() {
                             king
@@ -647,7 +526,7 @@ impl LsoOptimizer {
                         batch.push(i, &candidate);
                     }
                     evaluations += batch.accept(objective, positions, fitness);
-                    previous_king = g;
+                    previous_king.copy_from_slice(&g);
                 }
             }
             if observe_iteration(&mut observer, space, positions, fitness, t, evaluations) {
@@ -659,6 +538,35 @@ impl LsoOptimizer {
 }
 
 /// Fisher-Yates with the optimiser's stream.
+/// How a moved coordinate of one dimension is put back into the search space: an angle
+/// wrapped, a real dimension clipped to the bounds if any.
+#[derive(Clone, Copy)]
+struct Clip {
+    circular: bool,
+    limits: Option<(f64, f64)>,
+}
+
+impl Clip {
+    #[inline(always)]
+    fn new(space: &Space, bounds: Option<(&[f64], &[f64])>, d: usize) -> Self {
+        let circular = space.circular[d];
+        let limits = match bounds {
+            Some((l, h)) if !circular => Some((l[d], h[d])),
+            _ => None,
+        };
+        Self { circular, limits }
+    }
+
+    #[inline(always)]
+    fn apply(self, v: f64) -> f64 {
+        match self.limits {
+            Some((low, high)) => v.clamp(low, high),
+            None if self.circular => wrap_angle(v),
+            None => v,
+        }
+    }
+}
+
 fn shuffle(items: &mut [usize], rng: &mut dyn Rng) {
     for i in (1..items.len()).rev() {
         let j = rng.random_range(0..=i);

@@ -14,6 +14,7 @@
 pub mod firefly;
 pub mod gfa;
 pub mod lso;
+mod lso_candidates;
 mod minimize;
 pub mod objectives;
 pub mod pso;
@@ -327,43 +328,134 @@ pub(crate) fn bounding_box(
     n: usize,
     best: usize,
 ) -> (Vec<f64>, Vec<f64>) {
-    // A pose as a constant, as in `Space::diversity`.
-    match space.dims() {
-        3 => bounding_box_in(space, positions, n, best, 3),
-        dims => bounding_box_in(space, positions, n, best, dims),
+    let mut survey = Survey::default();
+    survey.measure(space, positions, n, best);
+    (survey.low, survey.high)
+}
+
+/// A population seen from one of its members (the best, or LSO's king), in one pass with one
+/// wrapped offset per coordinate: the per-dimension bounding box (angles unwrapped about that
+/// member, as [`bounding_box`]) and, per distance group of [`Space::groups`], the largest
+/// squared distance from it (eq. 10's king step).
+#[derive(Debug, Default)]
+pub(crate) struct Survey {
+    pub low: Vec<f64>,
+    pub high: Vec<f64>,
+    /// Per group: the largest over the members of the sum of the group's squared offsets.
+    pub reach_sq: Vec<f64>,
+}
+
+impl Survey {
+    /// Measures the first `n` rows of `positions` about row `best`.
+    pub(crate) fn measure(&mut self, space: &Space, positions: &[f64], n: usize, best: usize) {
+        let dims = space.dims();
+        let groups = space.groups.iter().copied().max().map_or(0, |m| m + 1);
+        let (circular, group_of) = (&space.circular[..], space.groups.get(..dims).unwrap_or(&[]));
+        let rows = &positions[..n * dims];
+        let best_row = &positions[best * dims..(best + 1) * dims];
+        // A pose (the filter's swarm step) in arrays on the stack, which the compiler keeps
+        // in registers across the rows; any other space in vectors. The same arithmetic.
+        if dims == 3 && groups <= 3 && group_of.len() == 3 {
+            let (mut low, mut high, mut reach) =
+                ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3], [0.0; 3]);
+            survey_rows(
+                3,
+                circular,
+                group_of,
+                best_row,
+                rows,
+                &mut low,
+                &mut high,
+                &mut reach,
+                &mut [0.0; 3],
+            );
+            self.keep(&low, &high, &reach[..groups]);
+        } else {
+            let (mut low, mut high) = (vec![f64::INFINITY; dims], vec![f64::NEG_INFINITY; dims]);
+            let (mut reach, mut squares) = (vec![0.0; groups], vec![0.0; dims]);
+            survey_rows(
+                dims,
+                circular,
+                group_of,
+                best_row,
+                rows,
+                &mut low,
+                &mut high,
+                &mut reach,
+                &mut squares,
+            );
+            self.keep(&low, &high, &reach);
+        }
+    }
+
+    fn keep(&mut self, low: &[f64], high: &[f64], reach_sq: &[f64]) {
+        for (to, from) in [
+            (&mut self.low, low),
+            (&mut self.high, high),
+            (&mut self.reach_sq, reach_sq),
+        ] {
+            to.clear();
+            to.extend_from_slice(from);
+        }
     }
 }
 
+/// [`Survey::measure`]'s pass over `rows` (of `dims` coordinates) about `best_row`: `low`,
+/// `high` and `reach_sq` are updated; `squares` (one per dimension) is scratch. A group's sum
+/// adds its squares in the order of the dimensions, from 0, and costs `groups * dims` tests
+/// a row: the spaces in use have one group or two. Every index of the pose's path is then a
+/// constant, so its arrays live in registers.
 #[inline(always)]
-fn bounding_box_in(
-    space: &Space,
-    positions: &[f64],
-    n: usize,
-    best: usize,
+#[allow(clippy::too_many_arguments)]
+fn survey_rows(
     dims: usize,
-) -> (Vec<f64>, Vec<f64>) {
-    let mut low = vec![f64::INFINITY; dims];
-    let mut high = vec![f64::NEG_INFINITY; dims];
+    circular: &[bool],
+    group_of: &[usize],
+    best_row: &[f64],
+    rows: &[f64],
+    low: &mut [f64],
+    high: &mut [f64],
+    reach_sq: &mut [f64],
+    squares: &mut [f64],
+) {
     if dims == 0 {
-        return (low, high);
+        return;
     }
-    let circular = &space.circular[..dims];
-    let best_row = &positions[best * dims..(best + 1) * dims];
-    for row in positions[..n * dims].chunks_exact(dims) {
-        let about_best = offsets(circular, row, best_row);
-        for ((((v, b), circular), off), (lo, hi)) in row
-            .iter()
-            .zip(best_row)
-            .zip(circular)
-            .zip(about_best)
-            .zip(low.iter_mut().zip(high.iter_mut()))
-        {
-            let v = if *circular { b + off } else { *v };
-            *lo = lo.min(v);
-            *hi = hi.max(v);
+    let (circular, best_row) = (&circular[..dims], &best_row[..dims]);
+    let (low, high, squares) = (&mut low[..dims], &mut high[..dims], &mut squares[..dims]);
+    for row in rows.chunks_exact(dims) {
+        for d in 0..dims {
+            let off = offset(circular[d], row[d], best_row[d]);
+            let v = if circular[d] {
+                best_row[d] + off
+            } else {
+                row[d]
+            };
+            // Comparisons rather than `min` and `max`, which cost a few instructions more for
+            // their NaN rules: a NaN fails both tests and is skipped, as `min` skips it.
+            if v < low[d] {
+                low[d] = v;
+            }
+            if v > high[d] {
+                high[d] = v;
+            }
+            squares[d] = off * off;
+        }
+        for (g, reach) in reach_sq.iter_mut().enumerate() {
+            let mut acc = 0.0;
+            // An index to `dims` rather than a zip with `group_of` (whose length is not a
+            // constant): the pose's loop keeps constant bounds.
+            #[allow(clippy::needless_range_loop)]
+            for d in 0..dims {
+                if group_of.get(d) == Some(&g) {
+                    acc += squares[d];
+                }
+            }
+            if acc > *reach {
+                *reach = acc;
+            }
         }
     }
-    (low, high)
 }
 
 /// Population statistics for an [`IterationState`].
@@ -449,6 +541,64 @@ pub(crate) fn argmax(fitness: &[f64]) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The survey's reach is, per group, the largest sum of the group's squared offsets from
+    /// the best row (angles wrapped), and its box is `bounding_box`'s, bit for bit, on the
+    /// pose's path and on the general one; a space whose groups do not cover its dimensions
+    /// still gets its box.
+    #[test]
+    fn the_survey_reaches_the_farthest_member_of_each_group() {
+        let rows: Vec<f64> = (0..7 * 4)
+            .map(|k| ((k * 37 % 23) as f64 - 11.0) * 0.41)
+            .collect();
+        let pose = Space::pose();
+        let mixed = Space {
+            circular: vec![false, true, false, true],
+            groups: vec![0, 1, 0, 2],
+        };
+        let short = Space {
+            circular: vec![false, false, true],
+            groups: vec![0],
+        };
+        for (space, n, best) in [(&pose, 9, 4), (&mixed, 7, 2), (&short, 9, 0)] {
+            let dims = space.dims();
+            let mut survey = Survey::default();
+            survey.measure(space, &rows, n, best);
+            let groups = space.groups.iter().max().map_or(0, |m| m + 1);
+            let mut expected = vec![0.0f64; groups];
+            let (mut low, mut high) = (vec![f64::INFINITY; dims], vec![f64::NEG_INFINITY; dims]);
+            let best_row = &rows[best * dims..(best + 1) * dims];
+            for row in rows[..n * dims].chunks_exact(dims) {
+                for d in 0..dims {
+                    let v = best_row[d] + space.diff(d, row[d], best_row[d]);
+                    let v = if space.circular[d] { v } else { row[d] };
+                    (low[d], high[d]) = (low[d].min(v), high[d].max(v));
+                }
+                let mut sums = vec![0.0f64; groups];
+                for d in 0..dims.min(space.groups.len()) {
+                    let off = space.diff(d, row[d], best_row[d]);
+                    sums[space.groups[d]] += off * off;
+                }
+                for (e, s) in expected.iter_mut().zip(&sums) {
+                    *e = e.max(*s);
+                }
+            }
+            if space.groups.len() < dims {
+                // Not every dimension has a group: the reach is not defined, the box is.
+                assert_eq!(survey.reach_sq.len(), groups);
+            } else {
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&survey.reach_sq), bits(&expected), "{space:?}");
+                assert!(expected.iter().all(|&e| e > 0.0));
+            }
+            assert_eq!(
+                bounding_box(space, &rows, n, best),
+                (low.clone(), high.clone())
+            );
+            assert_eq!((survey.low, survey.high), (low.clone(), high.clone()));
+            assert!((0..dims).all(|d| high[d] > low[d]), "{space:?}");
+        }
+    }
 
     #[test]
     fn diversity_is_the_mean_distance_from_the_centroid_across_the_branch_cut() {
