@@ -335,8 +335,8 @@ pub(crate) fn bounding_box(
 
 /// A population seen from one of its members (the best, or LSO's king), in one pass with one
 /// wrapped offset per coordinate: the per-dimension bounding box (angles unwrapped about that
-/// member, as [`bounding_box`]) and, per distance group of [`Space::groups`], the largest
-/// squared distance from it (eq. 10's king step).
+/// member, so that the box does not straddle the branch cut) and, per distance group of
+/// [`Space::groups`], the largest squared distance from it (eq. 10's king step).
 #[derive(Debug, Default)]
 pub(crate) struct Survey {
     pub low: Vec<f64>,
