@@ -24,10 +24,10 @@ use rand_distr::StandardNormal;
 
 use super::lso_candidates::{Batch, Moves};
 use super::{
-    argmax, observe_iteration, Objective, Observer, Population, PopulationOptimizer, Space, Survey,
+    argmax, normalised, observe_iteration, Objective, Observer, Population, PopulationOptimizer,
+    Space, Survey,
 };
 use crate::error::{Error, Result};
-use crate::math::angle::wrap_angle;
 
 /// Which set of movement rules.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -561,8 +561,7 @@ impl Clip {
     fn apply(self, v: f64) -> f64 {
         match self.limits {
             Some((low, high)) => v.clamp(low, high),
-            None if self.circular => wrap_angle(v),
-            None => v,
+            None => normalised(self.circular, v),
         }
     }
 }

@@ -244,11 +244,7 @@ impl Space {
     /// Puts a value back into its domain.
     #[inline]
     pub(crate) fn normalise(&self, d: usize, v: f64) -> f64 {
-        if self.circular[d] {
-            wrap_angle(v)
-        } else {
-            v
-        }
+        normalised(self.circular[d], v)
     }
 
     /// `a + t (b - a)`, on the circle for angles.
@@ -310,6 +306,17 @@ fn offsets<'a>(
         .map(|((v, f), circular)| offset(*circular, *v, *f))
 }
 
+/// `v` put back into its domain: wrapped when the dimension is an angle ([`Space::normalise`]
+/// given the flag).
+#[inline]
+pub(crate) fn normalised(circular: bool, v: f64) -> f64 {
+    if circular {
+        wrap_angle(v)
+    } else {
+        v
+    }
+}
+
 /// `a - b`, wrapped when the dimension is an angle ([`Space::diff`] given the flag).
 #[inline]
 fn offset(circular: bool, a: f64, b: f64) -> f64 {
@@ -351,40 +358,34 @@ impl Survey {
         let dims = space.dims();
         let groups = space.groups.iter().copied().max().map_or(0, |m| m + 1);
         let (circular, group_of) = (&space.circular[..], space.groups.get(..dims).unwrap_or(&[]));
-        let rows = &positions[..n * dims];
-        let best_row = &positions[best * dims..(best + 1) * dims];
+        let rows = Rows {
+            circular,
+            group_of,
+            best_row: &positions[best * dims..(best + 1) * dims],
+            rows: &positions[..n * dims],
+        };
         // A pose (the filter's swarm step) in arrays on the stack, which the compiler keeps
         // in registers across the rows; any other space in vectors. The same arithmetic.
+        // Each holds the low and high ends of the box, the reach per group, and the scratch
+        // squares per dimension.
         if dims == 3 && groups <= 3 && group_of.len() == 3 {
-            let (mut low, mut high, mut reach) =
-                ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3], [0.0; 3]);
-            survey_rows(
-                3,
-                circular,
-                group_of,
-                best_row,
-                rows,
-                &mut low,
-                &mut high,
-                &mut reach,
-                &mut [0.0; 3],
-            );
-            self.keep(&low, &high, &reach[..groups]);
+            let mut b = [
+                [f64::INFINITY; 3],
+                [f64::NEG_INFINITY; 3],
+                [0.0; 3],
+                [0.0; 3],
+            ];
+            survey_rows(3, &rows, b.each_mut().map(|v| &mut v[..]));
+            self.keep(&b[0], &b[1], &b[2][..groups]);
         } else {
-            let (mut low, mut high) = (vec![f64::INFINITY; dims], vec![f64::NEG_INFINITY; dims]);
-            let (mut reach, mut squares) = (vec![0.0; groups], vec![0.0; dims]);
-            survey_rows(
-                dims,
-                circular,
-                group_of,
-                best_row,
-                rows,
-                &mut low,
-                &mut high,
-                &mut reach,
-                &mut squares,
-            );
-            self.keep(&low, &high, &reach);
+            let mut b = [
+                vec![f64::INFINITY; dims],
+                vec![f64::NEG_INFINITY; dims],
+                vec![0.0; groups],
+                vec![0.0; dims],
+            ];
+            survey_rows(dims, &rows, b.each_mut().map(|v| &mut v[..]));
+            self.keep(&b[0], &b[1], &b[2]);
         }
     }
 
@@ -400,24 +401,29 @@ impl Survey {
     }
 }
 
-/// [`Survey::measure`]'s pass over `rows` (of `dims` coordinates) about `best_row`: `low`,
-/// `high` and `reach_sq` are updated; `squares` (one per dimension) is scratch. A group's sum
-/// adds its squares in the order of the dimensions, from 0, and costs `groups * dims` tests
-/// a row: the spaces in use have one group or two. Every index of the pose's path is then a
-/// constant, so its arrays live in registers.
+/// What [`Survey::measure`] passes over: `rows` of `best_row.len()` coordinates, the angle
+/// flags and the group of each dimension (none when the groups do not cover the dimensions).
+struct Rows<'a> {
+    circular: &'a [bool],
+    group_of: &'a [usize],
+    best_row: &'a [f64],
+    rows: &'a [f64],
+}
+
+/// [`Survey::measure`]'s pass over `rows` (of `dims` coordinates) about its best row:
+/// `[low, high, reach_sq, squares]` are the box's ends and the reach per group, updated, and
+/// `squares` (one per dimension) is scratch. A group's sum adds its squares in the order of
+/// the dimensions, from 0, and costs `groups * dims` tests a row: the spaces in use have one
+/// group or two. Every index of the pose's path is then a constant, so its arrays live in
+/// registers.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn survey_rows(
-    dims: usize,
-    circular: &[bool],
-    group_of: &[usize],
-    best_row: &[f64],
-    rows: &[f64],
-    low: &mut [f64],
-    high: &mut [f64],
-    reach_sq: &mut [f64],
-    squares: &mut [f64],
-) {
+fn survey_rows(dims: usize, rows: &Rows<'_>, [low, high, reach_sq, squares]: [&mut [f64]; 4]) {
+    let Rows {
+        circular,
+        group_of,
+        best_row,
+        rows,
+    } = *rows;
     if dims == 0 {
         return;
     }
