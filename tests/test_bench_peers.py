@@ -65,6 +65,17 @@ def test_a_built_peer_is_timed_on_the_rows_particle_count(tmp_path):
     assert f"{row['ratio']:.2f}x" in table
 
 
+def test_a_peer_whose_runs_spread_is_flagged_once():
+    row = {"algorithm": "fastslam1", "particles": 100, "variant": "", "time_s": 0.05, "best_s": 0.05,
+           "peer": "FasterSLAM", "peer_algorithm": "FastSLAM 1.0", "status": "ok",
+           "peer_time_s": 0.04, "peer_best_s": 0.02, "ratio": 1.25}
+    # Two lsoslam rows beside the same peer timing (as the equal-noise row is): one warning entry.
+    table = peers.format_peers([row, dict(row, variant="noise sigma/sqrt3")])
+    warning = [l for l in table.splitlines() if l.startswith("warning:")]
+    assert len(warning) == 1 and warning[0].count("FasterSLAM N=100: 2.00x") == 1
+    assert "warning:" not in peers.format_peers([dict(row, peer_time_s=0.025)])
+
+
 def test_a_failing_peer_is_reported_not_timed(tmp_path):
     faster = next(p for p in peers.PEERS if p.name == "FasterSLAM")
     _fake_peer(tmp_path, faster, exit_code=3)

@@ -82,6 +82,30 @@ def test_bench_rounds_interleave_configurations_and_pool_their_runs(monkeypatch)
             bench.run_benchmark([10], ["fastslam2"], loops=1, threads=[1], isolate=False, **bad)
 
 
+def test_bench_warns_when_a_rows_median_is_far_from_its_best(monkeypatch, capsys):
+    from lsoslam.studies import bench
+
+    # One thread runs steadily; two threads meet a slow spell (1 s, then 2 s and 2 s).
+    def fake(name, n, t, loops, repeats, seed, max_seconds, preset):
+        times = [1.0, 1.05, 1.1] if t == 1 else [1.0, 2.0, 2.0]
+        return {"times": times, "steps": 10, "estimates": np.zeros(3), "peak_rss_mib": 1.0}
+
+    monkeypatch.setattr(bench, "_time_config", fake)
+    args = ["bench", "--particles", "10", "--algorithms", "fastslam2", "--loops", "1", "--repeats", "3",
+            "--threads", "1", "2", "--skip-extras", "--in-process", "--quiet"]
+    assert cli.main(args) == 0
+    warning = [l for l in capsys.readouterr().out.splitlines() if l.startswith("warning:")]
+    assert len(warning) == 1
+    assert "1.25x the best in 1 of 2 rows" in warning[0] and "FastSLAM 2.0 N=10 threads=2: 2.00x" in warning[0]
+    assert "threads=1" not in warning[0]
+    # At the limit nothing is said; a single run has no spread to judge.
+    rows = bench.run_benchmark([10], ["fastslam2"], loops=1, repeats=3, threads=[1], isolate=False, progress=False)
+    assert bench.format_spread(rows) == "" and bench.format_spread(rows, limit=1.04) != ""
+    steady = dict(rows[0], time_s=1.25, best_s=1.0)
+    assert bench.format_spread([steady]) == ""
+    assert bench.format_spread([dict(steady, time_s=3.0, runs=1)]) == ""
+
+
 def test_bench_bad_rounds_are_an_error_not_a_traceback(capsys):
     assert cli.main(["bench", "--rounds", "0", "--skip-extras"]) == 2
     assert "rounds" in capsys.readouterr().err

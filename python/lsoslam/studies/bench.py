@@ -36,6 +36,11 @@ from .report import machine
 #: The reference of the ratio lines: every algorithm's time over this one's at the same N.
 BASELINE = "fastslam2"
 
+#: A row whose median run takes more than this multiple of its best is flagged under the table:
+#: the machine's speed changed while it ran (on a quiet machine the two are within about 15%,
+#: two-thread rows the widest).
+SPREAD_LIMIT = 1.25
+
 
 def _reset_peak_rss() -> bool:
     """Reset the kernel's peak-RSS counter of this process (Linux >= 4.0); False if unsupported."""
@@ -314,6 +319,27 @@ def format_ratios(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def format_spread(rows: list[dict], limit: float = SPREAD_LIMIT) -> str:
+    """A warning that names the rows whose median is more than ``limit`` times their best
+    (widest first), or ``""`` when there are none.
+
+    Such a spread means the machine ran at different speeds during the row's runs (other
+    work, a virtual machine's host): its median, and the speed-ups and ratios taken from it,
+    then say more about the machine than about the code.
+    """
+    wide = sorted((r for r in rows if r.get("runs", 1) > 1 and r["time_s"] > limit * r["best_s"]),
+                  key=lambda r: r["best_s"] / r["time_s"])
+    if not wide:
+        return ""
+    named = ", ".join(
+        f"{registry.label(r['algorithm'])} N={r['particles']} threads={r['threads']}: {r['time_s'] / r['best_s']:.2f}x"
+        for r in wide
+    )
+    return (f"warning: the median is more than {limit:.2f}x the best in {len(wide)} of {len(rows)} rows ({named}). "
+            "The machine's speed changed while they ran, so their medians, and the speed-ups and ratios taken "
+            "from them, are not reliable: rerun when the machine is quiet, or with more --rounds.")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="lsoslam bench", description=__doc__.splitlines()[0])
     add_arguments(parser)
@@ -391,6 +417,9 @@ def run(args: argparse.Namespace) -> int:
     ratios = format_ratios(rows)
     if ratios:
         print(ratios)
+    spread = format_spread(rows)
+    if spread:
+        print(spread)
     if args.peers:
         from . import peers
 

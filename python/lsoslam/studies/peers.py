@@ -227,6 +227,15 @@ def format_peers(rows: Sequence[dict]) -> str:
             lines.append(left + status)
         else:
             lines.append(left + f"{r['peer_time_s']:>9.4f} {r['peer_best_s']:>8.4f} {r['ratio']:>11.2f}x")
+    # A peer's runs are shared by the lsoslam rows beside it: one entry per peer and N.
+    from .bench import SPREAD_LIMIT
+
+    wide = {(r["peer"], r["particles"]): r["peer_time_s"] / r["peer_best_s"] for r in rows
+            if r["peer_time_s"] is not None and r["peer_time_s"] > SPREAD_LIMIT * r["peer_best_s"]}
+    if wide:
+        named = ", ".join(f"{peer} N={n}: {spread:.2f}x" for (peer, n), spread in wide.items())
+        lines.append(f"warning: a peer's median is more than {SPREAD_LIMIT:.2f}x its best ({named}): the machine's "
+                     "speed changed while it ran, so the ratios beside it are not reliable.")
     shown = {r["peer"] for r in rows}
     for peer in PEERS:
         if peer.name not in shown:
