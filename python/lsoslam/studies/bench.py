@@ -31,15 +31,10 @@ from .. import algorithms as registry
 from .._progress import bar
 from ..filters import FastSlam2
 from ..simulator import Simulator
-from .report import machine
+from .report import SPREAD_LIMIT, machine
 
 #: The reference of the ratio lines: every algorithm's time over this one's at the same N.
 BASELINE = "fastslam2"
-
-#: A row whose median run takes more than this multiple of its best is flagged under the table:
-#: the machine's speed changed while it ran (on a quiet machine the two are within about 15%,
-#: two-thread rows the widest).
-SPREAD_LIMIT = 1.25
 
 
 def _reset_peak_rss() -> bool:

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .. import algorithms as registry
+from .report import SPREAD_LIMIT
 
 #: Where the build scripts put the peers unless ``LSOSLAM_THIRDPARTY`` says otherwise.
 DEFAULT_ROOT = "/tmp/thirdparty"
@@ -228,8 +229,6 @@ def format_peers(rows: Sequence[dict]) -> str:
         else:
             lines.append(left + f"{r['peer_time_s']:>9.4f} {r['peer_best_s']:>8.4f} {r['ratio']:>11.2f}x")
     # A peer's runs are shared by the lsoslam rows beside it: one entry per peer and N.
-    from .bench import SPREAD_LIMIT
-
     wide = {(r["peer"], r["particles"]): r["peer_time_s"] / r["peer_best_s"] for r in rows
             if r["peer_time_s"] is not None and r["peer_time_s"] > SPREAD_LIMIT * r["peer_best_s"]}
     if wide:

@@ -83,6 +83,12 @@ def write_csv(path: str | os.PathLike, columns: Sequence[str], rows: Sequence[di
     return path
 
 
+#: A timed row whose median run takes more than this multiple of its best is flagged under its
+#: table (`lsoslam bench`, with and without `--peers`): the machine's speed changed while it ran.
+#: On a quiet machine the two are within about 15%, two-thread rows the widest.
+SPREAD_LIMIT = 1.25
+
+
 def machine() -> str:
     """A one-line description of this machine: CPU model, logical cores, Python version."""
     cpu = platform.processor() or platform.machine()
