@@ -322,7 +322,7 @@ def format_spread(rows: list[dict], limit: float = SPREAD_LIMIT) -> str:
     work, a virtual machine's host): its median, and the speed-ups and ratios taken from it,
     then say more about the machine than about the code.
     """
-    wide = sorted((r for r in rows if r.get("runs", 1) > 1 and r["time_s"] > limit * r["best_s"]),
+    wide = sorted((r for r in rows if r.get("runs", 1) > 1 and r["time_s"] > limit * r["best_s"] > 0),
                   key=lambda r: r["best_s"] / r["time_s"])
     if not wide:
         return ""

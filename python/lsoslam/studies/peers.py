@@ -230,7 +230,7 @@ def format_peers(rows: Sequence[dict]) -> str:
             lines.append(left + f"{r['peer_time_s']:>9.4f} {r['peer_best_s']:>8.4f} {r['ratio']:>11.2f}x")
     # A peer's runs are shared by the lsoslam rows beside it: one entry per peer and N.
     wide = {(r["peer"], r["particles"]): r["peer_time_s"] / r["peer_best_s"] for r in rows
-            if r["peer_time_s"] is not None and r["peer_time_s"] > SPREAD_LIMIT * r["peer_best_s"]}
+            if r["peer_time_s"] is not None and r["peer_time_s"] > SPREAD_LIMIT * r["peer_best_s"] > 0}
     if wide:
         named = ", ".join(f"{peer} N={n}: {spread:.2f}x" for (peer, n), spread in wide.items())
         lines.append(f"warning: a peer's median is more than {SPREAD_LIMIT:.2f}x its best ({named}): the machine's "
