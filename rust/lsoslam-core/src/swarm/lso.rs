@@ -537,7 +537,6 @@ impl LsoOptimizer {
     }
 }
 
-/// Fisher-Yates with the optimiser's stream.
 /// How a moved coordinate of one dimension is put back into the search space: an angle
 /// wrapped, a real dimension clipped to the bounds if any.
 #[derive(Clone, Copy)]
@@ -566,6 +565,7 @@ impl Clip {
     }
 }
 
+/// Fisher-Yates with the optimiser's stream.
 fn shuffle(items: &mut [usize], rng: &mut dyn Rng) {
     for i in (1..items.len()).rev() {
         let j = rng.random_range(0..=i);
